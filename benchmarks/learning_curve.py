@@ -1,0 +1,139 @@
+"""Learning curves in the paper's protocol: batches of training episodes, each followed by test episodes.
+
+After every batch of ``--batch-episodes`` training episodes the model is evaluated deterministically on
+``--test-episodes`` episodes of a separate environment; one JSON line per batch is appended to
+``OUT/curve_seed<seed>.jsonl`` (success rate, goals reached, episode length, primitive steps, wall-clock
+time, peak memory), and the model and its replay buffers are checkpointed, so a stopped run resumes with
+``--resume`` where it stopped.
+
+Example (the README's numbers)::
+
+    python benchmarks/learning_curve.py --env PointMultiGoal-v0 --n-goals 2 --seeds 0 1 2 \\
+        --max-steps 300000 --batch-episodes 50 --test-episodes 50 --out results/point2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HRLMG
+
+
+class StopAfterEpisodes(BaseCallback):
+    """Stop ``learn`` at the end of the ``n_episodes``-th episode from now."""
+
+    def __init__(self, n_episodes: int) -> None:
+        super().__init__()
+        self.n_episodes = n_episodes
+        self.finished = 0
+
+    def _on_step(self) -> bool:
+        if self.locals.get("done"):
+            self.finished += 1
+        return self.finished < self.n_episodes
+
+
+def evaluate(model: HRLMG, env: gym.Env, n_episodes: int) -> dict[str, float]:
+    successes: list[float] = []
+    goals_reached: list[float] = []
+
+    def record(local_vars: dict[str, Any], _: dict[str, Any]) -> None:
+        if local_vars["done"]:
+            info = local_vars["info"]
+            successes.append(float(info.get("is_success", False)))
+            goals_reached.append(float(info.get("goals_reached", 0)))
+
+    _, lengths = evaluate_policy(
+        model, env, n_eval_episodes=n_episodes, deterministic=True, callback=record, return_episode_rewards=True
+    )
+    return {
+        "success_rate": float(np.mean(successes)),
+        "goals_reached": float(np.mean(goals_reached)),
+        "ep_len": float(np.mean(lengths)),
+    }
+
+
+def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -> None:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    curve_path = out / f"curve_seed{seed}.jsonl"
+    checkpoint = out / f"checkpoint_seed{seed}"
+    env_kwargs = {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}
+    env = gym.make(args.env, **env_kwargs)
+    eval_env = Monitor(gym.make(args.env, **env_kwargs))
+    eval_env.reset(seed=10_000 + seed)
+
+    batch, wall_offset = 0, 0.0
+    if args.resume and checkpoint.with_suffix(".zip").exists():
+        model = HRLMG.load(checkpoint, env=env)
+        model.load_replay_buffer(out / f"buffers_seed{seed}.pkl")
+        lines = curve_path.read_text().splitlines() if curve_path.exists() else []
+        if lines:
+            last = json.loads(lines[-1])
+            batch, wall_offset = int(last["batch"]), float(last["wall_time_s"])
+        print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
+    else:
+        model = HRLMG(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)
+        curve_path.write_text("")
+
+    start = time.time() - wall_offset
+    while batch < args.max_batches and model.num_timesteps < args.max_steps:
+        model.learn(
+            total_timesteps=10**12,
+            callback=StopAfterEpisodes(args.batch_episodes),
+            reset_num_timesteps=False,
+            log_interval=args.batch_episodes,
+            tb_log_name=f"seed{seed}",
+        )
+        batch += 1
+        result = evaluate(model, eval_env, args.test_episodes)
+        row = {
+            "batch": batch,
+            "train_episodes": model._episode_num,
+            "timesteps": model.num_timesteps,
+            "wall_time_s": round(time.time() - start, 1),
+            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            **result,
+        }
+        with curve_path.open("a") as handle:
+            handle.write(json.dumps(row) + "\n")
+        print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in row.items()), flush=True)
+        model.save(checkpoint)
+        model.save_replay_buffer(out / f"buffers_seed{seed}.pkl")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="PointMultiGoal-v0")
+    parser.add_argument("--n-goals", type=int, default=2)
+    parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--batch-episodes", type=int, default=100, help="training episodes per batch")
+    parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")
+    parser.add_argument("--max-batches", type=int, default=20)
+    parser.add_argument("--max-steps", type=int, default=10**9, help="stop after this many primitive steps")
+    parser.add_argument("--hyperparams", default="{}", help="JSON dict of HRLMG constructor arguments")
+    parser.add_argument("--tensorboard-log", default=None)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    for seed in args.seeds:
+        run_seed(args, seed, json.loads(args.hyperparams))
+
+
+if __name__ == "__main__":
+    main()

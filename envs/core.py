@@ -1,0 +1,279 @@
+"""What every multi-goal environment of the package shares.
+
+The observation layout (the same for all five environments) is a ``Dict`` space:
+
+* ``"observation"``: the robot state, shape ``(state_dim,)``;
+* ``"achieved_goal"``: the goal projection phi(state), shape ``(goal_dim,)``;
+* ``"desired_goals"``: all n desired goals, shape ``(n_goals, goal_dim)``, fixed for the episode;
+* ``"reached"``: which desired goals are already reached, ``MultiBinary(n_goals)``.
+
+Each environment declares what a goal-conditioned learner needs in one place, its
+:class:`GoalSpec` (``env.unwrapped.goal_spec``): the goal projection and goal test, and the subgoal
+space, projection and test for the level that proposes subgoals. Learners read them from there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+
+class GoalTestMode(str, Enum):
+    """How a goal test compares an achieved goal with a desired one."""
+
+    #: ``|achieved_j - desired_j| <= threshold_j`` for every dimension j (the HAC tasks).
+    BOX = "box"
+    #: ``||achieved - desired||_2 <= threshold[0]`` (the paper's epsilon test).
+    EUCLIDEAN = "euclidean"
+
+
+@dataclass(frozen=True, eq=False)
+class GoalTest:
+    """A vectorised goal test.
+
+    :param threshold: per-dimension thresholds, shape ``(goal_dim,)``. In Euclidean mode only the
+        first entry (the radius epsilon) is used.
+    :param mode: box or Euclidean comparison.
+    """
+
+    threshold: np.ndarray
+    mode: GoalTestMode = GoalTestMode.BOX
+
+    def __post_init__(self) -> None:
+        threshold = np.asarray(self.threshold, dtype=np.float64).reshape(-1)
+        if threshold.size == 0 or np.any(threshold <= 0) or not np.all(np.isfinite(threshold)):
+            raise ValueError(f"goal threshold must be positive and finite in every dimension, got {threshold}")
+        threshold.setflags(write=False)
+        object.__setattr__(self, "threshold", threshold)
+        object.__setattr__(self, "mode", GoalTestMode(self.mode))
+
+    @property
+    def goal_dim(self) -> int:
+        return int(self.threshold.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, GoalTest):
+            return NotImplemented
+        return self.mode is other.mode and np.array_equal(self.threshold, other.threshold)
+
+    def __hash__(self) -> int:
+        return hash((self.mode, self.threshold.tobytes()))
+
+    def __call__(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """Test achieved goals against desired goals.
+
+        Broadcasts over leading dimensions: ``achieved`` of shape ``(..., goal_dim)`` against
+        ``desired`` of shape ``(..., goal_dim)`` gives a boolean array of shape ``(...)``.
+        """
+        diff = np.abs(np.asarray(achieved) - np.asarray(desired))
+        if self.mode is GoalTestMode.BOX:
+            return np.all(diff <= self.threshold, axis=-1)
+        return np.sqrt(np.sum(diff * diff, axis=-1)) <= self.threshold[0]
+
+    def reward(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """Sparse goal-conditioned reward (paper Eqs. 6-7): 0 where the goal is reached, else -1."""
+        return self(achieved, desired).astype(np.float32) - 1.0
+
+    def distinct(self, goal_a: np.ndarray, goal_b: np.ndarray) -> np.ndarray:
+        """Whether no achieved goal can satisfy both goals at once (goals kept apart).
+
+        Two goals are distinct when they are more than twice the threshold apart: in at least one
+        dimension for the box test, in Euclidean distance for the epsilon test. Broadcasts like
+        :meth:`__call__`.
+        """
+        diff = np.abs(np.asarray(goal_a) - np.asarray(goal_b))
+        if self.mode is GoalTestMode.BOX:
+            return np.any(diff > 2.0 * self.threshold, axis=-1)
+        return np.sqrt(np.sum(diff * diff, axis=-1)) > 2.0 * self.threshold[0]
+
+
+@dataclass(frozen=True, eq=False)
+class Projection:
+    """A map from the robot state to a goal space: selected state entries, clipped.
+
+    ``project(state) = clip(state[..., indices], low, high)``; declarative so that it pickles and
+    works on batches of any leading shape.
+
+    :param indices: which state entries make up the goal, in order.
+    :param low: lower clip per goal dimension (``-inf`` for none).
+    :param high: upper clip per goal dimension (``+inf`` for none).
+    """
+
+    indices: tuple[int, ...]
+    low: np.ndarray
+    high: np.ndarray
+
+    def __post_init__(self) -> None:
+        low = np.asarray(self.low, dtype=np.float64).reshape(-1)
+        high = np.asarray(self.high, dtype=np.float64).reshape(-1)
+        if not (len(self.indices) == low.size == high.size):
+            raise ValueError("Projection indices, low and high must have the same length")
+        low.setflags(write=False)
+        high.setflags(write=False)
+        object.__setattr__(self, "indices", tuple(int(i) for i in self.indices))
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Projection):
+            return NotImplemented
+        return (
+            self.indices == other.indices
+            and np.array_equal(self.low, other.low)
+            and np.array_equal(self.high, other.high)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.indices, self.low.tobytes(), self.high.tobytes()))
+
+    @classmethod
+    def select(cls, indices: tuple[int, ...]) -> Projection:
+        """A projection that selects state entries without clipping."""
+        n = len(indices)
+        return cls(indices, np.full(n, -np.inf), np.full(n, np.inf))
+
+    def __call__(self, state: np.ndarray) -> np.ndarray:
+        """``state`` of shape ``(..., state_dim)`` to goals of shape ``(..., goal_dim)``."""
+        return np.clip(np.asarray(state)[..., list(self.indices)], self.low, self.high)
+
+
+@dataclass(frozen=True)
+class GoalSpec:
+    """Everything a goal-conditioned learner needs to know about an environment.
+
+    :param goal_space: bounds of the end goals (what the selector chooses among).
+    :param goal_projection: phi, state to achieved end goal.
+    :param goal_test: the end-goal test, used by ``step`` and by relabelling.
+    :param subgoal_space: bounds of the subgoals a higher level may propose.
+    :param subgoal_projection: state to achieved subgoal.
+    :param subgoal_test: the subgoal test.
+    """
+
+    goal_space: spaces.Box
+    goal_projection: Projection
+    goal_test: GoalTest
+    subgoal_space: spaces.Box
+    subgoal_projection: Projection
+    subgoal_test: GoalTest
+
+    @property
+    def goal_dim(self) -> int:
+        return int(self.goal_space.shape[0])
+
+    @property
+    def subgoal_dim(self) -> int:
+        return int(self.subgoal_space.shape[0])
+
+
+def make_goal_test(
+    default_threshold: np.ndarray, mode: str | GoalTestMode, threshold: float | np.ndarray | None
+) -> GoalTest:
+    """Build the goal test from an environment's keyword arguments, with a clear error.
+
+    ``threshold=None`` keeps the environment's default; in Euclidean mode the default radius is the
+    first (x) entry of the default box threshold.
+    """
+    try:
+        mode = GoalTestMode(mode)
+    except ValueError:
+        accepted = [m.value for m in GoalTestMode]
+        raise ValueError(f"goal_test must be one of {accepted}, got {mode!r}") from None
+    default = np.asarray(default_threshold, dtype=np.float64)
+    if threshold is None:
+        values = default if mode is GoalTestMode.BOX else np.full_like(default, default[0])
+    else:
+        values = np.broadcast_to(np.asarray(threshold, dtype=np.float64), default.shape).copy()
+        if np.any(values <= 0) or not np.all(np.isfinite(values)):
+            raise ValueError(f"goal_threshold must be positive and finite, got {threshold}")
+    return GoalTest(values, mode)
+
+
+def check_n_goals(n_goals: int, max_goals: int) -> int:
+    """Validate ``n_goals`` against what an arena can hold apart."""
+    if isinstance(n_goals, bool) or not isinstance(n_goals, int | np.integer):
+        raise ValueError(f"n_goals must be an integer in [1, {max_goals}], got {n_goals!r}")
+    if not 1 <= n_goals <= max_goals:
+        raise ValueError(
+            f"n_goals must be in [1, {max_goals}] for this arena (goals are kept more than twice the "
+            f"goal threshold apart), got {n_goals}"
+        )
+    return int(n_goals)
+
+
+def check_max_episode_steps(max_episode_steps: int | None, default: int) -> int:
+    """Validate the step limit; ``None`` gives the default (the single-goal limit times n_goals)."""
+    if max_episode_steps is None:
+        return default
+    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int | np.integer):
+        raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
+    if max_episode_steps < 1:
+        raise ValueError(f"max_episode_steps must be >= 1 (or None for the default), got {max_episode_steps}")
+    return int(max_episode_steps)
+
+
+def multi_goal_observation_space(
+    state_space: spaces.Box, goal_space: spaces.Box, n_goals: int, dtype: type = np.float64
+) -> spaces.Dict:
+    """The package's one observation layout (see the module docstring)."""
+    goal_low: np.ndarray = np.broadcast_to(goal_space.low, (n_goals, goal_space.shape[0])).astype(dtype)
+    goal_high: np.ndarray = np.broadcast_to(goal_space.high, (n_goals, goal_space.shape[0])).astype(dtype)
+    return spaces.Dict(
+        {
+            "observation": state_space,
+            "achieved_goal": spaces.Box(goal_space.low.astype(dtype), goal_space.high.astype(dtype), dtype=dtype),
+            "desired_goals": spaces.Box(goal_low, goal_high, dtype=dtype),
+            "reached": spaces.MultiBinary(n_goals),
+        }
+    )
+
+
+class MultiGoalTracker:
+    """Episode bookkeeping of the desired goals: which are reached, and when.
+
+    Holds the goals of the current episode and their reached mask, applies the environment's goal
+    test after every step and builds the ``info`` entries. Shared by every environment so that the
+    transition rules are written once:
+
+    * a goal is reached the first time the achieved goal passes its test, whichever goal the agent
+      was heading for (several goals may be reached on one step);
+    * the episode terminates on the step on which the last goal is reached.
+
+    :param goal_test: the environment's end-goal test.
+    :param n_goals: number of desired goals per episode.
+    """
+
+    def __init__(self, goal_test: GoalTest, n_goals: int) -> None:
+        self.goal_test = goal_test
+        self.n_goals = n_goals
+        self.goals = np.zeros((n_goals, goal_test.goal_dim), dtype=np.float64)
+        self.reached = np.zeros(n_goals, dtype=np.int8)
+        self.n_reached = 0
+
+    def reset(self, goals: np.ndarray) -> None:
+        self.goals = np.array(goals, dtype=np.float64).reshape(self.n_goals, self.goal_test.goal_dim)
+        self.reached = np.zeros(self.n_goals, dtype=np.int8)
+        self.n_reached = 0
+
+    def update(self, achieved_goal: np.ndarray) -> np.ndarray:
+        """Mark the goals that ``achieved_goal`` reaches; return the newly reached mask ``(n_goals,)``."""
+        newly = self.goal_test(achieved_goal, self.goals) & (self.reached == 0)
+        if newly.any():
+            self.reached[newly] = 1
+            self.n_reached = int(self.reached.sum())
+        return newly
+
+    @property
+    def all_reached(self) -> bool:
+        return self.n_reached == self.n_goals
+
+    def info(self, newly_reached: np.ndarray) -> dict[str, Any]:
+        """The ``info`` entries every environment reports."""
+        return {
+            "is_success": self.all_reached,
+            "goals_reached": self.n_reached,
+            "newly_reached": newly_reached,
+        }

@@ -1,0 +1,261 @@
+"""Replay buffers of the hierarchy, on SB3's ``DictReplayBuffer``.
+
+* :class:`GoalSequenceBuffer` is the buffer of one goal-conditioned level: it stores transitions in
+  *sequences* (one bottom-level attempt at a subgoal, or one option of the upper level), relabels
+  goals in hindsight when sampling (HER, "future" or "final" strategy within the sequence) and can
+  relabel the open sequence in place, which is how the dynamic goal test rewrites an option's upper
+  level transitions to the goal that was actually reached.
+* :class:`OptionReplayBuffer` is the selector's buffer: one transition per option, with the selector's
+  reward (paper Eq. 2) and the dynamic goal test's relabelling of the chosen goal computed from the
+  option's outcome.
+
+Both sample with vectorised numpy indexing: no per-sample Python loop.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import DictReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_hrlmg.envs.core import GoalTest
+
+
+class GoalSelectionStrategy(str, Enum):
+    """Which achieved goal replaces the desired goal of a relabelled transition."""
+
+    #: an achieved goal of the same transition or a later one of its sequence
+    FUTURE = "future"
+    #: the achieved goal at the end of the sequence
+    FINAL = "final"
+
+
+class OptionOutcome(NamedTuple):
+    """What one option of the selector produced.
+
+    :param chosen: the goal index the selector chose.
+    :param newly_reached: goals reached during the option, shape ``(n_goals,)`` bool.
+    :param first_reached: the first goal reached during the option (-1 if none).
+    :param mission_done: whether every goal is reached at the end of the option.
+    """
+
+    chosen: int
+    newly_reached: np.ndarray
+    first_reached: int
+    mission_done: bool
+
+
+class GoalSequenceBuffer(DictReplayBuffer):
+    """Hindsight replay buffer of one goal-conditioned level.
+
+    Observations are dicts ``{"observation": state, "desired_goal": goal}``; each stored transition
+    also keeps the goal its next state achieved (``next_achieved``), which is what hindsight goals
+    are drawn from and what rewards are recomputed with (``goal_test.reward``: 0 if reached, else
+    -1; a reached goal ends the bootstrap, ``done = 1``).
+
+    Transitions form sequences (:meth:`end_sequence` closes one). Index arithmetic, with the ring
+    buffer of size 10 and a sequence stored at positions 8, 9, 0, 1: ``seq_end`` is 1 for all four,
+    and the number of later transitions of position 9 is ``(1 - 9) % 10 = 2`` (positions 0 and 1).
+    A sequence that is still open has ``seq_end`` equal to each transition's own position, so it only
+    relabels with its own achieved goal until it is closed.
+
+    Transitions stored with ``relabel=False`` (subgoal-test penalties) keep their goal, reward and
+    ``done`` when sampled.
+
+    :param buffer_size: maximum number of transitions.
+    :param observation_space: the level's ``Dict`` observation space.
+    :param action_space: the level's action space.
+    :param goal_test: the goal test of the level's goal space.
+    :param device: torch device of sampled tensors.
+    :param n_envs: must be 1 (the hierarchy runs one environment).
+    :param her_ratio: share of sampled transitions that get a hindsight goal, in [0, 1]
+        (SB3's ``n_sampled_goal=k`` corresponds to ``k / (k + 1)``).
+    :param goal_selection_strategy: "future" or "final".
+    :param optimize_memory_usage: unsupported, must be False.
+    :param handle_timeout_termination: unused; time limits never set ``done`` here.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        goal_test: GoalTest | None = None,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        her_ratio: float = 0.8,
+        goal_selection_strategy: GoalSelectionStrategy | str = "future",
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = False,
+    ) -> None:
+        if goal_test is None:
+            raise ValueError("GoalSequenceBuffer needs the level's goal_test (from the environment's goal_spec)")
+        if n_envs != 1:
+            raise ValueError(f"GoalSequenceBuffer supports n_envs=1 only, got {n_envs}")
+        if not 0.0 <= her_ratio <= 1.0:
+            raise ValueError(f"her_ratio must be in [0, 1], got {her_ratio}")
+        if optimize_memory_usage:
+            raise ValueError("GoalSequenceBuffer does not support optimize_memory_usage=True")
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=1)
+        self.goal_test = goal_test
+        self.her_ratio = float(her_ratio)
+        self.goal_selection_strategy = GoalSelectionStrategy(goal_selection_strategy)
+        goal_dim = int(np.prod(observation_space["desired_goal"].shape or (1,)))
+        self.next_achieved = np.zeros((self.buffer_size, goal_dim), dtype=np.float32)
+        self.seq_end = np.zeros(self.buffer_size, dtype=np.int64)
+        self.relabel_allowed = np.zeros(self.buffer_size, dtype=bool)
+        self._seq_start = 0
+        self._seq_len = 0
+
+    def add_transition(
+        self,
+        state: np.ndarray,
+        goal: np.ndarray,
+        action: np.ndarray,
+        next_state: np.ndarray,
+        next_achieved: np.ndarray,
+        reward: float,
+        done: bool,
+        relabel: bool = True,
+    ) -> None:
+        """Store one transition of the open sequence; ``action`` is in the policy's scaled units."""
+        pos = self.pos
+        self.observations["observation"][pos, 0] = state
+        self.observations["desired_goal"][pos, 0] = goal
+        self.next_observations["observation"][pos, 0] = next_state
+        self.next_observations["desired_goal"][pos, 0] = goal
+        self.actions[pos, 0] = action
+        self.rewards[pos, 0] = reward
+        self.dones[pos, 0] = float(done)
+        self.next_achieved[pos] = next_achieved
+        self.seq_end[pos] = pos
+        self.relabel_allowed[pos] = relabel
+        self._seq_len += 1
+        self.pos = (pos + 1) % self.buffer_size
+        if self.pos == 0:
+            self.full = True
+
+    def add(self, *args: Any, **kwargs: Any) -> None:  # type: ignore[override]
+        raise TypeError("GoalSequenceBuffer is filled by the hierarchy: use add_transition() and end_sequence()")
+
+    def _open_sequence_indices(self) -> np.ndarray:
+        return (self._seq_start + np.arange(self._seq_len)) % self.buffer_size
+
+    def end_sequence(self) -> None:
+        """Close the open sequence: its transitions may now be relabelled with later goals."""
+        if self._seq_len > 0:
+            indices = self._open_sequence_indices()
+            self.seq_end[indices] = indices[-1]
+        self._seq_start = self.pos
+        self._seq_len = 0
+
+    def relabel_open_sequence(self, goal: np.ndarray) -> int:
+        """Rewrite the desired goal of every transition of the open sequence; return how many.
+
+        Rewards and ``done`` of relabel-able transitions are recomputed with the goal test; penalty
+        transitions (``relabel=False``) keep their reward. This is the dynamic goal test's relabelling
+        of an option's upper-level transitions.
+        """
+        if self._seq_len == 0:
+            return 0
+        indices = self._open_sequence_indices()
+        self.observations["desired_goal"][indices, 0] = goal
+        self.next_observations["desired_goal"][indices, 0] = goal
+        allowed = indices[self.relabel_allowed[indices]]
+        hit = self.goal_test(self.next_achieved[allowed], goal)
+        self.rewards[allowed, 0] = hit.astype(np.float32) - 1.0
+        self.dones[allowed, 0] = hit.astype(np.float32)
+        return int(indices.size)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        upper = self.buffer_size if self.full else self.pos
+        if upper == 0:
+            raise ValueError("cannot sample from an empty GoalSequenceBuffer")
+        indices = np.random.randint(0, upper, size=batch_size)
+        goals = self.observations["desired_goal"][indices, 0].copy()  # (batch, goal_dim)
+        rewards = self.rewards[indices, 0].copy()  # (batch,)
+        dones = self.dones[indices, 0].copy()  # (batch,)
+
+        relabel = (np.random.random(batch_size) < self.her_ratio) & self.relabel_allowed[indices]
+        if relabel.any():
+            rows = indices[relabel]
+            # later transitions of the same sequence, counted through the ring
+            remaining = (self.seq_end[rows] - rows) % self.buffer_size
+            if self.goal_selection_strategy is GoalSelectionStrategy.FUTURE:
+                offsets = (np.random.random(rows.size) * (remaining + 1)).astype(np.int64)
+            else:
+                offsets = remaining
+            new_goals = self.next_achieved[(rows + offsets) % self.buffer_size]  # (n_relabel, goal_dim)
+            hit = self.goal_test(self.next_achieved[rows], new_goals)
+            goals[relabel] = new_goals
+            rewards[relabel] = hit.astype(np.float32) - 1.0
+            dones[relabel] = hit.astype(np.float32)
+
+        observations = {
+            "observation": self.to_torch(self.observations["observation"][indices, 0]),
+            "desired_goal": self.to_torch(goals),
+        }
+        next_observations = {
+            "observation": self.to_torch(self.next_observations["observation"][indices, 0]),
+            "desired_goal": observations["desired_goal"],
+        }
+        return DictReplayBufferSamples(
+            observations=observations,
+            actions=self.to_torch(self.actions[indices, 0]),
+            next_observations=next_observations,
+            dones=self.to_torch(dones.reshape(-1, 1)),
+            rewards=self.to_torch(rewards.reshape(-1, 1)),
+        )
+
+
+def selector_reward(outcome: OptionOutcome, action: int) -> float:
+    """Paper Eq. 2: +1 when the mission is accomplished, 0 when the goal ``action`` was reached, else -1."""
+    if outcome.mission_done:
+        return 1.0
+    return 0.0 if outcome.newly_reached[action] else -1.0
+
+
+class OptionReplayBuffer(DictReplayBuffer):
+    """The selector's replay buffer: one transition per option.
+
+    :meth:`add_option` derives the stored action and reward from the option's outcome. With the
+    dynamic goal test on, an option that reached another unreached goal instead of the chosen one is
+    stored as if that goal had been chosen (the paper's relabelling of the selector transition), with
+    the reward recomputed; with it off, the chosen goal and its reward are kept.
+    """
+
+    def add_option(
+        self,
+        obs: dict[str, np.ndarray],
+        next_obs: dict[str, np.ndarray],
+        outcome: OptionOutcome,
+        terminated: bool,
+        dynamic_goal_test: bool,
+    ) -> tuple[int, bool]:
+        """Store the option's transition; return the stored action and whether it was relabelled.
+
+        ``obs`` and ``next_obs`` hold single (unbatched) selector observations.
+        """
+        action = outcome.chosen
+        relabelled = False
+        if dynamic_goal_test and not outcome.newly_reached[action] and outcome.first_reached >= 0:
+            action = outcome.first_reached
+            relabelled = True
+        reward = selector_reward(outcome, action)
+        batched_obs = {key: value[None] for key, value in obs.items()}
+        batched_next = {key: value[None] for key, value in next_obs.items()}
+        super().add(
+            batched_obs,
+            batched_next,
+            np.array([[action]]),
+            np.array([reward], dtype=np.float32),
+            np.array([terminated]),
+            [{}],
+        )
+        return action, relabelled

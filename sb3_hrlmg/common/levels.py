@@ -1,0 +1,284 @@
+"""A level of a goal hierarchy as a reusable component.
+
+:class:`GoalLevel` wraps one goal-conditioned SB3 learner (DDPG or TD3 for continuous actions, DQN
+for discrete ones) with its hindsight buffer (:class:`~sb3_hrlmg.common.buffers.GoalSequenceBuffer`)
+and its exploration. HRL-MG's actuator and the HAC baseline both compose levels of this kind; the
+level does not know where it sits in the hierarchy: its goal space, goal test and action space are
+given to it.
+
+Acting runs on a numpy copy of the policy network, refreshed after every training phase: one
+primitive step then costs a few microseconds instead of a torch call, which keeps learning cheap
+next to the physics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import DDPG, DQN, TD3
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.utils import polyak_update
+from torch import nn
+
+from sb3_hrlmg.common.buffers import GoalSequenceBuffer
+from sb3_hrlmg.common.logger import PrefixedLogger
+from sb3_hrlmg.common.policies import BoundedTD3Policy
+from sb3_hrlmg.common.wrappers import GoalLevelEnv
+from sb3_hrlmg.envs.core import GoalTest
+
+
+class LevelAlgorithm(str, Enum):
+    """The SB3 learner of a level."""
+
+    DDPG = "ddpg"
+    TD3 = "td3"
+    DQN = "dqn"
+
+
+@dataclass
+class LevelConfig:
+    """Hyperparameters of one level (all exposed as constructor arguments of the algorithms).
+
+    :param algorithm: "ddpg" or "td3" (continuous actions), "dqn" (discrete actions).
+    :param learning_rate: Adam learning rate of actor and critic.
+    :param buffer_size: replay capacity in transitions.
+    :param gamma: discount factor.
+    :param tau: soft target-update coefficient (1.0 copies the online networks, HAC's "no target
+        network"; for DQN the copy happens once per training phase).
+    :param net_arch: hidden layer sizes of actor and critic.
+    :param random_action_prob: share of exploratory actions drawn uniformly from the action space.
+    :param noise_std: std of the Gaussian exploration noise, as a fraction of the action half-range.
+    :param her_ratio: share of sampled transitions relabelled in hindsight.
+    :param goal_selection_strategy: "future" or "final".
+    :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (continuous levels only).
+    :param q_bound: the critic bound, usually the level's horizon.
+    :param learning_starts: transitions stored before this level trains.
+    """
+
+    algorithm: LevelAlgorithm | str = LevelAlgorithm.DDPG
+    learning_rate: float = 1e-3
+    buffer_size: int = 500_000
+    gamma: float = 0.98
+    tau: float = 0.05
+    net_arch: tuple[int, ...] = (64, 64, 64)
+    random_action_prob: float = 0.3
+    noise_std: float = 0.2
+    her_ratio: float = 0.8
+    goal_selection_strategy: str = "future"
+    bounded_critic: bool = True
+    q_bound: float = 25.0
+    learning_starts: int = 250
+
+    def __post_init__(self) -> None:
+        self.algorithm = LevelAlgorithm(self.algorithm)
+        for name, low, high in (
+            ("random_action_prob", 0.0, 1.0),
+            ("her_ratio", 0.0, 1.0),
+            ("gamma", 0.0, 1.0),
+            ("tau", 0.0, 1.0),
+        ):
+            value = getattr(self, name)
+            if not low <= value <= high:
+                raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
+        if self.noise_std < 0:
+            raise ValueError(f"noise_std must be >= 0, got {self.noise_std}")
+        if self.learning_rate <= 0:
+            raise ValueError(f"learning_rate must be > 0, got {self.learning_rate}")
+        if self.buffer_size < 1:
+            raise ValueError(f"buffer_size must be >= 1, got {self.buffer_size}")
+
+
+class _NumpyMLP:
+    """A numpy copy of an SB3 MLP (``Linear``/``ReLU``/``Tanh`` layers) for single-sample inference."""
+
+    def __init__(self, module: nn.Sequential) -> None:
+        self.layers: list[tuple[np.ndarray, np.ndarray]] = []
+        self.activations: list[str] = []
+        for layer in module:
+            if isinstance(layer, nn.Linear):
+                weight = layer.weight.detach().cpu().numpy().astype(np.float64).T.copy()  # (in, out)
+                bias = layer.bias.detach().cpu().numpy().astype(np.float64)
+                self.layers.append((weight, bias))
+                self.activations.append("linear")
+            elif isinstance(layer, nn.ReLU):
+                self.activations[-1] = "relu"
+            elif isinstance(layer, nn.Tanh):
+                self.activations[-1] = "tanh"
+            else:
+                raise TypeError(f"numpy inference supports Linear/ReLU/Tanh layers, got {type(layer).__name__}")
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        for (weight, bias), activation in zip(self.layers, self.activations, strict=True):
+            x = x @ weight + bias
+            if activation == "relu":
+                x = np.maximum(x, 0.0)
+            elif activation == "tanh":
+                x = np.tanh(x)
+        return x
+
+
+class GoalLevel:
+    """One goal-conditioned level: an SB3 learner, its hindsight buffer and its exploration.
+
+    :param name: the level's name, used as its logger prefix (``train/<name>/...``).
+    :param state_space: the robot state space.
+    :param goal_space: the space of the goals this level pursues.
+    :param goal_test: the goal test of ``goal_space`` (rewards: 0 reached, -1 otherwise).
+    :param action_space: a ``Box`` (subgoals or continuous primitive actions) or ``Discrete``.
+    :param config: the level's hyperparameters.
+    :param device: torch device of the learner.
+    :param seed: seed of the learner (network initialisation).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        state_space: spaces.Box,
+        goal_space: spaces.Box,
+        goal_test: GoalTest,
+        action_space: spaces.Space,
+        config: LevelConfig,
+        device: th.device | str = "cpu",
+        seed: int | None = None,
+    ) -> None:
+        self.name = name
+        self.config = config
+        self.goal_test = goal_test
+        self.discrete = isinstance(action_space, spaces.Discrete)
+        if self.discrete != (config.algorithm is LevelAlgorithm.DQN):
+            raise ValueError(
+                f"level '{name}': algorithm '{LevelAlgorithm(config.algorithm).value}' does not fit the action "
+                f"space {action_space}; use 'dqn' for Discrete actions and 'ddpg' or 'td3' for Box actions"
+            )
+        self.view = GoalLevelEnv(state_space, goal_space, action_space, goal_test)
+        self.model = self._make_model(device, seed)
+        self.buffer: GoalSequenceBuffer = self.model.replay_buffer  # type: ignore[assignment]
+        self._key_order = list(self.view.observation_space.spaces.keys())  # type: ignore[attr-defined]
+        if isinstance(action_space, spaces.Box):
+            self._low = action_space.low.astype(np.float64)
+            self._half_range = (action_space.high.astype(np.float64) - self._low) / 2.0
+        self.refresh_inference()
+
+    def _make_model(self, device: th.device | str, seed: int | None) -> OffPolicyAlgorithm:
+        config = self.config
+        common: dict[str, Any] = dict(
+            learning_rate=config.learning_rate,
+            buffer_size=config.buffer_size,
+            learning_starts=0,
+            gamma=config.gamma,
+            tau=config.tau,
+            replay_buffer_class=GoalSequenceBuffer,
+            replay_buffer_kwargs=dict(
+                goal_test=self.goal_test,
+                her_ratio=config.her_ratio,
+                goal_selection_strategy=config.goal_selection_strategy,
+            ),
+            device=device,
+            seed=seed,
+        )
+        net_arch = list(config.net_arch)
+        if config.algorithm is LevelAlgorithm.DQN:
+            return DQN("MultiInputPolicy", self.view, policy_kwargs=dict(net_arch=net_arch), **common)
+        policy_kwargs: dict[str, Any] = dict(net_arch=net_arch)
+        if config.bounded_critic:
+            policy_kwargs.update(q_bound=config.q_bound)
+        learner_class = DDPG if config.algorithm is LevelAlgorithm.DDPG else TD3
+        return learner_class(BoundedTD3Policy, self.view, policy_kwargs=policy_kwargs, **common)
+
+    # ------------------------------------------------------------------ acting
+    def refresh_inference(self) -> None:
+        """Copy the current policy network into the numpy inference path."""
+        policy = self.model.policy
+        network = policy.q_net.q_net if self.discrete else policy.actor.mu  # type: ignore[union-attr]
+        self._network = _NumpyMLP(network)  # type: ignore[arg-type]
+
+    def _policy_input(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        parts = {"observation": state, "desired_goal": goal}
+        # CombinedExtractor concatenates the flattened entries in the space's key order
+        return np.concatenate([np.asarray(parts[key], dtype=np.float64).reshape(-1) for key in self._key_order])
+
+    def act(
+        self, state: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
+    ) -> tuple[np.ndarray | int, np.ndarray]:
+        """Choose an action; return it in environment units and in the buffer's units.
+
+        Continuous levels return ``(action, scaled action in [-1, 1])``; discrete levels return
+        ``(index, index array)``. With ``explore``: a uniformly random action with probability
+        ``random_action_prob``, else (continuous) the policy plus Gaussian noise.
+        """
+        output = self._network(self._policy_input(state, goal))
+        if self.discrete:
+            if explore and rng.random() < self.config.random_action_prob:
+                index = int(rng.integers(output.shape[0]))
+            else:
+                index = int(np.argmax(output))
+            return index, np.array([index])
+        scaled = output
+        if explore:
+            if rng.random() < self.config.random_action_prob:
+                scaled = rng.uniform(-1.0, 1.0, size=output.shape)
+            elif self.config.noise_std > 0:
+                scaled = np.clip(output + rng.normal(0.0, self.config.noise_std, size=output.shape), -1.0, 1.0)
+        return self.unscale(scaled), scaled
+
+    def unscale(self, scaled: np.ndarray) -> np.ndarray:
+        """Map an action from ``[-1, 1]`` to the action space's bounds."""
+        return self._low + (np.asarray(scaled) + 1.0) * self._half_range
+
+    def scale(self, action: np.ndarray) -> np.ndarray:
+        """Map an action from the action space's bounds to ``[-1, 1]`` (clipped)."""
+        return np.clip((np.asarray(action) - self._low) / self._half_range - 1.0, -1.0, 1.0)
+
+    # ---------------------------------------------------------------- learning
+    def store(
+        self,
+        state: np.ndarray,
+        goal: np.ndarray,
+        buffer_action: np.ndarray,
+        next_state: np.ndarray,
+        next_achieved: np.ndarray,
+        reached: bool,
+        penalty: float | None = None,
+    ) -> None:
+        """Store a transition of the open sequence.
+
+        Reward 0 and no bootstrap when ``reached``, else -1; a ``penalty`` transition (failed subgoal
+        test) stores that reward with no bootstrap and is never relabelled.
+        """
+        if penalty is not None:
+            self.buffer.add_transition(
+                state, goal, buffer_action, next_state, next_achieved, penalty, True, relabel=False
+            )
+        else:
+            self.buffer.add_transition(
+                state, goal, buffer_action, next_state, next_achieved, 0.0 if reached else -1.0, reached
+            )
+
+    def train(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> bool:
+        """Run ``gradient_steps`` updates if the buffer is warm; return whether it trained."""
+        if gradient_steps <= 0 or self.buffer.size() < max(self.config.learning_starts, 1):
+            return False
+        self.model._current_progress_remaining = progress_remaining
+        self.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+        if self.discrete:
+            policy = self.model.policy
+            polyak_update(policy.q_net.parameters(), policy.q_net_target.parameters(), self.config.tau)  # type: ignore[union-attr]
+        self.refresh_inference()
+        return True
+
+    def set_logger(self, logger: Logger) -> None:
+        self.model.set_logger(PrefixedLogger(logger, self.name))
+
+    # ------------------------------------------------------------ persistence
+    def counters(self) -> dict[str, Any]:
+        """The learner's counters, saved with the hierarchy."""
+        return {"n_updates": self.model._n_updates}
+
+    def restore_counters(self, counters: dict[str, Any]) -> None:
+        self.model._n_updates = int(counters["n_updates"])

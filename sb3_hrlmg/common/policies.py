@@ -1,0 +1,132 @@
+"""Networks of the hierarchy's levels, as small extensions of SB3's policies.
+
+* :class:`BoundedTD3Policy`: TD3/DDPG policy whose critics are bounded to ``[-q_bound, 0]``
+  (``-q_bound * sigmoid(x + offset)``, initialised near ``q_init``), as in HAC: with rewards in
+  ``{-1, 0}`` and episodes of at most ``q_bound`` steps the true value lies in that range, and the
+  bound keeps the critic from drifting while relabelled goals change the targets.
+* :class:`MaskedDQNPolicy` / :class:`MaskedDQN`: DQN over the selector's Discrete(n) action space
+  that never picks an already reached goal: Q-values of reached goals are masked with the
+  observation's ``"reached"`` entry, in acting (greedy and random) and therefore also in the TD target's
+  ``max`` over next actions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import DQN
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.type_aliases import PyTorchObs
+from stable_baselines3.dqn.policies import MultiInputPolicy as DQNMultiInputPolicy
+from stable_baselines3.dqn.policies import QNetwork
+from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPolicy
+
+#: Q-value given to masked (reached) goals: finite, so that ``0 * masked`` stays 0 in TD targets.
+MASKED_Q_VALUE = -1.0e6
+
+
+class BoundedContinuousCritic(ContinuousCritic):
+    """SB3's ``ContinuousCritic`` with outputs squashed into ``[-q_bound, 0]``.
+
+    :param q_bound: magnitude of the lower bound (the level's horizon H in HAC).
+    :param q_init: initial critic output for a zero pre-activation, in ``(-q_bound, 0)``.
+    :param kwargs: forwarded to ``ContinuousCritic``.
+    """
+
+    def __init__(self, *args: Any, q_bound: float, q_init: float = -0.1, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if q_bound <= 0:
+            raise ValueError(f"q_bound must be > 0, got {q_bound}")
+        if not -q_bound < q_init < 0:
+            raise ValueError(f"q_init must be in (-q_bound, 0) = ({-q_bound}, 0), got {q_init}")
+        self.q_bound = float(q_bound)
+        # sigmoid(offset) * -q_bound == q_init at a zero pre-activation
+        self.q_offset = -math.log(self.q_bound / -q_init - 1.0)
+
+    def _bound(self, raw: th.Tensor) -> th.Tensor:
+        return -self.q_bound * th.sigmoid(raw + self.q_offset)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+        return tuple(self._bound(q) for q in super().forward(obs, actions))
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return self._bound(super().q1_forward(obs, actions))
+
+
+class BoundedTD3Policy(TD3MultiInputPolicy):
+    """TD3/DDPG ``MultiInputPolicy`` whose critics are bounded (see :class:`BoundedContinuousCritic`).
+
+    :param q_bound: magnitude of the critic's lower bound; ``None`` keeps SB3's unbounded critic.
+    :param q_init: initial critic output of a bounded critic.
+    :param kwargs: forwarded to SB3's TD3 ``MultiInputPolicy``.
+    """
+
+    def __init__(self, *args: Any, q_bound: float | None = None, q_init: float = -0.1, **kwargs: Any) -> None:
+        self.q_bound = q_bound
+        self.q_init = q_init
+        super().__init__(*args, **kwargs)
+
+    def make_critic(self, features_extractor: Any = None) -> ContinuousCritic:
+        if self.q_bound is None:
+            return super().make_critic(features_extractor)
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
+        return BoundedContinuousCritic(**critic_kwargs, q_bound=self.q_bound, q_init=self.q_init).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(q_bound=self.q_bound, q_init=self.q_init)
+        return data
+
+
+class MaskedQNetwork(QNetwork):
+    """SB3's ``QNetwork`` that masks the Q-values of goals marked in ``obs["reached"]``."""
+
+    def forward(self, obs: PyTorchObs) -> th.Tensor:
+        q_values = super().forward(obs)  # (batch, n_goals)
+        assert isinstance(obs, dict), "MaskedQNetwork needs dict observations with a 'reached' entry"
+        return q_values.masked_fill(obs["reached"] > 0.5, MASKED_Q_VALUE)
+
+
+class MaskedDQNPolicy(DQNMultiInputPolicy):
+    """DQN ``MultiInputPolicy`` built on :class:`MaskedQNetwork`."""
+
+    def make_q_net(self) -> QNetwork:
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        return MaskedQNetwork(**net_args).to(self.device)
+
+
+def random_unreached(reached: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random unreached goal index per row of ``reached`` ``(batch, n_goals)``.
+
+    Rows with every goal reached get index 0 (the episode is over for them).
+    """
+    weights = rng.random(reached.shape) * (reached < 0.5)  # (batch, n_goals), 0 where reached
+    return np.argmax(weights, axis=1)
+
+
+class MaskedDQN(DQN):
+    """SB3 ``DQN`` whose exploration also never picks an already reached goal.
+
+    Its observations must contain ``"reached"`` (the package's multi-goal layout). Same parameters
+    as :class:`stable_baselines3.DQN`; the default policy is :class:`MaskedDQNPolicy`.
+    """
+
+    policy_aliases = {"MultiInputPolicy": MaskedDQNPolicy}  # type: ignore[assignment]
+
+    def predict(  # type: ignore[override]
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        if not deterministic and np.random.rand() < self.exploration_rate:
+            reached = np.asarray(observation["reached"])
+            vectorized = reached.ndim == 2
+            rng = np.random.default_rng(np.random.randint(2**31))
+            action = random_unreached(reached.reshape(-1, reached.shape[-1]), rng)
+            return (action if vectorized else action[0]), state
+        return self.policy.predict(observation, state, episode_start, deterministic)
