@@ -26,9 +26,9 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 MUJOCO_GL ?= egl
 export MUJOCO_GL
 
-# The main job. For now a random-policy rollout that writes top-down plots and rendered frames;
-# it will become the training run. Override on the command line: `make main MAIN="..."`.
-MAIN ?= $(PYTHON) examples/random_rollout.py
+# The main job: train and evaluate HRL-MG on PointMultiGoal-v0 (progress bar, TensorBoard logs in runs/).
+# Override on the command line: `make main MAIN="..."`.
+MAIN ?= $(PYTHON) examples/train_hrlmg.py
 PYTEST_ARGS ?= -q -x --timeout=900
 BENCH_ARGS ?= --json benchmarks/results/bench_envs.json
 LINT_PATHS ?= .

@@ -104,7 +104,8 @@ class HRLMG(BaseAlgorithm):
     :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
     :param hindsight_action: store the achieved subgoal as the upper level's action when the bottom
         level missed the proposed one.
-    :param bounded_critic: bound the actuator critics to ``[-horizon, 0]``.
+    :param bounded_critic: bound the actuator critics to ``[-critic_bound, 0]``.
+    :param critic_bound: the bound; ``None``: ``horizon`` (HAC's choice).
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
@@ -155,6 +156,7 @@ class HRLMG(BaseAlgorithm):
         subgoal_penalty: float | None = None,
         hindsight_action: bool = True,
         bounded_critic: bool = True,
+        critic_bound: float | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
@@ -212,6 +214,7 @@ class HRLMG(BaseAlgorithm):
         self.subgoal_penalty = subgoal_penalty
         self.hindsight_action = hindsight_action
         self.bounded_critic = bounded_critic
+        self.critic_bound = critic_bound
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
@@ -291,7 +294,7 @@ class HRLMG(BaseAlgorithm):
             her_ratio=self.her_ratio,
             goal_selection_strategy=self.goal_selection_strategy,
             bounded_critic=self.bounded_critic,
-            q_bound=float(self.horizon),
+            q_bound=float(self.critic_bound if self.critic_bound is not None else self.horizon),
             learning_starts=learning_starts,
         )
 

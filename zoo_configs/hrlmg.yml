@@ -1,0 +1,42 @@
+# RL-Zoo-style hyperparameters of HRL-MG, one entry per environment id.
+# Goal spaces, goal tests and subgoal bounds are read from the environment, never set here.
+# `env_kwargs` are passed to gym.make; everything else to the HRLMG constructor.
+# The horizon defaults to ceil(sqrt(step limit per goal)): 23 (Ant reacher), 27 (Ant four rooms),
+# 15 (Point), 18 (Point four rooms), 15 (Maze, m = 5).
+
+AntMultiGoal-v0:
+  n_timesteps: !!float 2e6
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  learning_starts: 25000
+  batch_size: 1024
+  gradient_steps: 40
+  buffer_size: 1000000
+
+AntFourRoomsMultiGoal-v0:
+  n_timesteps: !!float 3e6
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  learning_starts: 40000
+  batch_size: 1024
+  gradient_steps: 40
+  buffer_size: 1000000
+
+PointMultiGoal-v0:
+  n_timesteps: !!float 3e5
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  learning_starts: 5000
+
+PointFourRoomsMultiGoal-v0:
+  n_timesteps: !!float 5e5
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  learning_starts: 5000
+
+Maze2DMultiGoal-v0:
+  n_timesteps: !!float 5e5
+  policy: MultiInputPolicy
+  env_kwargs: {m: 5, n_goals: 2}
+  learning_starts: 5000
+  batch_size: 256
