@@ -20,7 +20,8 @@ def main() -> None:
         for path in sorted(Path(args.folder).glob("curve_seed*.jsonl"))
     }
     print(
-        f"| seed | batches | primitive steps | final success | best success | first >= {args.threshold:.0%} at steps | wall time (s) |"
+        "| seed | batches | primitive steps | final success | best success "
+        f"| first >= {args.threshold:.0%} at steps | wall time (s) |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|")
     for seed, rows in curves.items():
