@@ -144,7 +144,7 @@ def test_resume_with_replay_buffers_continues_counters(tmp_path) -> None:
 
 def _run_one_pinned_option(dynamic_goal_test: bool) -> tuple[HRLMG, np.ndarray, bool]:
     """Pursue goal 0 at (4, 0) from (0, 0) with goal 1 at (2, 0) on the way; the bottom pushes +x."""
-    model = make_model(dynamic_goal_test=dynamic_goal_test, horizon=10, option_attempts=10)
+    model = make_model(dynamic_goal_test=dynamic_goal_test, horizon=10, option_attempts=10, subgoal_testing=False)
     goals = np.array([[4.0, 0.0], [2.0, 0.0]])
     _, callback = model._setup_learn(10_000)
     model.env.set_options({"start": np.zeros(2), "goals": goals})

@@ -58,6 +58,7 @@ class LevelConfig:
     :param goal_selection_strategy: "future" or "final".
     :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (continuous levels only).
     :param q_bound: the critic bound, usually the level's horizon.
+    :param bound_mode: ``"target"`` (clip the TD targets' bootstrap) or ``"sigmoid"`` (HAC's squashed critic).
     :param learning_starts: transitions stored before this level trains.
     """
 
@@ -73,6 +74,7 @@ class LevelConfig:
     goal_selection_strategy: str = "future"
     bounded_critic: bool = True
     q_bound: float = 25.0
+    bound_mode: str = "target"
     learning_starts: int = 250
 
     def __post_init__(self) -> None:
@@ -187,7 +189,7 @@ class GoalLevel:
             return DQN("MultiInputPolicy", self.view, policy_kwargs=dict(net_arch=net_arch), **common)
         policy_kwargs: dict[str, Any] = dict(net_arch=net_arch)
         if config.bounded_critic:
-            policy_kwargs.update(q_bound=config.q_bound)
+            policy_kwargs.update(q_bound=config.q_bound, bound_mode=config.bound_mode)
         learner_class = DDPG if config.algorithm is LevelAlgorithm.DDPG else TD3
         return learner_class(BoundedTD3Policy, self.view, policy_kwargs=policy_kwargs, **common)
 

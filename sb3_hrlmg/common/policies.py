@@ -1,9 +1,15 @@
 """Networks of the hierarchy's levels, as small extensions of SB3's policies.
 
-* :class:`BoundedTD3Policy`: TD3/DDPG policy whose critics are bounded to ``[-q_bound, 0]``
-  (``-q_bound * sigmoid(x + offset)``, initialised near ``q_init``), as in HAC: with rewards in
-  ``{-1, 0}`` and episodes of at most ``q_bound`` steps the true value lies in that range, and the
-  bound keeps the critic from drifting while relabelled goals change the targets.
+* :class:`BoundedTD3Policy`: TD3/DDPG policy whose critics are bounded to ``[-q_bound, 0]``: with
+  rewards in ``{-1, 0}`` and at most ``q_bound`` steps the true value lies in that range, and the
+  bound keeps the critic from drifting while relabelled goals change the targets. Two ways:
+
+  - ``"target"`` (default): the target critic's output is clipped to ``[-q_bound, 0]``, so every TD
+    target ``r + gamma * Q'`` is bounded, while the online critic stays linear;
+  - ``"sigmoid"``: HAC's ``-q_bound * sigmoid(x + offset)`` output, initialised near ``q_init``. Its
+    optimistic end saturates: where the pre-activation grows large the output sticks near 0 with a
+    vanishing gradient, and an actor can settle on such actions (we saw an upper level propose
+    subgoals next to the agent for 300k steps with Q = 0 there). Kept for faithfulness to HAC.
 * :class:`MaskedDQNPolicy` / :class:`MaskedDQN`: DQN over the selector's Discrete(n) action space
   that never picks an already reached goal: Q-values of reached goals are masked with the
   observation's ``"reached"`` entry, in acting (greedy and random) and therefore also in the TD target's
@@ -18,36 +24,52 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3 import DQN
-from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
 from stable_baselines3.common.type_aliases import PyTorchObs
 from stable_baselines3.dqn.policies import MultiInputPolicy as DQNMultiInputPolicy
 from stable_baselines3.dqn.policies import QNetwork
 from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPolicy
+from torch import nn
 
 #: Q-value given to masked (reached) goals: finite, so that ``0 * masked`` stays 0 in TD targets.
 MASKED_Q_VALUE = -1.0e6
 
 
+BOUND_MODES = ("target", "sigmoid")
+
+
 class BoundedContinuousCritic(ContinuousCritic):
-    """SB3's ``ContinuousCritic`` with outputs squashed into ``[-q_bound, 0]``.
+    """SB3's ``ContinuousCritic`` bounded to ``[-q_bound, 0]`` (see the module docstring).
 
     :param q_bound: magnitude of the lower bound (the level's horizon H in HAC).
-    :param q_init: initial critic output for a zero pre-activation, in ``(-q_bound, 0)``.
+    :param q_init: initial output of a ``"sigmoid"`` critic for a zero pre-activation, in ``(-q_bound, 0)``.
+    :param bound_mode: ``"target"`` (clip the outputs of the target critic) or ``"sigmoid"``.
     :param kwargs: forwarded to ``ContinuousCritic``.
     """
 
-    def __init__(self, *args: Any, q_bound: float, q_init: float = -0.1, **kwargs: Any) -> None:
+    def __init__(
+        self, *args: Any, q_bound: float, q_init: float = -0.1, bound_mode: str = "target", **kwargs: Any
+    ) -> None:
         super().__init__(*args, **kwargs)
         if q_bound <= 0:
             raise ValueError(f"q_bound must be > 0, got {q_bound}")
         if not -q_bound < q_init < 0:
             raise ValueError(f"q_init must be in (-q_bound, 0) = ({-q_bound}, 0), got {q_init}")
+        if bound_mode not in BOUND_MODES:
+            raise ValueError(f"bound_mode must be one of {BOUND_MODES}, got {bound_mode!r}")
         self.q_bound = float(q_bound)
+        self.bound_mode = bound_mode
+        #: set on the target critic in "target" mode: its outputs are clipped
+        self.clip_output = False
         # sigmoid(offset) * -q_bound == q_init at a zero pre-activation
         self.q_offset = -math.log(self.q_bound / -q_init - 1.0)
 
     def _bound(self, raw: th.Tensor) -> th.Tensor:
-        return -self.q_bound * th.sigmoid(raw + self.q_offset)
+        if self.bound_mode == "sigmoid":
+            return -self.q_bound * th.sigmoid(raw + self.q_offset)
+        if self.clip_output:
+            return raw.clamp(-self.q_bound, 0.0)
+        return raw
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         return tuple(self._bound(q) for q in super().forward(obs, actions))
@@ -60,24 +82,40 @@ class BoundedTD3Policy(TD3MultiInputPolicy):
     """TD3/DDPG ``MultiInputPolicy`` whose critics are bounded (see :class:`BoundedContinuousCritic`).
 
     :param q_bound: magnitude of the critic's lower bound; ``None`` keeps SB3's unbounded critic.
-    :param q_init: initial critic output of a bounded critic.
+    :param q_init: initial critic output of a ``"sigmoid"`` critic.
+    :param bound_mode: ``"target"`` or ``"sigmoid"`` (see the module docstring).
     :param kwargs: forwarded to SB3's TD3 ``MultiInputPolicy``.
     """
 
-    def __init__(self, *args: Any, q_bound: float | None = None, q_init: float = -0.1, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *args: Any,
+        q_bound: float | None = None,
+        q_init: float = -0.1,
+        bound_mode: str = "target",
+        **kwargs: Any,
+    ) -> None:
         self.q_bound = q_bound
         self.q_init = q_init
+        self.bound_mode = bound_mode
         super().__init__(*args, **kwargs)
 
     def make_critic(self, features_extractor: Any = None) -> ContinuousCritic:
         if self.q_bound is None:
             return super().make_critic(features_extractor)
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return BoundedContinuousCritic(**critic_kwargs, q_bound=self.q_bound, q_init=self.q_init).to(self.device)
+        return BoundedContinuousCritic(
+            **critic_kwargs, q_bound=self.q_bound, q_init=self.q_init, bound_mode=self.bound_mode
+        ).to(self.device)
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        if isinstance(self.critic_target, BoundedContinuousCritic):
+            self.critic_target.clip_output = True
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(q_bound=self.q_bound, q_init=self.q_init)
+        data.update(q_bound=self.q_bound, q_init=self.q_init, bound_mode=self.bound_mode)
         return data
 
 
@@ -130,3 +168,18 @@ class MaskedDQN(DQN):
             action = random_unreached(reached.reshape(-1, reached.shape[-1]), rng)
             return (action if vectorized else action[0]), state
         return self.policy.predict(observation, state, episode_start, deterministic)
+
+
+class HierarchyPolicy(nn.Module):
+    """Container of a hierarchy's SB3 policies, one submodule per learner (e.g. ``selector``, ``upper``).
+
+    It holds no parameters of its own: its ``state_dict()`` is the whole hierarchy's weights, which
+    is what ``save``/``load`` store.
+
+    :param policies: the learners' policies by name.
+    """
+
+    def __init__(self, policies: dict[str, BasePolicy]) -> None:
+        super().__init__()
+        for name, policy in policies.items():
+            self.add_module(name, policy)

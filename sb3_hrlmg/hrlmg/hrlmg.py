@@ -2,39 +2,25 @@
 
 from __future__ import annotations
 
-import io
-import math
-import pathlib
-import sys
-import time
-from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, NamedTuple
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
-from stable_baselines3.common.utils import safe_mean
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.type_aliases import GymEnv
 
+from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
-from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
-from sb3_hrlmg.common.logger import PrefixedLogger
+from sb3_hrlmg.common.hierarchy import GoalHierarchy
+from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.common.wrappers import SelectorOptionEnv
 from sb3_hrlmg.envs.core import GoalSpec
 from sb3_hrlmg.hrlmg.policies import HierarchyPolicy
-
-SelfHRLMG = TypeVar("SelfHRLMG", bound="HRLMG")
-
-#: the multi-goal observation layout every environment of the package uses
-REQUIRED_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
 
 
 class LevelBuffers(NamedTuple):
@@ -56,17 +42,7 @@ class _EpisodeStats:
     newly_reached_log: list[int] = field(default_factory=list)
 
 
-class _StepResult(NamedTuple):
-    obs: dict[str, np.ndarray]  # observation to act on next (after an auto-reset at an episode end)
-    next_state: np.ndarray  # the state reached by the step (the terminal one at an episode end)
-    newly_reached: np.ndarray  # (n_goals,) bool
-    episode_done: bool
-    terminated: bool
-    keep_training: bool
-    info: dict[str, Any]
-
-
-class HRLMG(BaseAlgorithm):
+class HRLMG(HierarchicalAlgorithm):
     """Hierarchical Reinforcement Learning with Multi-Goal (HRL-MG).
 
     Yan, Luo & Xu, "Hierarchical reinforcement learning for handling sparse rewards in multi-goal
@@ -106,6 +82,9 @@ class HRLMG(BaseAlgorithm):
         level missed the proposed one.
     :param bounded_critic: bound the actuator critics to ``[-critic_bound, 0]``.
     :param critic_bound: the bound; ``None``: ``horizon`` (HAC's choice).
+    :param critic_bound_mode: ``"target"``: clip the target critic, so TD targets stay in the bound
+        while the online critic is linear (default); ``"sigmoid"``: HAC's squashed critic output, whose
+        saturated optimistic end can trap an actor (see ``sb3_hrlmg.common.policies``).
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
@@ -157,6 +136,7 @@ class HRLMG(BaseAlgorithm):
         hindsight_action: bool = True,
         bounded_critic: bool = True,
         critic_bound: float | None = None,
+        critic_bound_mode: str = "target",
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
@@ -215,6 +195,7 @@ class HRLMG(BaseAlgorithm):
         self.hindsight_action = hindsight_action
         self.bounded_critic = bounded_critic
         self.critic_bound = critic_bound
+        self.critic_bound_mode = critic_bound_mode
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
@@ -231,9 +212,7 @@ class HRLMG(BaseAlgorithm):
         self.selector_net_arch = tuple(selector_net_arch)
         self.torch_num_threads = torch_num_threads
         self.goal_spec: GoalSpec | None = None
-        self._level_counters: dict[str, dict[str, Any]] = {}
-        self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
-        self._recent_subgoal_hits: deque[float] = deque(maxlen=stats_window_size)
+        self._init_statistics(stats_window_size)
         self._relabelled_options = 0
         self._total_options = 0
         self._relabelled_upper_transitions = 0
@@ -244,59 +223,21 @@ class HRLMG(BaseAlgorithm):
             self._setup_model()
 
     # --------------------------------------------------------------- set-up
-    def _read_environment(self) -> None:
-        assert self.env is not None
-        if not isinstance(self.observation_space, spaces.Dict) or any(
-            key not in self.observation_space.spaces for key in REQUIRED_KEYS
-        ):
-            raise ValueError(
-                f"HRLMG needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); "
-                f"got {self.observation_space}"
-            )
-        goal_spec = self.env.get_attr("goal_spec")[0]
-        if self.goal_spec is not None and not _same_goal_spec(self.goal_spec, goal_spec):
-            raise ValueError("the environment's goal_spec differs from the one this model was trained with")
-        self.goal_spec = goal_spec
-        if self.horizon is None:
-            n_goals = int(self.observation_space["reached"].n)  # type: ignore[attr-defined]
-            steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
-            self.horizon = max(2, math.ceil(math.sqrt(steps_per_goal)))
-
     def _check_arguments(self) -> None:
-        assert self.horizon is not None
-        for name in ("horizon", "batch_size", "buffer_size", "selector_batch_size", "selector_buffer_size"):
+        self._check_level_arguments()
+        for name in ("selector_batch_size", "selector_buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
         if self.option_attempts is not None and self.option_attempts < 1:
             raise ValueError(f"option_attempts must be >= 1 or None, got {self.option_attempts}")
-        for name in ("gradient_steps", "learning_starts", "selector_gradient_steps", "selector_learning_starts"):
+        for name in ("selector_gradient_steps", "selector_learning_starts"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("subgoal_test_rate", "action_noise_std", "selector_gamma", "selector_exploration_fraction"):
+        for name in ("selector_gamma", "selector_exploration_fraction"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
-        if self.level_algorithm not in ("ddpg", "td3"):
-            raise ValueError(f"level_algorithm must be 'ddpg' or 'td3', got {self.level_algorithm!r}")
-
-    def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
-        assert self.horizon is not None
-        return LevelConfig(
-            algorithm=algorithm,
-            learning_rate=float(self.learning_rate),  # type: ignore[arg-type]
-            buffer_size=self.buffer_size,
-            gamma=self.gamma,
-            tau=self.tau if algorithm != "dqn" else 1.0,
-            net_arch=self.net_arch,
-            random_action_prob=self.random_action_prob,
-            noise_std=self.action_noise_std,
-            her_ratio=self.her_ratio,
-            goal_selection_strategy=self.goal_selection_strategy,
-            bounded_critic=self.bounded_critic,
-            q_bound=float(self.critic_bound if self.critic_bound is not None else self.horizon),
-            learning_starts=learning_starts,
-        )
 
     def _setup_model(self) -> None:
         if self.goal_spec is None:
@@ -353,7 +294,19 @@ class HRLMG(BaseAlgorithm):
             device=self.device,
             seed=level_seed(3),
         )
-        self.policy = HierarchyPolicy(self.selector.policy, self.upper.model.policy, self.bottom.model.policy)
+        assert self.horizon is not None
+        self.actuator = GoalHierarchy(
+            [self.bottom, self.upper],
+            goal_spec,
+            limits=[self.horizon, self.resolved_option_attempts],
+            subgoal_testing=self.subgoal_testing,
+            subgoal_test_rate=self.subgoal_test_rate,
+            subgoal_penalty=self.resolved_subgoal_penalty,
+            hindsight_action=self.hindsight_action,
+        )
+        self.policy = HierarchyPolicy(
+            {"selector": self.selector.policy, "upper": self.upper.model.policy, "bottom": self.bottom.model.policy}
+        )
         if self._level_counters:
             self._restore_level_counters()
 
@@ -373,70 +326,6 @@ class HRLMG(BaseAlgorithm):
         return self.subgoal_penalty if self.subgoal_penalty is not None else -float(self.horizon)
 
     # --------------------------------------------------------------- training
-    def _set_level_loggers(self) -> None:
-        self.selector.set_logger(PrefixedLogger(self.logger, "selector"))
-        self.upper.set_logger(self.logger)
-        self.bottom.set_logger(self.logger)
-
-    def learn(
-        self: SelfHRLMG,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 10,
-        tb_log_name: str = "HRLMG",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfHRLMG:
-        """Train for ``total_timesteps`` primitive environment steps (whole episodes).
-
-        :param total_timesteps: primitive steps to train for.
-        :param callback: SB3 callback(s), called after every primitive step.
-        :param log_interval: episodes between log dumps (None or 0: never).
-        :param tb_log_name: TensorBoard run name.
-        :param reset_num_timesteps: restart the step counter (False: continue a loaded run).
-        :param progress_bar: show a tqdm/rich progress bar.
-        """
-        total_timesteps, callback = self._setup_learn(
-            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
-        )
-        previous_threads = th.get_num_threads()
-        if self.torch_num_threads is not None:
-            th.set_num_threads(self.torch_num_threads)
-        callback.on_training_start(locals(), globals())
-        try:
-            while self.num_timesteps < total_timesteps:
-                keep_training = self._collect_episode(callback)
-                self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-                self._train_learners()
-                if log_interval and self._episode_num % log_interval == 0:
-                    self._dump_logs()
-                if not keep_training:
-                    break
-        finally:
-            th.set_num_threads(previous_threads)
-        callback.on_training_end()
-        return self
-
-    def _primitive_step(self, action: Any, callback: BaseCallback) -> _StepResult:
-        # The hierarchy runs one environment: it is stepped directly rather than through the
-        # DummyVecEnv, whose per-step deep copy of the infos would cost more than the point's physics.
-        # Auto-reset and the Monitor's episode statistics behave as with the VecEnv.
-        new_obs, _, terminated, truncated, info = self._single_env.step(action)
-        self.num_timesteps += 1
-        done = bool(terminated or truncated)
-        next_state = new_obs["observation"]
-        if done:
-            info["terminal_observation"] = new_obs
-            info["TimeLimit.truncated"] = bool(truncated and not terminated)
-            self._update_info_buffer([info], np.array([True]))
-            self._recent_goals_reached.append(int(info["goals_reached"]))
-            new_obs, _ = self._single_env.reset()
-        callback.update_locals(locals())
-        keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
-        return _StepResult(
-            new_obs, np.asarray(next_state), info["newly_reached"], done, bool(terminated), keep_training, info
-        )
-
     def _collect_episode(self, callback: BaseCallback) -> bool:
         """Run one training episode through the hierarchy; return False if a callback stopped training."""
         assert self._last_obs is not None
@@ -459,62 +348,28 @@ class HRLMG(BaseAlgorithm):
     def _run_option(
         self, obs: dict[str, np.ndarray], chosen: int, callback: BaseCallback, stats: _EpisodeStats
     ) -> tuple[dict[str, np.ndarray], bool, bool]:
-        """One option: pursue goal ``chosen`` with the actuator until the option ends.
+        """One option: the actuator pursues goal ``chosen`` until the option ends.
 
-        Stores the upper level's transitions (relabelled by the dynamic goal test where it applies)
-        and the selector's transition. Returns the observation to continue from, whether the episode
-        ended and whether training goes on.
+        Stores the actuator's transitions (the upper level's relabelled by the dynamic goal test
+        where it applies) and the selector's transition. Returns the observation to continue from,
+        whether the episode ended and whether training goes on.
         """
         selector_obs = {key: value.copy() for key, value in obs.items()}
-        assert self.goal_spec is not None
-        goal_spec = self.goal_spec
-        goals = obs["desired_goals"].copy()  # (n_goals, goal_dim), fixed in the episode
-        goal = goals[chosen]
-        newly_reached = np.zeros(goals.shape[0], dtype=bool)
-        first_reached = -1
-        step = None
-        for _ in range(self.resolved_option_attempts):
-            state = obs["observation"].copy()
-            testing = self.subgoal_testing and self._rng.random() < self.subgoal_test_rate
-            subgoal, subgoal_buffer_action = self.upper.act(state, goal, explore=True, rng=self._rng)
-            step, obs, attempt_reached = self._run_attempt(obs, np.asarray(subgoal), chosen, testing, callback)
-            if first_reached < 0 and attempt_reached.any():
-                first_reached = int(np.flatnonzero(attempt_reached)[0])
-            newly_reached |= attempt_reached
-            next_state = step.next_state
-            achieved_subgoal = goal_spec.subgoal_projection(next_state)
-            achieved_goal = goal_spec.goal_projection(next_state)
-            subgoal_reached = bool(goal_spec.subgoal_test(achieved_subgoal, subgoal))
-            goal_reached = bool(goal_spec.goal_test(achieved_goal, goal))
-            stats.attempts += 1
-            stats.subgoals_reached += int(subgoal_reached)
-            buffer_action = subgoal_buffer_action
-            if self.hindsight_action and not subgoal_reached:
-                buffer_action = self.upper.scale(achieved_subgoal)
-            self.upper.store(state, goal, buffer_action, next_state, achieved_goal, goal_reached)
-            if testing and not subgoal_reached:
-                self.upper.store(
-                    state,
-                    goal,
-                    subgoal_buffer_action,
-                    next_state,
-                    achieved_goal,
-                    False,
-                    penalty=self.resolved_subgoal_penalty,
-                )
-            other_goal_reached = self.dynamic_goal_test and attempt_reached.any()
-            if goal_reached or newly_reached[chosen] or other_goal_reached or step.episode_done:
-                break
-            if not step.keep_training:
-                break
-        assert step is not None
-        if self.dynamic_goal_test and not newly_reached[chosen] and first_reached >= 0:
-            # the dynamic goal test: the option's upper-level transitions become transitions towards
-            # the goal actually reached, with rewards recomputed by the goal test
-            stats.relabelled_upper_transitions += self.upper.buffer.relabel_open_sequence(goals[first_reached])
-        self.upper.buffer.end_sequence()
-        outcome = OptionOutcome(chosen, newly_reached, first_reached, bool(step.terminated))
-        final_obs = step.info["terminal_observation"] if step.episode_done else obs
+        result = self.actuator.pursue(
+            obs,
+            obs["desired_goals"][chosen].copy(),
+            chosen,
+            lambda action: self._primitive_step(action, callback),
+            self._rng,
+            stop_on_new_goal=self.dynamic_goal_test,
+            relabel_on_new_goal=self.dynamic_goal_test,
+        )
+        step = result.last_step
+        stats.attempts += result.child_attempts[0]
+        stats.subgoals_reached += result.child_hits[0]
+        stats.relabelled_upper_transitions += result.relabelled_transitions
+        outcome = OptionOutcome(chosen, result.newly_reached, result.first_reached, bool(step.terminated))
+        final_obs = step.info["terminal_observation"] if step.episode_done else result.obs
         next_selector_obs = {key: np.array(value) for key, value in final_obs.items()}
         selector_buffer: OptionReplayBuffer = self.selector.replay_buffer  # type: ignore[assignment]
         _, relabelled = selector_buffer.add_option(
@@ -525,33 +380,7 @@ class HRLMG(BaseAlgorithm):
         self.selector.num_timesteps += 1
         self.selector._current_progress_remaining = self._current_progress_remaining
         self.selector._on_step()
-        return obs, step.episode_done, step.keep_training
-
-    def _run_attempt(
-        self, obs: dict[str, np.ndarray], subgoal: np.ndarray, chosen: int, testing: bool, callback: BaseCallback
-    ) -> tuple[_StepResult, dict[str, np.ndarray], np.ndarray]:
-        """The bottom level pursues ``subgoal`` for at most ``horizon`` primitive steps."""
-        assert self.goal_spec is not None and self.horizon is not None
-        goal_spec = self.goal_spec
-        reached = np.zeros(obs["reached"].shape[0], dtype=bool)
-        step = None
-        for _ in range(self.horizon):
-            state = obs["observation"].copy()
-            action, buffer_action = self.bottom.act(state, subgoal, explore=not testing, rng=self._rng)
-            step = self._primitive_step(action, callback)
-            achieved_subgoal = goal_spec.subgoal_projection(step.next_state)
-            subgoal_reached = bool(goal_spec.subgoal_test(achieved_subgoal, subgoal))
-            self.bottom.store(state, subgoal, buffer_action, step.next_state, achieved_subgoal, subgoal_reached)
-            reached |= step.newly_reached
-            obs = step.obs
-            other_goal_reached = self.dynamic_goal_test and step.newly_reached.any()
-            if subgoal_reached or step.episode_done or reached[chosen] or other_goal_reached:
-                break
-            if not step.keep_training:
-                break
-        assert step is not None
-        self.bottom.buffer.end_sequence()
-        return step, obs, reached
+        return result.obs, step.episode_done, step.keep_training
 
     def _train_learners(self) -> None:
         if self.num_timesteps < self.learning_starts:
@@ -565,205 +394,24 @@ class HRLMG(BaseAlgorithm):
             self.selector._current_progress_remaining = progress
             self.selector.train(self.selector_gradient_steps, self.selector_batch_size)
 
-    def _dump_logs(self) -> None:
-        assert self.ep_info_buffer is not None and self.ep_success_buffer is not None
-        time_elapsed = max((time.time_ns() - self.start_time) / 1e9, sys.float_info.epsilon)
-        fps = int((self.num_timesteps - self._num_timesteps_at_start) / time_elapsed)
-        self.logger.record("time/episodes", self._episode_num, exclude="tensorboard")
-        if len(self.ep_info_buffer) > 0:
-            self.logger.record("rollout/ep_rew_mean", safe_mean([ep["r"] for ep in self.ep_info_buffer]))
-            self.logger.record("rollout/ep_len_mean", safe_mean([ep["l"] for ep in self.ep_info_buffer]))
-        if len(self.ep_success_buffer) > 0:
-            self.logger.record("rollout/success_rate", safe_mean(list(self.ep_success_buffer)))
-        if self._recent_goals_reached:
-            self.logger.record("rollout/goals_reached", safe_mean(list(self._recent_goals_reached)))
-        if self._recent_subgoal_hits:
-            self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
+    # ------------------------------------------------------------- prediction
+    # ------------------------------------------------------------ persistence
+    # ------------------------------------------------------------- hooks
+    def _goal_levels(self) -> dict[str, GoalLevel]:
+        return {"bottom": self.bottom, "upper": self.upper}
+
+    def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
+        return {"selector": self.selector}
+
+    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+        batch = {key: value[None] for key, value in obs.items()}
+        return int(self.selector.predict(batch, deterministic=deterministic)[0][0])
+
+    @property
+    def _stop_on_new_goal(self) -> bool:
+        return self.dynamic_goal_test
+
+    def _record_logs(self) -> None:
         self.logger.record("rollout/options", self._total_options)
         self.logger.record("rollout/relabelled_options", self._relabelled_options)
         self.logger.record("rollout/relabelled_upper_transitions", self._relabelled_upper_transitions)
-        self.logger.record("time/fps", fps)
-        self.logger.record("time/time_elapsed", int(time_elapsed), exclude="tensorboard")
-        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
-        self.logger.dump(step=self.num_timesteps)
-
-    # ------------------------------------------------------------- prediction
-    #: layout of one row of the hierarchy's state: see :meth:`predict`
-    _STATE_GOAL, _STATE_ATTEMPTS, _STATE_STEPS, _STATE_REACHED_AT_START, _STATE_SUBGOAL = 0, 1, 2, 3, 4
-
-    def initial_state(self, n_envs: int) -> np.ndarray:
-        """A fresh hierarchy state for ``n_envs`` environments (no goal chosen yet)."""
-        assert self.goal_spec is not None
-        state = np.zeros((n_envs, self._STATE_SUBGOAL + self.goal_spec.subgoal_dim), dtype=np.float64)
-        state[:, self._STATE_GOAL] = -1
-        return state
-
-    def predict(  # type: ignore[override]
-        self,
-        observation: dict[str, np.ndarray],
-        state: np.ndarray | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Act with the whole hierarchy, carrying its state between calls.
-
-        The state has one row per environment: ``[goal index (-1: none), subgoals proposed in the
-        option, primitive steps under the current subgoal, goals reached when the option started,
-        subgoal...]``. Pass it back with ``episode_start`` (as ``evaluate_policy`` does); the
-        option and attempt rules are the ones of training: an attempt ends when its subgoal is
-        reached or after ``horizon`` steps, an option when its goal is reached, after
-        ``option_attempts`` subgoals, or (dynamic goal test) when any other goal is reached.
-
-        :return: the primitive actions ``(n_envs, ...)`` and the next state.
-        """
-        assert self.goal_spec is not None and self.horizon is not None
-        goal_spec = self.goal_spec
-        batched = {key: np.asarray(value) for key, value in observation.items()}
-        single = batched["reached"].ndim == 1
-        if single:
-            batched = {key: value[None] for key, value in batched.items()}
-        n_envs = batched["reached"].shape[0]
-        state = self.initial_state(n_envs) if state is None else np.array(state, dtype=np.float64)
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            state[starts] = self.initial_state(int(starts.sum()))
-        actions = []
-        for i in range(n_envs):
-            env_obs = {key: value[i : i + 1] for key, value in batched.items()}
-            robot_state = env_obs["observation"][0]
-            reached = env_obs["reached"][0]
-            n_reached = float(reached.sum())
-            row = state[i]
-            goal_index = int(row[self._STATE_GOAL])
-            option_over = (
-                goal_index < 0
-                or reached[goal_index] > 0
-                or (self.dynamic_goal_test and n_reached != row[self._STATE_REACHED_AT_START])
-            )
-            subgoal = row[self._STATE_SUBGOAL :]
-            attempt_over = option_over or row[self._STATE_STEPS] >= self.horizon
-            if not attempt_over:
-                achieved = goal_spec.subgoal_projection(robot_state)
-                attempt_over = bool(goal_spec.subgoal_test(achieved, subgoal))
-            if attempt_over and row[self._STATE_ATTEMPTS] >= self.resolved_option_attempts:
-                option_over = True
-            if option_over:
-                goal_index = int(self.selector.predict(env_obs, deterministic=deterministic)[0][0])
-                row[self._STATE_GOAL] = goal_index
-                row[self._STATE_ATTEMPTS] = 0
-                row[self._STATE_REACHED_AT_START] = n_reached
-                attempt_over = True
-            if attempt_over:
-                goal = env_obs["desired_goals"][0, goal_index]
-                new_subgoal, _ = self.upper.act(robot_state, goal, explore=not deterministic, rng=self._rng)
-                row[self._STATE_SUBGOAL :] = new_subgoal
-                row[self._STATE_ATTEMPTS] += 1
-                row[self._STATE_STEPS] = 0
-            action, _ = self.bottom.act(
-                robot_state, row[self._STATE_SUBGOAL :], explore=not deterministic, rng=self._rng
-            )
-            row[self._STATE_STEPS] += 1
-            actions.append(action)
-        action_array = np.asarray(actions, dtype=self.action_space.dtype)
-        if single:
-            return action_array[0], state
-        return action_array, state
-
-    # ------------------------------------------------------------ persistence
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "selector", "upper", "bottom"]
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        optimizers = ["selector.policy.optimizer"]
-        for name, level in (("upper", self.upper), ("bottom", self.bottom)):
-            if level.discrete:
-                optimizers.append(f"{name}.model.policy.optimizer")
-            else:
-                optimizers += [f"{name}.model.actor.optimizer", f"{name}.model.critic.optimizer"]
-        return ["policy", *optimizers], []
-
-    def _collect_level_counters(self) -> None:
-        self._level_counters = {
-            "selector": {
-                "n_updates": self.selector._n_updates,
-                "n_calls": self.selector._n_calls,
-                "num_timesteps": self.selector.num_timesteps,
-                "exploration_rate": self.selector.exploration_rate,
-            },
-            "upper": self.upper.counters(),
-            "bottom": self.bottom.counters(),
-        }
-
-    def _restore_level_counters(self) -> None:
-        selector = self._level_counters["selector"]
-        self.selector._n_updates = int(selector["n_updates"])
-        self.selector._n_calls = int(selector["n_calls"])
-        self.selector.num_timesteps = int(selector["num_timesteps"])
-        self.selector.exploration_rate = float(selector["exploration_rate"])
-        self.upper.restore_counters(self._level_counters["upper"])
-        self.bottom.restore_counters(self._level_counters["bottom"])
-
-    def save(
-        self,
-        path: str | pathlib.Path | io.BufferedIOBase,
-        exclude: Any = None,
-        include: Any = None,
-    ) -> None:
-        self._collect_level_counters()
-        super().save(path, exclude=exclude, include=include)
-
-    def set_parameters(
-        self, load_path_or_dict: Any, exact_match: bool = True, device: th.device | str = "auto"
-    ) -> None:
-        super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
-        # acting runs on numpy copies of the networks: refresh them from the loaded weights
-        self.upper.refresh_inference()
-        self.bottom.refresh_inference()
-
-    @property
-    def _single_env(self) -> gym.Env:
-        if not isinstance(self.env, DummyVecEnv) or self.env.num_envs != 1:
-            raise ValueError(
-                "HRLMG trains on one environment in a DummyVecEnv (what passing an env or an env id gives); "
-                f"got {type(self.env).__name__}"
-            )
-        return self.env.envs[0]
-
-    def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
-        if self.env is not None and self.goal_spec is not None:
-            self._read_environment()
-        total_timesteps, callback = super()._setup_learn(*args, **kwargs)
-        self._set_level_loggers()
-        return total_timesteps, callback
-
-    def save_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase) -> None:
-        """Save the replay buffers of all three learners to one pickle file."""
-        save_to_pkl(path, self.replay_buffer._asdict(), self.verbose)
-
-    def load_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase, truncate_last_traj: bool = True) -> None:
-        """Load the replay buffers saved by :meth:`save_replay_buffer` into the three learners."""
-        buffers = load_from_pkl(path, self.verbose)
-        expected = set(LevelBuffers._fields)
-        if not isinstance(buffers, dict) or set(buffers) != expected:
-            raise ValueError(f"{path} does not hold HRLMG replay buffers (a dict with keys {sorted(expected)})")
-        self.selector.replay_buffer = buffers["selector"]
-        self.upper.model.replay_buffer = buffers["upper"]
-        self.upper.buffer = buffers["upper"]
-        self.bottom.model.replay_buffer = buffers["bottom"]
-        self.bottom.buffer = buffers["bottom"]
-        for buffer in buffers.values():
-            buffer.device = self.device
-        if truncate_last_traj:
-            self.upper.buffer.end_sequence()
-            self.bottom.buffer.end_sequence()
-
-
-def _same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
-    return (
-        a.goal_space == b.goal_space
-        and a.subgoal_space == b.subgoal_space
-        and a.goal_test == b.goal_test
-        and a.subgoal_test == b.subgoal_test
-        and a.goal_projection == b.goal_projection
-        and a.subgoal_projection == b.subgoal_projection
-    )

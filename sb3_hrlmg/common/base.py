@@ -1,0 +1,391 @@
+"""The machinery the package's goal hierarchies (HRL-MG, HAC) share, as an SB3 ``BaseAlgorithm``.
+
+A subclass builds its learners in ``_setup_model`` (goal levels, a :class:`GoalHierarchy` named
+``actuator``, possibly a selector) and provides the hooks ``_collect_episode``, ``_train_learners``,
+``_goal_levels``, ``_choose_end_goal`` and, optionally, ``_other_learners``, ``_record_logs`` and
+``_stop_on_new_goal``. Everything else lives here once: reading the environment's ``goal_spec``,
+the training loop over whole episodes with SB3 callbacks, the primitive step, logging, stateful
+prediction, saving and loading (weights, optimisers, counters, replay buffers).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import pathlib
+import sys
+import time
+from collections import deque
+from typing import Any, TypeVar
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.utils import safe_mean
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_hrlmg.common.hierarchy import GoalHierarchy, StepResult
+from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
+from sb3_hrlmg.common.logger import PrefixedLogger
+from sb3_hrlmg.envs.core import GoalSpec
+
+SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
+
+#: the multi-goal observation layout every environment of the package uses
+REQUIRED_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
+
+
+def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
+    """Whether two environments declare the same goal and subgoal spaces, projections and tests."""
+    return (
+        a.goal_space == b.goal_space
+        and a.subgoal_space == b.subgoal_space
+        and a.goal_test == b.goal_test
+        and a.subgoal_test == b.subgoal_test
+        and a.goal_projection == b.goal_projection
+        and a.subgoal_projection == b.subgoal_projection
+    )
+
+
+class HierarchicalAlgorithm(BaseAlgorithm):
+    """Base class of the package's goal hierarchies; see the module docstring for the hooks.
+
+    Subclasses set, before calling ``_read_environment``: ``horizon`` (``None`` for the default),
+    ``goal_spec = None``, ``torch_num_threads`` and the level hyperparameters read by
+    :meth:`_level_config`.
+    """
+
+    actuator: GoalHierarchy
+    goal_spec: GoalSpec | None
+    horizon: int | None
+    torch_num_threads: int | None
+    _rng: np.random.Generator
+
+    # ------------------------------------------------------------ hooks
+    def _goal_levels(self) -> dict[str, GoalLevel]:
+        """The goal levels by attribute name (bottom first)."""
+        raise NotImplementedError
+
+    def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
+        """SB3 learners that are not goal levels (a selector), by attribute name."""
+        return {}
+
+    def _collect_episode(self, callback: BaseCallback) -> bool:
+        """Run one training episode; return False when a callback or the budget stops training."""
+        raise NotImplementedError
+
+    def _train_learners(self) -> None:
+        """Update the learners after a training episode."""
+        raise NotImplementedError
+
+    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+        """The end goal to pursue next, from an unbatched observation (prediction)."""
+        raise NotImplementedError
+
+    @property
+    def _stop_on_new_goal(self) -> bool:
+        """Whether reaching any unreached goal ends the pursuit of the current one."""
+        return False
+
+    def _record_logs(self) -> None:
+        """Record the subclass's own scalars before a dump."""
+
+    # ----------------------------------------------------------- set-up
+    def _init_statistics(self, stats_window_size: int) -> None:
+        self._level_counters: dict[str, dict[str, Any]] = {}
+        self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
+        self._recent_subgoal_hits: deque[float] = deque(maxlen=stats_window_size)
+
+    def _read_environment(self) -> None:
+        assert self.env is not None
+        name = type(self).__name__
+        if not isinstance(self.observation_space, spaces.Dict) or any(
+            key not in self.observation_space.spaces for key in REQUIRED_KEYS
+        ):
+            raise ValueError(
+                f"{name} needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); "
+                f"got {self.observation_space}"
+            )
+        goal_spec = self.env.get_attr("goal_spec")[0]
+        if self.goal_spec is not None and not same_goal_spec(self.goal_spec, goal_spec):
+            raise ValueError("the environment's goal_spec differs from the one this model was trained with")
+        self.goal_spec = goal_spec
+        if self.horizon is None:
+            n_goals = int(self.observation_space["reached"].n)  # type: ignore[attr-defined]
+            steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
+            self.horizon = max(2, math.ceil(math.sqrt(steps_per_goal)))
+
+    def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
+        assert self.horizon is not None
+        critic_bound = getattr(self, "critic_bound", None)
+        return LevelConfig(
+            algorithm=algorithm,
+            learning_rate=float(self.learning_rate),  # type: ignore[arg-type]
+            buffer_size=self.buffer_size,  # type: ignore[attr-defined]
+            gamma=self.gamma,  # type: ignore[attr-defined]
+            tau=self.tau if algorithm != "dqn" else 1.0,  # type: ignore[attr-defined]
+            net_arch=self.net_arch,  # type: ignore[attr-defined]
+            random_action_prob=self.random_action_prob,  # type: ignore[attr-defined]
+            noise_std=self.action_noise_std,  # type: ignore[attr-defined]
+            her_ratio=self.her_ratio,  # type: ignore[attr-defined]
+            goal_selection_strategy=self.goal_selection_strategy,  # type: ignore[attr-defined]
+            bounded_critic=self.bounded_critic,  # type: ignore[attr-defined]
+            q_bound=float(critic_bound if critic_bound is not None else self.horizon),
+            learning_starts=learning_starts,
+            bound_mode=self.critic_bound_mode,  # type: ignore[attr-defined]
+        )
+
+    def _check_level_arguments(self) -> None:
+        for name in ("horizon", "batch_size", "buffer_size"):
+            value = getattr(self, name)
+            if not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("gradient_steps", "learning_starts"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("subgoal_test_rate", "action_noise_std"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value}")
+        if self.critic_bound_mode not in ("target", "sigmoid"):  # type: ignore[attr-defined]
+            raise ValueError(f"critic_bound_mode must be 'target' or 'sigmoid', got {self.critic_bound_mode!r}")  # type: ignore[attr-defined]
+        if self.level_algorithm not in ("ddpg", "td3"):  # type: ignore[attr-defined]
+            raise ValueError(f"level_algorithm must be 'ddpg' or 'td3', got {self.level_algorithm!r}")  # type: ignore[attr-defined]
+
+    # --------------------------------------------------------- training
+    def _set_level_loggers(self) -> None:
+        for level in self._goal_levels().values():
+            level.set_logger(self.logger)
+        for name, learner in self._other_learners().items():
+            learner.set_logger(PrefixedLogger(self.logger, name))
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
+        if self.env is not None and self.goal_spec is not None:
+            self._read_environment()
+        total_timesteps, callback = super()._setup_learn(*args, **kwargs)
+        self._set_level_loggers()
+        return total_timesteps, callback
+
+    def learn(
+        self: SelfHierarchicalAlgorithm,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 10,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfHierarchicalAlgorithm:
+        """Train for ``total_timesteps`` primitive environment steps.
+
+        The learners are updated after every episode; an episode cut by the budget or by a callback
+        goes on at the next ``learn(..., reset_num_timesteps=False)``.
+
+        :param total_timesteps: primitive steps to train for.
+        :param callback: SB3 callback(s), called after every primitive step.
+        :param log_interval: episodes between log dumps (None or 0: never).
+        :param tb_log_name: TensorBoard run name (default: the algorithm's class name).
+        :param reset_num_timesteps: restart the step counter (False: continue a loaded run).
+        :param progress_bar: show a tqdm/rich progress bar.
+        """
+        total_timesteps, callback = self._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name or type(self).__name__, progress_bar
+        )
+        previous_threads = th.get_num_threads()
+        if self.torch_num_threads is not None:
+            th.set_num_threads(self.torch_num_threads)
+        callback.on_training_start(locals(), globals())
+        try:
+            while self.num_timesteps < total_timesteps:
+                keep_training = self._collect_episode(callback)
+                self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
+                self._train_learners()
+                if log_interval and self._episode_num % log_interval == 0:
+                    self._dump_logs()
+                if not keep_training:
+                    break
+        finally:
+            th.set_num_threads(previous_threads)
+        callback.on_training_end()
+        return self
+
+    @property
+    def _single_env(self) -> gym.Env:
+        if not isinstance(self.env, DummyVecEnv) or self.env.num_envs != 1:
+            raise ValueError(
+                f"{type(self).__name__} trains on one environment in a DummyVecEnv (what passing an env or an env "
+                f"id gives); got {type(self.env).__name__}"
+            )
+        return self.env.envs[0]
+
+    def _primitive_step(self, action: Any, callback: BaseCallback) -> StepResult:
+        # The hierarchy runs one environment: it is stepped directly rather than through the
+        # DummyVecEnv, whose per-step deep copy of the infos would cost more than the point's physics.
+        # Auto-reset and the Monitor's episode statistics behave as with the VecEnv.
+        new_obs, _, terminated, truncated, info = self._single_env.step(action)
+        self.num_timesteps += 1
+        done = bool(terminated or truncated)
+        next_state = new_obs["observation"]
+        if done:
+            info["terminal_observation"] = new_obs
+            info["TimeLimit.truncated"] = bool(truncated and not terminated)
+            self._update_info_buffer([info], np.array([True]))
+            self._recent_goals_reached.append(int(info["goals_reached"]))
+            new_obs, _ = self._single_env.reset()
+        callback.update_locals(locals())
+        keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
+        return StepResult(
+            new_obs, np.asarray(next_state), info["newly_reached"], done, bool(terminated), keep_training, info
+        )
+
+    def _dump_logs(self) -> None:
+        assert self.ep_info_buffer is not None and self.ep_success_buffer is not None
+        time_elapsed = max((time.time_ns() - self.start_time) / 1e9, sys.float_info.epsilon)
+        fps = int((self.num_timesteps - self._num_timesteps_at_start) / time_elapsed)
+        self.logger.record("time/episodes", self._episode_num, exclude="tensorboard")
+        if len(self.ep_info_buffer) > 0:
+            self.logger.record("rollout/ep_rew_mean", safe_mean([ep["r"] for ep in self.ep_info_buffer]))
+            self.logger.record("rollout/ep_len_mean", safe_mean([ep["l"] for ep in self.ep_info_buffer]))
+        if len(self.ep_success_buffer) > 0:
+            self.logger.record("rollout/success_rate", safe_mean(list(self.ep_success_buffer)))
+        if self._recent_goals_reached:
+            self.logger.record("rollout/goals_reached", safe_mean(list(self._recent_goals_reached)))
+        if self._recent_subgoal_hits:
+            self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
+        self._record_logs()
+        self.logger.record("time/fps", fps)
+        self.logger.record("time/time_elapsed", int(time_elapsed), exclude="tensorboard")
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(step=self.num_timesteps)
+
+    # -------------------------------------------------------- prediction
+    def initial_state(self, n_envs: int) -> np.ndarray:
+        """A fresh hierarchy state for ``n_envs`` environments (no goal chosen yet)."""
+        return self.actuator.initial_state(n_envs)
+
+    def predict(  # type: ignore[override]
+        self,
+        observation: dict[str, np.ndarray],
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Act with the whole hierarchy, carrying its state between calls.
+
+        The state has one row per environment (layout: :meth:`GoalHierarchy.act`): the end goal
+        pursued, the actions taken by each level under its current goal and the current subgoals.
+        Pass it back with ``episode_start`` (as ``evaluate_policy`` does); the attempt and option
+        rules are the ones of training.
+
+        :return: the primitive actions ``(n_envs, ...)`` (unbatched for an unbatched observation)
+            and the next state.
+        """
+        batched = {key: np.asarray(value) for key, value in observation.items()}
+        single = batched["reached"].ndim == 1
+        if single:
+            batched = {key: value[None] for key, value in batched.items()}
+        n_envs = batched["reached"].shape[0]
+        state = self.initial_state(n_envs) if state is None else np.array(state, dtype=np.float64)
+        if episode_start is not None:
+            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+            state[starts] = self.initial_state(int(starts.sum()))
+        actions = [
+            self.actuator.act(
+                {key: value[i] for key, value in batched.items()},
+                state[i],
+                lambda env_obs: self._choose_end_goal(env_obs, deterministic),
+                deterministic,
+                self._rng,
+                stop_on_new_goal=self._stop_on_new_goal,
+            )
+            for i in range(n_envs)
+        ]
+        action_array = np.asarray(actions, dtype=self.action_space.dtype)
+        if single:
+            return action_array[0], state
+        return action_array, state
+
+    # ------------------------------------------------------- persistence
+    def _excluded_save_params(self) -> list[str]:
+        learners = [*self._goal_levels(), *self._other_learners()]
+        return [*super()._excluded_save_params(), *learners, "actuator"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        optimizers = [f"{name}.policy.optimizer" for name in self._other_learners()]
+        for name, level in self._goal_levels().items():
+            if level.discrete:
+                optimizers.append(f"{name}.model.policy.optimizer")
+            else:
+                optimizers += [f"{name}.model.actor.optimizer", f"{name}.model.critic.optimizer"]
+        return ["policy", *optimizers], []
+
+    def _collect_level_counters(self) -> None:
+        counters: dict[str, dict[str, Any]] = {name: level.counters() for name, level in self._goal_levels().items()}
+        for name, learner in self._other_learners().items():
+            counters[name] = {
+                "n_updates": learner._n_updates,
+                "n_calls": getattr(learner, "_n_calls", 0),
+                "num_timesteps": learner.num_timesteps,
+                "exploration_rate": getattr(learner, "exploration_rate", 0.0),
+            }
+        self._level_counters = counters
+
+    def _restore_level_counters(self) -> None:
+        for name, level in self._goal_levels().items():
+            level.restore_counters(self._level_counters[name])
+        for name, learner in self._other_learners().items():
+            counters = self._level_counters[name]
+            learner._n_updates = int(counters["n_updates"])
+            learner.num_timesteps = int(counters["num_timesteps"])
+            if hasattr(learner, "_n_calls"):
+                learner._n_calls = int(counters["n_calls"])
+            if hasattr(learner, "exploration_rate"):
+                learner.exploration_rate = float(counters["exploration_rate"])
+
+    def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
+        self._collect_level_counters()
+        super().save(path, exclude=exclude, include=include)
+
+    def set_parameters(
+        self, load_path_or_dict: Any, exact_match: bool = True, device: th.device | str = "auto"
+    ) -> None:
+        super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
+        # acting runs on numpy copies of the networks: refresh them from the loaded weights
+        for level in self._goal_levels().values():
+            level.refresh_inference()
+
+    def _named_buffers(self) -> dict[str, Any]:
+        buffers: dict[str, Any] = {name: level.buffer for name, level in self._goal_levels().items()}
+        buffers.update({name: learner.replay_buffer for name, learner in self._other_learners().items()})
+        return buffers
+
+    def save_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase) -> None:
+        """Save the replay buffers of every learner to one pickle file."""
+        save_to_pkl(path, self._named_buffers(), self.verbose)
+
+    def load_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase, truncate_last_traj: bool = True) -> None:
+        """Load the replay buffers saved by :meth:`save_replay_buffer` into every learner.
+
+        :param truncate_last_traj: close the open sequences (the saved run stopped mid-attempt).
+        """
+        buffers = load_from_pkl(path, self.verbose)
+        expected = set(self._named_buffers())
+        if not isinstance(buffers, dict) or set(buffers) != expected:
+            raise ValueError(
+                f"{path} does not hold the replay buffers of this {type(self).__name__} "
+                f"(a dict with keys {sorted(expected)})"
+            )
+        for name, level in self._goal_levels().items():
+            level.buffer = buffers[name]
+            level.model.replay_buffer = buffers[name]
+            if truncate_last_traj:
+                level.buffer.end_sequence()
+        for name, learner in self._other_learners().items():
+            learner.replay_buffer = buffers[name]
+        for buffer in buffers.values():
+            buffer.device = self.device

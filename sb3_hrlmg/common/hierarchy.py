@@ -1,0 +1,313 @@
+"""A stack of goal-conditioned levels that pursues a goal: HRL-MG's actuator and the HAC hierarchy.
+
+:class:`GoalHierarchy` holds ``n_levels`` :class:`~sb3_hrlmg.common.levels.GoalLevel` components,
+``levels[0]`` at the bottom (primitive actions) and ``levels[-1]`` at the top (conditioned on an end
+goal). It runs the nested attempt loop of training (:meth:`pursue`) and the same rules step by step
+for prediction (:meth:`act`), so acting in ``learn`` and in ``predict`` cannot drift apart.
+
+Rules (HAC's, Levy et al. ICLR 2019), for level i pursuing goal g_i:
+
+* level i takes at most ``limits[i]`` actions per goal (primitive steps at the bottom, subgoals
+  above; ``None`` at the top: until the episode or the option ends);
+* its attempt ends early when g_i is reached, when the goal of any level above is reached, when the
+  episode ends, or, with ``stop_on_new_goal``, when any unreached end goal is reached (the dynamic
+  goal test);
+* after a child attempt, level i stores the transition towards g_i with, as its action, the
+  subgoal it proposed if the child reached it, else the subgoal the child actually achieved
+  (hindsight action transition); when the child was *tested* (pursued without exploration noise)
+  and missed, a penalty transition is stored too. A tested level tests all levels below it.
+
+Transitions are stored in each level's :class:`~sb3_hrlmg.common.buffers.GoalSequenceBuffer`, one
+sequence per attempt, relabelled in hindsight when sampled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from sb3_hrlmg.common.levels import GoalLevel
+from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
+
+
+class StepResult(NamedTuple):
+    """What one primitive step returned to the hierarchy.
+
+    :param obs: the observation to act on next (after an automatic reset at an episode end).
+    :param next_state: the robot state the step reached (the terminal one at an episode end).
+    :param newly_reached: end goals reached on this step, ``(n_goals,)`` bool.
+    :param episode_done: the episode ended (terminated or truncated).
+    :param terminated: the episode terminated (all goals reached).
+    :param keep_training: False when a callback or the step budget stops training.
+    :param info: the environment's info of the step.
+    """
+
+    obs: dict[str, np.ndarray]
+    next_state: np.ndarray
+    newly_reached: np.ndarray
+    episode_done: bool
+    terminated: bool
+    keep_training: bool
+    info: dict[str, Any]
+
+
+@dataclass
+class PursuitResult:
+    """The outcome of :meth:`GoalHierarchy.pursue`.
+
+    :param obs: the observation to continue from.
+    :param last_step: the last primitive step taken.
+    :param newly_reached: end goals reached during the pursuit, ``(n_goals,)`` bool.
+    :param first_reached: the first end goal reached during the pursuit (-1 if none).
+    :param relabelled_transitions: top-level transitions rewritten by the dynamic goal test.
+    :param child_attempts: subgoals proposed by each level ``i >= 1`` (index ``i - 1``).
+    :param child_hits: how many of them the level below reached.
+    """
+
+    obs: dict[str, np.ndarray]
+    last_step: StepResult
+    newly_reached: np.ndarray
+    first_reached: int = -1
+    relabelled_transitions: int = 0
+    child_attempts: list[int] = field(default_factory=list)
+    child_hits: list[int] = field(default_factory=list)
+
+
+class GoalHierarchy:
+    """A stack of goal levels pursuing end goals (see the module docstring for the rules).
+
+    :param levels: the levels, bottom first; the top one is conditioned on end goals.
+    :param goal_spec: the environment's goal and subgoal spaces, projections and tests.
+    :param limits: actions per goal of each level (bottom first); ``None`` for no limit (top only).
+    :param subgoal_testing: enable subgoal testing.
+    :param subgoal_test_rate: probability that a proposed subgoal is tested.
+    :param subgoal_penalty: reward of a tested subgoal that was missed (negative).
+    :param hindsight_action: store the achieved subgoal as the action when the child missed.
+    """
+
+    def __init__(
+        self,
+        levels: Sequence[GoalLevel],
+        goal_spec: GoalSpec,
+        limits: Sequence[int | None],
+        subgoal_testing: bool = True,
+        subgoal_test_rate: float = 0.3,
+        subgoal_penalty: float = -10.0,
+        hindsight_action: bool = True,
+    ) -> None:
+        if len(levels) < 2:
+            raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
+        if len(limits) != len(levels) or any(limit is None for limit in limits[:-1]):
+            raise ValueError("limits needs one entry per level, and only the top one may be None")
+        self.levels = list(levels)
+        self.goal_spec = goal_spec
+        self.limits = list(limits)
+        self.subgoal_testing = subgoal_testing
+        self.subgoal_test_rate = subgoal_test_rate
+        self.subgoal_penalty = subgoal_penalty
+        self.hindsight_action = hindsight_action
+        top = len(levels) - 1
+        # what each level's goals are: end goals at the top, subgoals below
+        self.projections: list[Projection] = [
+            goal_spec.goal_projection if i == top else goal_spec.subgoal_projection for i in range(len(levels))
+        ]
+        self.tests: list[GoalTest] = [
+            goal_spec.goal_test if i == top else goal_spec.subgoal_test for i in range(len(levels))
+        ]
+
+    @property
+    def n_levels(self) -> int:
+        return len(self.levels)
+
+    def reached(self, level: int, state: np.ndarray, goal: np.ndarray) -> bool:
+        """Whether ``state`` reaches ``goal`` under level ``level``'s goal test."""
+        return bool(self.tests[level](self.projections[level](state), goal))
+
+    # ------------------------------------------------------------ training
+    def pursue(
+        self,
+        obs: dict[str, np.ndarray],
+        end_goal: np.ndarray,
+        end_goal_index: int,
+        step: Callable[[Any], StepResult],
+        rng: np.random.Generator,
+        stop_on_new_goal: bool,
+        relabel_on_new_goal: bool,
+    ) -> PursuitResult:
+        """Pursue ``end_goal`` with the whole stack, storing every level's transitions.
+
+        :param obs: the current (unbatched) multi-goal observation.
+        :param end_goal: the end goal, ``(goal_dim,)``.
+        :param end_goal_index: its index among the desired goals.
+        :param step: takes a primitive action, returns a :class:`StepResult`.
+        :param rng: the exploration random generator.
+        :param stop_on_new_goal: end the pursuit when any unreached end goal is reached.
+        :param relabel_on_new_goal: then relabel the top level's transitions of this pursuit to the
+            first goal reached (the dynamic goal test), if it is not ``end_goal_index``.
+        """
+        n_goals = obs["reached"].shape[0]
+        result = PursuitResult(
+            obs=obs,
+            last_step=None,  # type: ignore[arg-type]
+            newly_reached=np.zeros(n_goals, dtype=bool),
+            child_attempts=[0] * (self.n_levels - 1),
+            child_hits=[0] * (self.n_levels - 1),
+        )
+        goal_stack: list[np.ndarray] = [end_goal] * self.n_levels
+        top = self.n_levels - 1
+        self._run_level(top, end_goal, False, goal_stack, step, rng, stop_on_new_goal, end_goal_index, result)
+        if relabel_on_new_goal and not result.newly_reached[end_goal_index] and result.first_reached >= 0:
+            goals = obs["desired_goals"]
+            # the dynamic goal test: this pursuit's top-level transitions become transitions towards
+            # the goal actually reached, with rewards recomputed by the goal test
+            result.relabelled_transitions = self.levels[top].buffer.relabel_open_sequence(goals[result.first_reached])
+        self.levels[top].buffer.end_sequence()
+        return result
+
+    def _run_level(
+        self,
+        index: int,
+        goal: np.ndarray,
+        testing: bool,
+        goal_stack: list[np.ndarray],
+        step: Callable[[Any], StepResult],
+        rng: np.random.Generator,
+        stop_on_new_goal: bool,
+        end_goal_index: int,
+        result: PursuitResult,
+    ) -> bool:
+        """Run level ``index`` towards ``goal``; return True when every level above must stop too."""
+        level = self.levels[index]
+        goal_stack[index] = goal
+        limit = self.limits[index]
+        taken = 0
+        stop_all = False
+        while limit is None or taken < limit:
+            taken += 1
+            state = result.obs["observation"].copy()
+            if index == 0:
+                action, buffer_action = level.act(state, goal, explore=not testing, rng=rng)
+                last = step(action)
+                result.last_step = last
+                result.obs = last.obs
+                if last.newly_reached.any():
+                    if result.first_reached < 0:
+                        result.first_reached = int(np.flatnonzero(last.newly_reached)[0])
+                    result.newly_reached |= last.newly_reached
+                next_state = last.next_state
+                achieved = self.projections[0](next_state)
+                goal_reached = bool(self.tests[0](achieved, goal))
+                level.store(state, goal, buffer_action, next_state, achieved, goal_reached)
+                stop_all = (
+                    last.episode_done
+                    or not last.keep_training
+                    or result.newly_reached[end_goal_index]
+                    or (stop_on_new_goal and bool(last.newly_reached.any()))
+                )
+            else:
+                subgoal, buffer_action = level.act(state, goal, explore=not testing, rng=rng)
+                child_testing = testing or (self.subgoal_testing and rng.random() < self.subgoal_test_rate)
+                stop_all = self._run_level(
+                    index - 1,
+                    np.asarray(subgoal),
+                    child_testing,
+                    goal_stack,
+                    step,
+                    rng,
+                    stop_on_new_goal,
+                    end_goal_index,
+                    result,
+                )
+                next_state = result.last_step.next_state
+                achieved = self.projections[index](next_state)
+                goal_reached = bool(self.tests[index](achieved, goal))
+                child_achieved = self.projections[index - 1](next_state)
+                child_hit = bool(self.tests[index - 1](child_achieved, subgoal))
+                result.child_attempts[index - 1] += 1
+                result.child_hits[index - 1] += int(child_hit)
+                stored_action = buffer_action
+                if self.hindsight_action and not child_hit:
+                    stored_action = level.scale(child_achieved)
+                level.store(state, goal, stored_action, next_state, achieved, goal_reached)
+                if child_testing and not child_hit:
+                    level.store(state, goal, buffer_action, next_state, achieved, False, penalty=self.subgoal_penalty)
+            if stop_all:
+                break
+            if goal_reached or self._higher_goal_reached(index, next_state, goal_stack):
+                break
+        if index != self.n_levels - 1:
+            level.buffer.end_sequence()
+        return stop_all
+
+    def _higher_goal_reached(self, index: int, state: np.ndarray, goal_stack: list[np.ndarray]) -> bool:
+        return any(self.reached(j, state, goal_stack[j]) for j in range(index + 1, self.n_levels))
+
+    # ----------------------------------------------------------- prediction
+    def state_size(self) -> int:
+        """Length of one row of the prediction state (see :meth:`act`)."""
+        return 2 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim
+
+    def initial_state(self, n_envs: int) -> np.ndarray:
+        """A fresh prediction state for ``n_envs`` environments: no end goal chosen yet."""
+        state = np.zeros((n_envs, self.state_size()), dtype=np.float64)
+        state[:, 0] = -1
+        return state
+
+    def _subgoal_slice(self, level: int) -> slice:
+        start = 2 + self.n_levels + level * self.goal_spec.subgoal_dim
+        return slice(start, start + self.goal_spec.subgoal_dim)
+
+    def act(
+        self,
+        obs: dict[str, np.ndarray],
+        row: np.ndarray,
+        choose_end_goal: Callable[[dict[str, np.ndarray]], int],
+        deterministic: bool,
+        rng: np.random.Generator,
+        stop_on_new_goal: bool,
+    ) -> Any:
+        """One primitive action from the stack, updating the prediction state ``row`` in place.
+
+        ``row`` holds ``[end goal index (-1: none), goals reached when it was chosen, actions taken
+        by each level under its current goal (bottom first), the current goal of each level below
+        the top (bottom first)...]``. The rules are the ones of :meth:`pursue`.
+        """
+        robot_state = obs["observation"]
+        reached = obs["reached"]
+        n_reached = float(np.sum(reached))
+        top = self.n_levels - 1
+        goal_index = int(row[0])
+        counts = row[2 : 2 + self.n_levels]  # view: updated in place
+
+        def level_goal(i: int) -> np.ndarray:
+            return obs["desired_goals"][goal_index] if i == top else row[self._subgoal_slice(i)]
+
+        # which levels' attempts are over, from the top down
+        ended = [False] * self.n_levels
+        option_over = goal_index < 0 or bool(reached[goal_index] > 0)
+        option_over = option_over or (stop_on_new_goal and n_reached != row[1])
+        ended[top] = option_over
+        for i in range(top - 1, -1, -1):
+            ended[i] = ended[i + 1] or counts[i] >= self.limits[i] or self.reached(i, robot_state, level_goal(i))  # type: ignore[operator]
+        # a level whose child needs a new goal must act; if it has no action left its attempt ends too
+        for i in range(1, self.n_levels):
+            limit = self.limits[i]
+            if ended[i - 1] and limit is not None and counts[i] >= limit:
+                ended[i] = True
+        if ended[top]:
+            goal_index = choose_end_goal(obs)
+            row[0] = goal_index
+            row[1] = n_reached
+            counts[top] = 0
+        for i in range(top - 1, -1, -1):
+            if ended[i]:
+                subgoal, _ = self.levels[i + 1].act(robot_state, level_goal(i + 1), explore=not deterministic, rng=rng)
+                row[self._subgoal_slice(i)] = subgoal
+                counts[i + 1] += 1
+                counts[i] = 0
+        action, _ = self.levels[0].act(robot_state, level_goal(0), explore=not deterministic, rng=rng)
+        counts[0] += 1
+        return action
