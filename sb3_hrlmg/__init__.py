@@ -1,9 +1,10 @@
 """sb3_hrlmg: hierarchical multi-goal navigation with sparse rewards for Stable-Baselines3."""
 
 from sb3_hrlmg.envs import ENV_ENTRY_POINTS, register_envs
+from sb3_hrlmg.hac import HAC
 from sb3_hrlmg.hrlmg import HRLMG
 from sb3_hrlmg.version import __version__
 
 register_envs()
 
-__all__ = ["ENV_ENTRY_POINTS", "HRLMG", "__version__", "register_envs"]
+__all__ = ["ENV_ENTRY_POINTS", "HAC", "HRLMG", "__version__", "register_envs"]

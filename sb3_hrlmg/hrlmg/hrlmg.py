@@ -18,6 +18,7 @@ from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionRe
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
 from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
+from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
 from sb3_hrlmg.common.wrappers import SelectorOptionEnv
 from sb3_hrlmg.envs.core import GoalSpec
 from sb3_hrlmg.hrlmg.policies import HierarchyPolicy
@@ -88,6 +89,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
+    :param selector: "dqn" (the learned selector) or a non-learning reference rule replacing it:
+        "nearest" (nearest unreached goal) or "listed" (first unreached goal in listed order).
     :param selector_learning_rate: the selector's learning rate.
     :param selector_buffer_size: the selector's replay capacity, in options.
     :param selector_batch_size: the selector's minibatch size.
@@ -140,6 +143,7 @@ class HRLMG(HierarchicalAlgorithm):
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
+        selector: str = "dqn",
         selector_learning_rate: float = 1e-3,
         selector_buffer_size: int = 100_000,
         selector_batch_size: int = 256,
@@ -199,6 +203,7 @@ class HRLMG(HierarchicalAlgorithm):
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
+        self.selector_rule = selector
         self.selector_learning_rate = selector_learning_rate
         self.selector_buffer_size = selector_buffer_size
         self.selector_batch_size = selector_batch_size
@@ -225,6 +230,10 @@ class HRLMG(HierarchicalAlgorithm):
     # --------------------------------------------------------------- set-up
     def _check_arguments(self) -> None:
         self._check_level_arguments()
+        if self.selector_rule != "dqn" and self.selector_rule not in REFERENCE_SELECTORS:
+            raise ValueError(
+                f"selector must be 'dqn' or one of {sorted(REFERENCE_SELECTORS)}, got {self.selector_rule!r}"
+            )
         for name in ("selector_batch_size", "selector_buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:
@@ -332,7 +341,7 @@ class HRLMG(HierarchicalAlgorithm):
         obs = {key: value[0] for key, value in self._last_obs.items()}  # type: ignore[union-attr]
         stats = _EpisodeStats()
         while True:
-            chosen = int(self.selector.predict(obs, deterministic=False)[0])
+            chosen = self._choose_goal(obs, deterministic=False)
             obs, episode_done, keep_training = self._run_option(obs, chosen, callback, stats)
             if episode_done or not keep_training:
                 break
@@ -390,7 +399,12 @@ class HRLMG(HierarchicalAlgorithm):
         self.bottom.train(self.gradient_steps, self.batch_size, progress)
         selector_buffer = self.selector.replay_buffer
         assert selector_buffer is not None
-        if self.selector_gradient_steps > 0 and selector_buffer.size() >= max(self.selector_learning_starts, 1):
+        learned = self.selector_rule == "dqn"
+        if (
+            learned
+            and self.selector_gradient_steps > 0
+            and selector_buffer.size() >= max(self.selector_learning_starts, 1)
+        ):
             self.selector._current_progress_remaining = progress
             self.selector.train(self.selector_gradient_steps, self.selector_batch_size)
 
@@ -403,9 +417,15 @@ class HRLMG(HierarchicalAlgorithm):
     def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
         return {"selector": self.selector}
 
-    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+    def _choose_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+        """The selector's choice for an unbatched observation (epsilon-greedy unless deterministic)."""
+        if self.selector_rule != "dqn":
+            return REFERENCE_SELECTORS[self.selector_rule](obs)
         batch = {key: value[None] for key, value in obs.items()}
         return int(self.selector.predict(batch, deterministic=deterministic)[0][0])
+
+    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+        return self._choose_goal(obs, deterministic)
 
     @property
     def _stop_on_new_goal(self) -> bool:
