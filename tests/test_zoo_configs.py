@@ -1,4 +1,4 @@
-"""Every zoo config entry builds its HRLMG model and trains a few steps, so configs never drift."""
+"""Every zoo config entry builds its model and trains a few steps, so configs never drift."""
 
 from __future__ import annotations
 
@@ -12,23 +12,30 @@ import pytest
 import yaml
 
 import sb3_hrlmg
-from sb3_hrlmg import HRLMG
+from sb3_hrlmg import HAC, HRLMG
 
-CONFIG = Path(__file__).resolve().parents[1] / "zoo_configs" / "hrlmg.yml"
-ENTRIES = yaml.safe_load(CONFIG.read_text())
+CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
+ALGORITHMS = {"hrlmg": HRLMG, "hac": HAC}
+ENTRIES = [
+    (algo, env_id, entry)
+    for algo in ALGORITHMS
+    for env_id, entry in yaml.safe_load((CONFIGS / f"{algo}.yml").read_text()).items()
+]
 
 
-def test_every_environment_has_an_entry() -> None:
-    assert set(sb3_hrlmg.ENV_ENTRY_POINTS) <= set(ENTRIES)
+@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+def test_every_environment_has_an_entry(algo: str) -> None:
+    entries = yaml.safe_load((CONFIGS / f"{algo}.yml").read_text())
+    assert set(sb3_hrlmg.ENV_ENTRY_POINTS) <= set(entries)
 
 
-@pytest.mark.parametrize("env_id", sorted(ENTRIES))
-def test_entry_instantiates_and_runs(env_id: str) -> None:
-    hyperparams = dict(ENTRIES[env_id])
+@pytest.mark.parametrize("algo, env_id, entry", ENTRIES, ids=[f"{algo}-{env_id}" for algo, env_id, _ in ENTRIES])
+def test_entry_instantiates_and_runs(algo: str, env_id: str, entry: dict) -> None:
+    hyperparams = dict(entry)
     assert hyperparams.pop("n_timesteps") > 0
     env_kwargs = hyperparams.pop("env_kwargs", {})
     # a tiny run: keep the entry's arguments, shrink only what makes it slow
     hyperparams.update(learning_starts=20, batch_size=16, gradient_steps=1, buffer_size=2_000)
-    model = HRLMG(env=gym.make(env_id, max_episode_steps=60, **env_kwargs), seed=0, **hyperparams)
+    model = ALGORITHMS[algo](env=gym.make(env_id, max_episode_steps=60, **env_kwargs), seed=0, **hyperparams)
     model.learn(60)
     assert model.num_timesteps == 60

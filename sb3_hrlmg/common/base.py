@@ -126,7 +126,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         critic_bound = getattr(self, "critic_bound", None)
         return LevelConfig(
             algorithm=algorithm,
-            learning_rate=float(self.learning_rate),  # type: ignore[arg-type]
+            learning_rate=self.learning_rate,
             buffer_size=self.buffer_size,  # type: ignore[attr-defined]
             gamma=self.gamma,  # type: ignore[attr-defined]
             tau=self.tau if algorithm != "dqn" else 1.0,  # type: ignore[attr-defined]

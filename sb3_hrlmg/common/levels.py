@@ -23,6 +23,7 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, TD3
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
@@ -46,7 +47,8 @@ class LevelConfig:
     """Hyperparameters of one level (all exposed as constructor arguments of the algorithms).
 
     :param algorithm: "ddpg" or "td3" (continuous actions), "dqn" (discrete actions).
-    :param learning_rate: Adam learning rate of actor and critic.
+    :param learning_rate: Adam learning rate of actor and critic, or an SB3 schedule of the remaining
+        progress.
     :param buffer_size: replay capacity in transitions.
     :param gamma: discount factor.
     :param tau: soft target-update coefficient (1.0 copies the online networks, HAC's "no target
@@ -63,7 +65,7 @@ class LevelConfig:
     """
 
     algorithm: LevelAlgorithm | str = LevelAlgorithm.DDPG
-    learning_rate: float = 1e-3
+    learning_rate: float | Schedule = 1e-3
     buffer_size: int = 500_000
     gamma: float = 0.98
     tau: float = 0.05
@@ -90,8 +92,8 @@ class LevelConfig:
                 raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
         if self.noise_std < 0:
             raise ValueError(f"noise_std must be >= 0, got {self.noise_std}")
-        if self.learning_rate <= 0:
-            raise ValueError(f"learning_rate must be > 0, got {self.learning_rate}")
+        if not callable(self.learning_rate) and self.learning_rate < 0:
+            raise ValueError(f"learning_rate must be >= 0 or a schedule, got {self.learning_rate}")
         if self.buffer_size < 1:
             raise ValueError(f"buffer_size must be >= 1, got {self.buffer_size}")
 

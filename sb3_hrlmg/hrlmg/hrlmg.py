@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -39,8 +39,6 @@ class _EpisodeStats:
     subgoals_reached: int = 0
     relabelled_options: int = 0
     relabelled_upper_transitions: int = 0
-    goals_reached: int = 0
-    newly_reached_log: list[int] = field(default_factory=list)
 
 
 class HRLMG(HierarchicalAlgorithm):

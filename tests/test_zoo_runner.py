@@ -1,0 +1,308 @@
+"""The RL-Zoo runner used as a user would: ``python -m sb3_hrlmg.train`` / ``sb3_hrlmg.enjoy`` in a
+temporary folder with tiny budgets, plus the registry they rely on (``sb3_hrlmg.zoo``)."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+import pytest
+import yaml
+
+import sb3_hrlmg
+from sb3_hrlmg import HRLMG, zoo
+from sb3_hrlmg.train import prepare_argv
+
+ENV_ID = "PointMultiGoal-v0"
+#: short episodes keep every run to seconds (the zoo's --env-kwargs replaces the config's env_kwargs)
+ENV_KWARGS = ["--env-kwargs", "max_episode_steps:50", "n_goals:2"]
+#: the tiny training run of the tests (zoo flags), for hrlmg
+TRAIN_FLAGS = [
+    "--algo",
+    "hrlmg",
+    "--env",
+    ENV_ID,
+    "-n",
+    "400",
+    "-f",
+    "logs",
+    "--tensorboard-log",
+    "tb",
+    "--eval-freq",
+    "200",
+    "--eval-episodes",
+    "2",
+    "--save-freq",
+    "200",
+    "-params",
+    "learning_starts:50",
+    "batch_size:32",
+    "gradient_steps:2",
+    "learning_rate:0.0005",  # the zoo makes a ConstantSchedule of it: the adapter's job
+    "monitor_kwargs:dict(info_keywords=('is_success','goals_reached'))",
+    "--seed",
+    "0",
+    "--num-threads",
+    "1",
+    *ENV_KWARGS,
+]
+
+
+def run_module(module: str, args: list[str], cwd: Path, check: bool = True) -> subprocess.CompletedProcess[str]:
+    """``python -m module args...`` in ``cwd``; on an unexpected exit status the output is shown."""
+    result = subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+    )
+    if check and result.returncode != 0:
+        pytest.fail(
+            f"{module} {' '.join(args)} exited {result.returncode}:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}"
+        )
+    return result
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One tiny HRL-MG training run in the zoo layout; returns the folder it ran in."""
+    workdir = tmp_path_factory.mktemp("zoo_hrlmg")
+    run_module("sb3_hrlmg.train", TRAIN_FLAGS, workdir)
+    return workdir
+
+
+# ------------------------------------------------------------------------------------------ registry
+def test_register_with_zoo_fills_the_zoo_tables() -> None:
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
+    from rl_zoo3.utils import ALGOS
+
+    registered = zoo.register_with_zoo()
+    assert "hrlmg" in registered
+    assert ALGOS["hrlmg"] is registered["hrlmg"]
+    assert issubclass(ALGOS["hrlmg"], HRLMG)
+    assert zoo.register_with_zoo()["hrlmg"] is registered["hrlmg"]  # idempotent
+    assert "hrlmg" in HYPERPARAMS_SAMPLER and "hrlmg" in HYPERPARAMS_CONVERTER
+    # everything of the registry is either registered or has a reason
+    assert set(zoo.ALGORITHMS) == set(registered) | set(zoo.UNAVAILABLE)
+
+
+def test_unknown_and_unavailable_algorithms_say_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(zoo.AlgorithmNotAvailableError, match="unknown algorithm 'nope'"):
+        zoo.get_algorithm("nope")
+    missing = zoo.ZooAlgorithm("missing", "sb3_hrlmg.no_such_module:Missing")
+    monkeypatch.setitem(zoo.ALGORITHMS, "missing", missing)
+    with pytest.raises(zoo.AlgorithmNotAvailableError, match="algorithm 'missing' is not available: ModuleNotFound"):
+        zoo.get_algorithm("missing")
+    with pytest.raises(zoo.AlgorithmNotAvailableError, match="algorithm 'missing' is not available"):
+        prepare_argv(["--algo", "missing", "--env", ENV_ID])
+    monkeypatch.delitem(zoo.ALGORITHMS, "missing")
+    zoo.UNAVAILABLE.pop("missing", None)
+
+
+def test_prepare_argv_fills_in_the_default_config(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    config = Path(sb3_hrlmg.__file__).resolve().parents[1] / "zoo_configs" / "hrlmg.yml"
+    assert prepare_argv(["--env", ENV_ID]) == ["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)]
+    assert prepare_argv(["--algo", "hrlmg", "-conf", "mine.yml"]) == ["--algo", "hrlmg", "-conf", "mine.yml"]
+    assert prepare_argv(["--algo", "ppo"]) == ["--algo", "ppo"]  # a stock zoo algorithm: the zoo's own config
+    # a regular install has no zoo_configs/ beside the package: -conf is then required
+    monkeypatch.setattr(zoo, "CONFIG_DIR", tmp_path / "absent")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(FileNotFoundError, match="-conf FILE"):
+        prepare_argv(["--algo", "hrlmg"])
+
+
+def test_optimize_without_pandas_fails_before_the_trials(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "pandas", None)  # makes `import pandas` raise ImportError
+    with pytest.raises(ModuleNotFoundError, match="pip install pandas"):
+        prepare_argv(["--algo", "hrlmg", "-optimize"])
+
+
+def sample(algo: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One random trial of an algorithm's sampler: (what it returns, the trial's raw parameters)."""
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    trial = study.ask()
+    sampled = HYPERPARAMS_SAMPLER[algo](trial, 2, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
+    return sampled, trial.params
+
+
+def test_hrlmg_sampler_gives_constructor_arguments() -> None:
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
+
+    zoo.register_with_zoo()
+    sampled, params = sample("hrlmg")
+    assert set(sampled) == {
+        "learning_rate",
+        "horizon",
+        "batch_size",
+        "gradient_steps",
+        "subgoal_test_rate",
+        "her_ratio",
+        "selector_learning_rate",
+    }
+    assert HYPERPARAMS_CONVERTER["hrlmg"](params) == sampled  # what --trial-id loads
+
+
+@pytest.mark.parametrize(("algo", "module"), [("hac", "sb3_hrlmg.hac"), ("qlearning", "sb3_hrlmg.qlearning")])
+def test_baseline_sampler_samples_only_constructor_arguments(algo: str, module: str) -> None:
+    pytest.importorskip(module, reason=f"{algo} is not written yet")
+    zoo.register_with_zoo()
+    sampled, _ = sample(algo)
+    raw_class = zoo.ALGORITHMS[algo].load()
+    assert sampled and set(sampled) <= set(inspect.signature(raw_class).parameters)
+
+
+# ------------------------------------------------------------------------------------------ train / enjoy
+def test_train_writes_the_zoo_layout(trained: Path) -> None:
+    run = trained / "logs" / "hrlmg" / f"{ENV_ID}_1"
+    assert (run / f"{ENV_ID}.zip").is_file()
+    assert (run / "best_model.zip").is_file()
+    assert (run / "rl_model_200_steps.zip").is_file() and (run / "rl_model_400_steps.zip").is_file()
+    config = yaml.load((run / ENV_ID / "config.yml").read_text(), Loader=yaml.UnsafeLoader)  # the zoo's own format
+    assert config["learning_starts"] == 50 and config["env_kwargs"] == {"max_episode_steps": 50, "n_goals": 2}
+    args = (run / ENV_ID / "args.yml").read_text()
+    assert "hrlmg.yml" in args  # the default -conf was filled in
+    monitor = (run / "0.monitor.csv").read_text().splitlines()
+    assert monitor[1] == "r,l,t,is_success,goals_reached"
+    assert len(monitor) >= 3 and all(line.split(",")[1] == "50" for line in monitor[2:])
+    evaluations = np.load(run / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [200, 400]
+    assert evaluations["results"].shape == (2, 2) and evaluations["successes"].shape == (2, 2)
+    events = list((trained / "tb" / ENV_ID).glob("HRLMG_1/events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
+    model = HRLMG.load(run / f"{ENV_ID}.zip")
+    assert model.num_timesteps == 400 and model.batch_size == 32 and model.learning_rate == 0.0005
+
+
+def test_enjoy_runs_the_zoo_script(trained: Path) -> None:
+    result = run_module(
+        "sb3_hrlmg.enjoy", ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "-n", "120", "--no-render"], trained
+    )
+    assert "Episode Length 50" in result.stdout
+    assert "2 Episodes" in result.stdout and "Mean episode length: 50.00" in result.stdout
+
+
+def test_enjoy_report_prints_and_writes_json(trained: Path) -> None:
+    args = ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "--exp-id", "1", "--load-best", "--no-render"]
+    result = run_module("sb3_hrlmg.enjoy", [*args, "--n-eval-episodes", "3", "--json", "out/report.json"], trained)
+    assert "success rate:" in result.stdout and "goals reached:" in result.stdout
+    assert "episode length: 50.0" in result.stdout
+    report = json.loads((trained / "out" / "report.json").read_text())
+    assert report["n_episodes"] == 3 and len(report["episodes"]) == 3
+    assert report["n_goals"] == 2 and report["deterministic"] is True
+    assert report["model_path"].endswith("best_model.zip")
+    assert report["env_kwargs"] == {"max_episode_steps": 50, "n_goals": 2}  # rebuilt from the run's args.yml
+    assert 0.0 <= report["success_rate"] <= 1.0 and 0.0 <= report["goals_reached_mean"] <= 2.0
+    assert report["episode_length_mean"] == 50.0
+
+
+def test_enjoy_reports_a_missing_run(tmp_path: Path) -> None:
+    result = run_module("sb3_hrlmg.enjoy", ["--algo", "hrlmg", "--env", ENV_ID, "--report"], tmp_path, check=False)
+    assert result.returncode != 0 and "logs/hrlmg folder was not found" in result.stderr
+
+
+def test_optimize_runs_trials_and_trial_id_loads_one(tmp_path: Path) -> None:
+    pytest.importorskip("pandas", reason="rl_zoo3 writes its -optimize report with pandas")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study_flags = ["--storage", storage, "--study-name", "tiny"]
+    common = ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "--seed", "0", "--num-threads", "1", *ENV_KWARGS]
+    run_module(
+        "sb3_hrlmg.train",
+        [
+            *common,
+            "-n",
+            "200",
+            "-optimize",
+            "--n-trials",
+            "2",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "median",
+            "--n-startup-trials",
+            "1",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "1",
+            "--no-optim-plots",
+            "-params",
+            "learning_starts:50",
+            "buffer_size:5000",
+            *study_flags,
+        ],
+        tmp_path,
+    )
+    study = optuna.load_study(storage=storage, study_name="tiny")
+    assert len(study.trials) == 2
+    assert all(trial.state == optuna.trial.TrialState.COMPLETE for trial in study.trials)
+    assert set(study.trials[1].params) >= {"horizon", "batch_size", "her_ratio"}
+    assert list((tmp_path / "logs" / "hrlmg").glob(f"report_{ENV_ID}_2-trials-200-random-median_*.csv"))
+
+    # train with trial 1's hyperparameters (the zoo ignores --trial-id 0)
+    run_module(
+        "sb3_hrlmg.train",
+        [*common, "-n", "60", "--eval-freq", "-1", "-params", "learning_starts:50", *study_flags, "--trial-id", "1"],
+        tmp_path,
+    )
+    runs = sorted((tmp_path / "logs" / "hrlmg").glob(f"{ENV_ID}_*/{ENV_ID}.zip"))
+    model = HRLMG.load(runs[-1])
+    assert model.horizon == study.trials[1].params["horizon"]
+    assert model.batch_size == study.trials[1].params["batch_size"]
+
+
+# ------------------------------------------------------------------------------------------ the baselines
+BASELINES: dict[str, dict[str, Any]] = {
+    "hac": {
+        "module": "sb3_hrlmg.hac",
+        "env": ENV_ID,
+        "params": ["learning_starts:50", "batch_size:32", "gradient_steps:2"],
+    },
+    "ddpg_her": {
+        "module": "sb3_hrlmg.common.flat_goal_env",
+        "env": ENV_ID,
+        "params": ["learning_starts:50", "batch_size:32"],
+    },
+    "qlearning": {"module": "sb3_hrlmg.qlearning", "env": "Maze2DMultiGoal-v0", "params": []},
+}
+
+
+@pytest.mark.parametrize("algo", sorted(BASELINES))
+def test_baseline_trains_and_reports(algo: str, tmp_path: Path) -> None:
+    spec = BASELINES[algo]
+    pytest.importorskip(spec["module"], reason=f"{algo} is not written yet")
+    config = zoo.default_config(algo)
+    if config is None:
+        pytest.skip(f"zoo_configs/{algo}.yml does not exist yet")
+    entries = yaml.safe_load(config.read_text()) or {}
+    if spec["env"] not in entries and "default" not in entries:
+        pytest.skip(f"zoo_configs/{algo}.yml has no entry for {spec['env']}")
+    env_kwargs = dict(entries.get(spec["env"], entries.get("default", {})).get("env_kwargs") or {})
+    env_kwargs["max_episode_steps"] = 50
+    kwargs_flags = ["--env-kwargs", *(f"{key}:{value!r}" for key, value in env_kwargs.items())]
+    params = ["-params", *spec["params"]] if spec["params"] else []
+    flags = ["--algo", algo, "--env", spec["env"], "-f", "logs", "--seed", "0", "--num-threads", "1", *kwargs_flags]
+    run_module(
+        "sb3_hrlmg.train", [*flags, "-n", "200", "--eval-freq", "100", "--eval-episodes", "1", *params], tmp_path
+    )
+    run = tmp_path / "logs" / algo / f"{spec['env']}_1"
+    assert (run / f"{spec['env']}.zip").is_file() and (run / "evaluations.npz").is_file()
+    result = run_module(
+        "sb3_hrlmg.enjoy",
+        ["--algo", algo, "--env", spec["env"], "-f", "logs", "--n-eval-episodes", "2", "--json", "report.json"],
+        tmp_path,
+    )
+    assert "success rate:" in result.stdout
+    assert json.loads((tmp_path / "report.json").read_text())["n_episodes"] == 2

@@ -1,0 +1,43 @@
+# RL-Zoo-style hyperparameters of the HAC baseline, one entry per environment id.
+# Defaults follow the HAC ant tasks (3 x 64 networks, Adam 1e-3, gamma 0.98, 40 updates of batch 1024
+# per level after each episode, 30% random actions, subgoal testing 0.3). The horizon defaults to
+# ceil(step limit per goal ** (1 / n_levels)): 23 for the Ant reacher with 2 levels, 27 four rooms.
+# `env_kwargs` go to gym.make; everything else to the HAC constructor.
+
+AntMultiGoal-v0:
+  n_timesteps: !!float 2e6
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  n_levels: 2
+  learning_starts: 25000
+  buffer_size: 1000000
+
+AntFourRoomsMultiGoal-v0:
+  n_timesteps: !!float 3e6
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 1}
+  n_levels: 2
+  learning_starts: 40000
+  buffer_size: 1000000
+
+PointMultiGoal-v0:
+  n_timesteps: !!float 3e5
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  n_levels: 2
+  learning_starts: 5000
+
+PointFourRoomsMultiGoal-v0:
+  n_timesteps: !!float 5e5
+  policy: MultiInputPolicy
+  env_kwargs: {n_goals: 2}
+  n_levels: 2
+  learning_starts: 5000
+
+Maze2DMultiGoal-v0:
+  n_timesteps: !!float 5e5
+  policy: MultiInputPolicy
+  env_kwargs: {m: 5, n_goals: 2}
+  n_levels: 2
+  learning_starts: 5000
+  batch_size: 256
