@@ -1,0 +1,269 @@
+"""Compare learning curves: success against training episodes with the spread over seeds, and a table.
+
+Either reads existing ``learning_curve.py`` output folders (``--runs LABEL=FOLDER ...``) or trains the
+runs first (``--train``): for every ``--algo`` (``hrlmg``, ``hac``) and seed, batches of
+``--batch-episodes`` training episodes, each followed by ``--test-episodes`` deterministic test
+episodes, in the protocol and the file format of ``learning_curve.py`` (whose ``StopAfterEpisodes``
+and ``evaluate`` are reused): ``OUT/<algo>/curve_seed<k>.jsonl``. The trained runs are not
+checkpointed batch by batch; for long runs that must resume, train HRL-MG with ``learning_curve.py``
+and pass its folder with ``--runs``.
+
+Written to ``--out``: ``compare.png`` (mean over seeds, min-max band, seeds faintly),
+``results.md`` (per run: final and best success, first batch at or above ``--threshold``; then per
+seed) and ``results.json`` (the same numbers).
+
+Examples::
+
+    python benchmarks/compare.py --runs HRL-MG=results/point2 HAC=results/hac_point2 --out results/compare_point2
+    python benchmarks/compare.py --train --algo hrlmg hac --env PointMultiGoal-v0 --n-goals 2 --seeds 0 1 2 \\
+        --batch-episodes 50 --test-episodes 50 --max-batches 20 --out results/compare_point2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.monitor import Monitor
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from learning_curve import StopAfterEpisodes, evaluate
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.evaluation import read_learning_curves
+from sb3_hrlmg.plotting import aggregate_curves, plot_learning_curves
+
+ALGOS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
+Curves = dict[str, list[dict[str, Any]]]
+
+
+# ------------------------------------------------------------------- training
+def train_curve(
+    algo: str,
+    env_id: str,
+    n_goals: int,
+    seed: int,
+    out: Path,
+    batch_episodes: int,
+    test_episodes: int,
+    max_batches: int,
+    max_steps: int,
+    hyperparams: dict[str, Any],
+    env_kwargs: dict[str, Any],
+) -> Path:
+    """Train one seed in batches, appending one ``learning_curve.py`` row per batch; returns the file."""
+    out.mkdir(parents=True, exist_ok=True)
+    curve_path = out / f"curve_seed{seed}.jsonl"
+    curve_path.write_text("")
+    kwargs = {"n_goals": n_goals, **env_kwargs}
+    env = gym.make(env_id, **kwargs)
+    eval_env = Monitor(gym.make(env_id, **kwargs))
+    eval_env.reset(seed=10_000 + seed)
+    algorithm: Any = ALGOS[algo]
+    model = algorithm(env, seed=seed, **hyperparams)
+    start = time.time()
+    batch = 0
+    while batch < max_batches and model.num_timesteps < max_steps:
+        model.learn(
+            total_timesteps=max_steps,
+            callback=StopAfterEpisodes(batch_episodes),
+            reset_num_timesteps=False,
+            log_interval=0,
+        )
+        batch += 1
+        row = {
+            "batch": batch,
+            "train_episodes": model._episode_num,
+            "timesteps": model.num_timesteps,
+            "wall_time_s": round(time.time() - start, 1),
+            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            **evaluate(model, eval_env, test_episodes),
+        }
+        with curve_path.open("a") as handle:
+            handle.write(json.dumps(row) + "\n")
+        print(f"{algo} seed {seed} " + " ".join(f"{key}={value}" for key, value in row.items()), flush=True)
+    model.save(out / f"model_seed{seed}")
+    env.close()
+    eval_env.close()
+    return curve_path
+
+
+# ------------------------------------------------------------------- tables
+def first_at_or_above(rows: list[dict[str, Any]], threshold: float) -> dict[str, Any] | None:
+    return next((row for row in rows if float(row["success_rate"]) >= threshold), None)
+
+
+def run_statistics(curves: Curves, threshold: float) -> dict[str, Any]:
+    """Per run and per seed: final and best success, first batch at or above ``threshold``."""
+    seeds = {}
+    for seed, rows in curves.items():
+        best = max(rows, key=lambda row: float(row["success_rate"]))
+        first = first_at_or_above(rows, threshold)
+        seeds[seed] = {
+            "batches": len(rows),
+            "train_episodes": int(rows[-1]["train_episodes"]),
+            "timesteps": int(rows[-1]["timesteps"]),
+            "wall_time_s": float(rows[-1].get("wall_time_s", float("nan"))),
+            "final_success": float(rows[-1]["success_rate"]),
+            "best_success": float(best["success_rate"]),
+            "best_batch": int(best["batch"]),
+            "first_batch_above": None if first is None else int(first["batch"]),
+            "first_episodes_above": None if first is None else int(first["train_episodes"]),
+        }
+    finals = np.array([s["final_success"] for s in seeds.values()])
+    by_batch = aggregate_curves(curves, "success_rate", "batch")
+    mean_curve = by_batch["mean"]
+    crossing = np.flatnonzero(mean_curve >= threshold)
+    best_index = int(np.argmax(mean_curve))
+    return {
+        "n_seeds": len(seeds),
+        "batches": int(by_batch["x"][-1]),
+        "final_success_mean": float(finals.mean()),
+        "final_success_std": float(finals.std()),
+        "best_success_mean_curve": float(mean_curve[best_index]),
+        "best_batch_mean_curve": int(by_batch["x"][best_index]),
+        "best_success_per_seed_mean": float(np.mean([s["best_success"] for s in seeds.values()])),
+        "first_batch_above_mean_curve": int(by_batch["x"][crossing[0]]) if len(crossing) else None,
+        "seeds": seeds,
+    }
+
+
+def _never(value: Any) -> str:
+    return "never" if value is None else f"{value:,}"
+
+
+def markdown_table(stats: dict[str, dict[str, Any]], threshold: float) -> str:
+    pct = f"{threshold:.0%}"
+    lines = [
+        f"| run | seeds | batches | final success (mean ± std) | best success, mean curve (batch) "
+        f"| mean of per-seed best | first batch ≥ {pct}, mean curve | first batch ≥ {pct}, per seed |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for label, run in stats.items():
+        per_seed = ", ".join(
+            f"{seed.removeprefix('seed')}: {_never(s['first_batch_above'])}" for seed, s in run["seeds"].items()
+        )
+        lines.append(
+            f"| {label} | {run['n_seeds']} | {run['batches']} "
+            f"| {run['final_success_mean']:.2f} ± {run['final_success_std']:.2f} "
+            f"| {run['best_success_mean_curve']:.2f} ({run['best_batch_mean_curve']}) "
+            f"| {run['best_success_per_seed_mean']:.2f} | {_never(run['first_batch_above_mean_curve'])} | {per_seed} |"
+        )
+    lines += [
+        "",
+        f"| run | seed | batches | train episodes | primitive steps | final success | best success (batch) "
+        f"| first ≥ {pct}: batch (train episodes) | wall time (s) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, run in stats.items():
+        for seed, s in run["seeds"].items():
+            first = (
+                "never"
+                if s["first_batch_above"] is None
+                else f"{s['first_batch_above']} ({s['first_episodes_above']:,})"
+            )
+            lines.append(
+                f"| {label} | {seed.removeprefix('seed')} | {s['batches']} | {s['train_episodes']:,} "
+                f"| {s['timesteps']:,} | {s['final_success']:.2f} | {s['best_success']:.2f} ({s['best_batch']}) "
+                f"| {first} | {s['wall_time_s']:.0f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------- command line
+def parse_runs(specs: list[str]) -> dict[str, Path]:
+    runs = {}
+    for spec in specs:
+        label, sep, folder = spec.partition("=")
+        if not sep or not label or not folder:
+            raise SystemExit(f"--runs takes LABEL=FOLDER, got {spec!r}")
+        runs[label] = Path(folder)
+    return runs
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", nargs="+", default=[], metavar="LABEL=FOLDER", help="learning_curve.py folders")
+    parser.add_argument("--train", action="store_true", help="train the --algo runs first (into OUT/<algo>)")
+    parser.add_argument("--algo", nargs="+", choices=sorted(ALGOS), default=["hrlmg"], help="algorithms to train")
+    parser.add_argument("--env", default="PointMultiGoal-v0")
+    parser.add_argument("--n-goals", type=int, default=2)
+    parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--batch-episodes", type=int, default=100, help="training episodes per batch")
+    parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")
+    parser.add_argument("--max-batches", type=int, default=20)
+    parser.add_argument("--max-steps", type=int, default=10**9, help="stop a seed after this many primitive steps")
+    parser.add_argument("--hyperparams", default="{}", help='JSON: constructor arguments, or {"hac": {...}, ...}')
+    parser.add_argument("--threshold", type=float, default=0.9, help="success rate of the first-crossing column")
+    parser.add_argument("--band", choices=["minmax", "std"], default="minmax", help="the seed spread drawn")
+    parser.add_argument("--x", default="train_episodes", help="curve column on the x axis")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    if not args.runs and not args.train:
+        parser.error("give --runs LABEL=FOLDER ... and/or --train")
+    return args
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    args.out.mkdir(parents=True, exist_ok=True)
+    runs = parse_runs(args.runs)
+    if args.train:
+        hyperparams = json.loads(args.hyperparams)
+        for algo in args.algo:
+            own = hyperparams.get(algo, {}) if set(hyperparams) <= set(ALGOS) else hyperparams
+            folder = args.out / algo
+            for seed in args.seeds:
+                train_curve(
+                    algo,
+                    args.env,
+                    args.n_goals,
+                    seed,
+                    folder,
+                    args.batch_episodes,
+                    args.test_episodes,
+                    args.max_batches,
+                    args.max_steps,
+                    own,
+                    json.loads(args.env_kwargs),
+                )
+            runs.setdefault(algo.upper() if algo == "hac" else "HRL-MG", folder)
+
+    curves: dict[str, Curves] = {}
+    for label, folder in runs.items():
+        read = read_learning_curves(folder)
+        if not read:
+            raise SystemExit(f"run {label}: no curve_seed*.jsonl rows in {folder}")
+        curves[label] = read
+    stats = {label: run_statistics(run, args.threshold) for label, run in curves.items()}
+
+    figure = plot_learning_curves(curves, args.out / "compare.png", band=args.band, x=args.x)
+    table = markdown_table(stats, args.threshold)
+    sources = "\n".join(f"- {label}: `{folder}`" for label, folder in runs.items())
+    (args.out / "results.md").write_text(
+        f"# Learning curves\n\n![success rate]({figure.name})\n\n"
+        f"Deterministic test episodes after every batch of training episodes; mean over seeds, "
+        f"{'min-max' if args.band == 'minmax' else 'one standard deviation'} band.\n\n{table}\nRuns:\n\n{sources}\n"
+    )
+    (args.out / "results.json").write_text(
+        json.dumps({"sources": {k: str(v) for k, v in runs.items()}, "runs": stats}, indent=1)
+    )
+    print(table)
+    print(f"plot: {figure}\ntable: {args.out / 'results.md'}")
+    return stats
+
+
+if __name__ == "__main__":
+    main()
