@@ -3,8 +3,9 @@
 from sb3_hrlmg.envs import ENV_ENTRY_POINTS, register_envs
 from sb3_hrlmg.hac import HAC
 from sb3_hrlmg.hrlmg import HRLMG
+from sb3_hrlmg.qlearning import QLearning
 from sb3_hrlmg.version import __version__
 
 register_envs()
 
-__all__ = ["ENV_ENTRY_POINTS", "HAC", "HRLMG", "__version__", "register_envs"]
+__all__ = ["ENV_ENTRY_POINTS", "HAC", "HRLMG", "QLearning", "__version__", "register_envs"]

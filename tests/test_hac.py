@@ -31,6 +31,7 @@ def test_learn_smoke(env_id: str, n_levels: int) -> None:
     assert sizes[0] == 200 and all(size > 0 for size in sizes)
     action, state = model.predict(model.env.reset(), deterministic=True)
     assert model.env.action_space.contains(action[0])
+    assert state.shape == (1, model.actuator.state_size())
 
 
 def test_default_horizon_follows_hac() -> None:
