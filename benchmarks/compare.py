@@ -3,10 +3,8 @@
 Either reads existing ``learning_curve.py`` output folders (``--runs LABEL=FOLDER ...``) or trains the
 runs first (``--train``): for every ``--algo`` (``hrlmg``, ``hac``) and seed, batches of
 ``--batch-episodes`` training episodes, each followed by ``--test-episodes`` deterministic test
-episodes, in the protocol and the file format of ``learning_curve.py`` (whose ``StopAfterEpisodes``
-and ``evaluate`` are reused): ``OUT/<algo>/curve_seed<k>.jsonl``. The trained runs are not
-checkpointed batch by batch; for long runs that must resume, train HRL-MG with ``learning_curve.py``
-and pass its folder with ``--runs``.
+episodes, with ``learning_curve.py`` itself (checkpointed after every batch):
+``OUT/<algo>/curve_seed<k>.jsonl``.
 
 Written to ``--out``: ``compare.png`` (mean over seeds, min-max band, seeds faintly),
 ``results.md`` (per run: final and best success, first batch at or above ``--threshold``; then per
@@ -24,78 +22,40 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.monitor import Monitor
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from learning_curve import StopAfterEpisodes, evaluate
+import learning_curve
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.evaluation import read_learning_curves
 from sb3_hrlmg.plotting import aggregate_curves, plot_learning_curves
 
-ALGOS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
+ALGOS = learning_curve.ALGORITHMS
 Curves = dict[str, list[dict[str, Any]]]
 
 
 # ------------------------------------------------------------------- training
-def train_curve(
-    algo: str,
-    env_id: str,
-    n_goals: int,
-    seed: int,
-    out: Path,
-    batch_episodes: int,
-    test_episodes: int,
-    max_batches: int,
-    max_steps: int,
-    hyperparams: dict[str, Any],
-    env_kwargs: dict[str, Any],
-) -> Path:
-    """Train one seed in batches, appending one ``learning_curve.py`` row per batch; returns the file."""
-    out.mkdir(parents=True, exist_ok=True)
-    curve_path = out / f"curve_seed{seed}.jsonl"
-    curve_path.write_text("")
-    kwargs = {"n_goals": n_goals, **env_kwargs}
-    env = gym.make(env_id, **kwargs)
-    eval_env = Monitor(gym.make(env_id, **kwargs))
-    eval_env.reset(seed=10_000 + seed)
-    algorithm: Any = ALGOS[algo]
-    model = algorithm(env, seed=seed, **hyperparams)
-    start = time.time()
-    batch = 0
-    while batch < max_batches and model.num_timesteps < max_steps:
-        model.learn(
-            total_timesteps=max_steps,
-            callback=StopAfterEpisodes(batch_episodes),
-            reset_num_timesteps=False,
-            log_interval=0,
-        )
-        batch += 1
-        row = {
-            "batch": batch,
-            "train_episodes": model._episode_num,
-            "timesteps": model.num_timesteps,
-            "wall_time_s": round(time.time() - start, 1),
-            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            **evaluate(model, eval_env, test_episodes),
-        }
-        with curve_path.open("a") as handle:
-            handle.write(json.dumps(row) + "\n")
-        print(f"{algo} seed {seed} " + " ".join(f"{key}={value}" for key, value in row.items()), flush=True)
-    model.save(out / f"model_seed{seed}")
-    env.close()
-    eval_env.close()
-    return curve_path
+def train_curve(args: argparse.Namespace, algo: str, seed: int, folder: Path, hyperparams: dict[str, Any]) -> Path:
+    """Train one seed with ``learning_curve.py``'s protocol (checkpointed, resumable); returns the curve file."""
+    curve_args = learning_curve.parse_args(
+        [
+            "--algo", algo,
+            "--env", args.env,
+            "--n-goals", str(args.n_goals),
+            "--env-kwargs", args.env_kwargs,
+            "--batch-episodes", str(args.batch_episodes),
+            "--test-episodes", str(args.test_episodes),
+            "--max-batches", str(args.max_batches),
+            "--max-steps", str(args.max_steps),
+            "--out", str(folder),
+        ]
+    )  # fmt: skip
+    return learning_curve.run_seed(curve_args, seed, hyperparams)
 
 
 # ------------------------------------------------------------------- tables
@@ -226,19 +186,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             own = hyperparams.get(algo, {}) if set(hyperparams) <= set(ALGOS) else hyperparams
             folder = args.out / algo
             for seed in args.seeds:
-                train_curve(
-                    algo,
-                    args.env,
-                    args.n_goals,
-                    seed,
-                    folder,
-                    args.batch_episodes,
-                    args.test_episodes,
-                    args.max_batches,
-                    args.max_steps,
-                    own,
-                    json.loads(args.env_kwargs),
-                )
+                train_curve(args, algo, seed, folder, own)
             runs.setdefault(algo.upper() if algo == "hac" else "HRL-MG", folder)
 
     curves: dict[str, Curves] = {}

@@ -29,7 +29,11 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg import HRLMG
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.base import HierarchicalAlgorithm
+
+#: the algorithms this script trains, by ``--algo`` name
+ALGORITHMS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
 
 
 class StopAfterEpisodes(BaseCallback):
@@ -66,7 +70,8 @@ def evaluate(model: HRLMG, env: gym.Env, n_episodes: int) -> dict[str, float]:
     }
 
 
-def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -> None:
+def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -> Path:
+    """Train one seed in batches with the evaluation after each; returns the curve file."""
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
@@ -77,8 +82,9 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
     eval_env.reset(seed=10_000 + seed)
 
     batch, wall_offset = 0, 0.0
+    algorithm = ALGORITHMS[args.algo]
     if args.resume and checkpoint.with_suffix(".zip").exists():
-        model = HRLMG.load(checkpoint, env=env)
+        model = algorithm.load(checkpoint, env=env)
         model.load_replay_buffer(out / f"buffers_seed{seed}.pkl")
         lines = curve_path.read_text().splitlines() if curve_path.exists() else []
         if lines:
@@ -86,7 +92,7 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
             batch, wall_offset = int(last["batch"]), float(last["wall_time_s"])
         print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
     else:
-        model = HRLMG(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)
+        model = algorithm(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)  # type: ignore[call-arg]
         curve_path.write_text("")
 
     start = time.time() - wall_offset
@@ -113,10 +119,12 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
         print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in row.items()), flush=True)
         model.save(checkpoint)
         model.save_replay_buffer(out / f"buffers_seed{seed}.pkl")
+    return curve_path
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--algo", choices=sorted(ALGORITHMS), default="hrlmg")
     parser.add_argument("--env", default="PointMultiGoal-v0")
     parser.add_argument("--n-goals", type=int, default=2)
     parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
@@ -125,11 +133,15 @@ def main() -> None:
     parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")
     parser.add_argument("--max-batches", type=int, default=20)
     parser.add_argument("--max-steps", type=int, default=10**9, help="stop after this many primitive steps")
-    parser.add_argument("--hyperparams", default="{}", help="JSON dict of HRLMG constructor arguments")
+    parser.add_argument("--hyperparams", default="{}", help="JSON dict of constructor arguments")
     parser.add_argument("--tensorboard-log", default=None)
     parser.add_argument("--out", required=True)
     parser.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
-    args = parser.parse_args()
+    return parser.parse_args(argv)
+
+
+def main() -> None:
+    args = parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     for seed in args.seeds:
         run_seed(args, seed, json.loads(args.hyperparams))
