@@ -1,0 +1,99 @@
+"""Diagnose a trained hierarchy level by level: can the bottom level reach nearby subgoals?
+
+Loads a saved HRLMG or HAC model and, from random starts, asks its bottom level to reach a subgoal at
+a given distance (BFS path length on the maze, Euclidean in x, y elsewhere; the other subgoal
+dimensions are those of the start), deterministically within ``horizon`` steps. Prints the hit
+rate and a few upper-level proposals towards the first goal, which tells a bottom level that has
+not learned apart from an upper level that has not::
+
+    python benchmarks/diagnose_levels.py --model results/maze_m5/checkpoint_seed0.zip \\
+        --env Maze2DMultiGoal-v0 --env-kwargs '{"m": 5}' --min-dist 2 --max-dist 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.base import HierarchicalAlgorithm
+
+
+def load(path: str) -> HierarchicalAlgorithm:
+    with zipfile.ZipFile(path) as archive:
+        data = archive.read("data").decode()
+    algorithm = HAC if '"n_levels"' in data else HRLMG
+    return algorithm.load(path)
+
+
+def nearby_subgoal(env: gym.Env, start_state: np.ndarray, low: float, high: float, rng: np.random.Generator):
+    unwrapped = env.unwrapped
+    goal_spec = unwrapped.goal_spec  # type: ignore[attr-defined]
+    subgoal = goal_spec.subgoal_projection(start_state).astype(np.float64)
+    if hasattr(unwrapped, "shortest_path_length"):
+        start = tuple(int(v) for v in start_state[:2])
+        cells = [c for c in unwrapped.free_cells() if low <= unwrapped.shortest_path_length(start, tuple(c)) <= high]
+        if not cells:
+            return None
+        subgoal[:2] = cells[int(rng.integers(len(cells)))]
+        return subgoal
+    direction = rng.normal(size=2)
+    subgoal[:2] += direction / np.linalg.norm(direction) * rng.uniform(low, high)
+    return np.clip(subgoal, goal_spec.subgoal_space.low, goal_spec.subgoal_space.high)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", required=True)
+    parser.add_argument("--env", required=True)
+    parser.add_argument("--env-kwargs", default="{}")
+    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--min-dist", type=float, default=1.0)
+    parser.add_argument("--max-dist", type=float, default=2.5)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+    model = load(args.model)
+    bottom = model.actuator.levels[0]
+    env = gym.make(args.env, n_goals=int(model.observation_space["reached"].n), **json.loads(args.env_kwargs))
+    goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
+    rng = np.random.default_rng(args.seed)
+    hits = trials = 0
+    for trial in range(args.trials):
+        obs, _ = env.reset(seed=args.seed + trial)
+        subgoal = nearby_subgoal(env, obs["observation"], args.min_dist, args.max_dist, rng)
+        if subgoal is None:
+            continue
+        trials += 1
+        for _ in range(model.horizon or 1):
+            action, _ = bottom.act(obs["observation"], subgoal, explore=False, rng=rng)
+            obs, *_ = env.step(action)
+            if goal_spec.subgoal_test(goal_spec.subgoal_projection(obs["observation"]), subgoal):
+                hits += 1
+                break
+    print(
+        f"bottom level: reached {hits} of {trials} subgoals {args.min_dist:g} to {args.max_dist:g} away "
+        f"within H = {model.horizon} steps ({hits / max(trials, 1):.0%})"
+    )
+
+    top = model.actuator.levels[-1]
+    obs, _ = env.reset(seed=args.seed)
+    goal = obs["desired_goals"][0]
+    print(f"upper level towards goal 0 at {np.round(goal, 2)} (deterministic):")
+    for _ in range(5):
+        subgoal, _ = top.act(obs["observation"], goal, explore=False, rng=rng)
+        print(f"  at {np.round(obs['achieved_goal'], 2)} proposes {np.round(subgoal, 2)}")
+        for _ in range(model.horizon or 1):
+            action, _ = bottom.act(obs["observation"], np.asarray(subgoal), explore=False, rng=rng)
+            obs, *_ = env.step(action)
+
+
+if __name__ == "__main__":
+    main()
