@@ -24,6 +24,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
@@ -50,24 +51,35 @@ class StopAfterEpisodes(BaseCallback):
         return self.finished < self.n_episodes
 
 
-def evaluate(model: HRLMG, env: gym.Env, n_episodes: int) -> dict[str, float]:
+def evaluate(model: BaseAlgorithm, env: gym.Env, n_episodes: int) -> dict[str, float]:
+    """Deterministic test episodes: success rate, goals reached, length, and (Ant) the share of
+    episodes in which the ant fell over at least once (``info["fell_over"]``)."""
     successes: list[float] = []
     goals_reached: list[float] = []
+    fell_over: list[float] = []
+    fell_in_episode = [False]
 
     def record(local_vars: dict[str, Any], _: dict[str, Any]) -> None:
+        info = local_vars["info"]
+        fell_in_episode[0] = fell_in_episode[0] or bool(info.get("fell_over", False))
         if local_vars["done"]:
-            info = local_vars["info"]
             successes.append(float(info.get("is_success", False)))
             goals_reached.append(float(info.get("goals_reached", 0)))
+            if "fell_over" in info:
+                fell_over.append(float(fell_in_episode[0]))
+            fell_in_episode[0] = False
 
     _, lengths = evaluate_policy(
         model, env, n_eval_episodes=n_episodes, deterministic=True, callback=record, return_episode_rewards=True
     )
-    return {
+    result = {
         "success_rate": float(np.mean(successes)),
         "goals_reached": float(np.mean(goals_reached)),
         "ep_len": float(np.mean(lengths)),
     }
+    if fell_over:
+        result["fell_over_rate"] = float(np.mean(fell_over))
+    return result
 
 
 def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -> Path:
@@ -137,6 +149,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--tensorboard-log", default=None)
     parser.add_argument("--out", required=True)
     parser.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
+    parser.add_argument(
+        "--evaluate-only",
+        type=int,
+        default=0,
+        metavar="N",
+        help="only evaluate the checkpoints in --out on N deterministic episodes and print the result",
+    )
     return parser.parse_args(argv)
 
 
@@ -144,7 +163,13 @@ def main() -> None:
     args = parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     for seed in args.seeds:
-        run_seed(args, seed, json.loads(args.hyperparams))
+        if args.evaluate_only:
+            env = Monitor(gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs)))
+            env.reset(seed=20_000 + seed)
+            model = ALGORITHMS[args.algo].load(Path(args.out) / f"checkpoint_seed{seed}")
+            print(f"seed {seed}: " + json.dumps(evaluate(model, env, args.evaluate_only)), flush=True)
+        else:
+            run_seed(args, seed, json.loads(args.hyperparams))
 
 
 if __name__ == "__main__":
