@@ -24,6 +24,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3 import DDPG
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -31,10 +32,16 @@ from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her
 
-#: the algorithms this script trains, by ``--algo`` name
-ALGORITHMS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
+#: the algorithms this script trains, by ``--algo`` name; "ddpg_her" is stock SB3 DDPG + HER on the
+#: flat goal-env view (its environments are wrapped in ``FlatGoalEnv``)
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC, "ddpg_her": DDPG}
+
+
+def make_env(algo: str, env_id: str, env_kwargs: dict[str, Any]) -> gym.Env:
+    env = gym.make(env_id, **env_kwargs)
+    return FlatGoalEnv(env) if algo == "ddpg_her" else env
 
 
 class StopAfterEpisodes(BaseCallback):
@@ -46,7 +53,11 @@ class StopAfterEpisodes(BaseCallback):
         self.finished = 0
 
     def _on_step(self) -> bool:
-        if self.locals.get("done"):
+        # SB3's off-policy loop exposes the step's ``dones`` array (its ``done`` is a loop variable
+        # of the previous step); our hierarchies expose the step's ``done``
+        dones = self.locals.get("dones")
+        done = bool(np.any(dones)) if dones is not None else bool(self.locals.get("done"))
+        if done:
             self.finished += 1
         return self.finished < self.n_episodes
 
@@ -89,8 +100,8 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
     curve_path = out / f"curve_seed{seed}.jsonl"
     checkpoint = out / f"checkpoint_seed{seed}"
     env_kwargs = {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}
-    env = gym.make(args.env, **env_kwargs)
-    eval_env = Monitor(gym.make(args.env, **env_kwargs))
+    env = make_env(args.algo, args.env, env_kwargs)
+    eval_env = Monitor(make_env(args.algo, args.env, env_kwargs))
     eval_env.reset(seed=10_000 + seed)
 
     batch, wall_offset = 0, 0.0
@@ -103,6 +114,9 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
             last = json.loads(lines[-1])
             batch, wall_offset = int(last["batch"]), float(last["wall_time_s"])
         print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
+    elif args.algo == "ddpg_her":
+        model = make_ddpg_her(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)
+        curve_path.write_text("")
     else:
         model = algorithm(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)  # type: ignore[call-arg]
         curve_path.write_text("")
@@ -120,7 +134,7 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
         result = evaluate(model, eval_env, args.test_episodes)
         row = {
             "batch": batch,
-            "train_episodes": model._episode_num,
+            "train_episodes": batch * args.batch_episodes,  # each batch ends with its last episode
             "timesteps": model.num_timesteps,
             "wall_time_s": round(time.time() - start, 1),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
@@ -164,9 +178,9 @@ def main() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     for seed in args.seeds:
         if args.evaluate_only:
-            env = Monitor(gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs)))
+            env = Monitor(make_env(args.algo, args.env, {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}))
             env.reset(seed=20_000 + seed)
-            model = ALGORITHMS[args.algo].load(Path(args.out) / f"checkpoint_seed{seed}")
+            model = ALGORITHMS[args.algo].load(Path(args.out) / f"checkpoint_seed{seed}", env=env)
             print(f"seed {seed}: " + json.dumps(evaluate(model, env, args.evaluate_only)), flush=True)
         else:
             run_seed(args, seed, json.loads(args.hyperparams))
