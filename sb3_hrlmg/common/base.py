@@ -13,8 +13,6 @@ from __future__ import annotations
 import io
 import math
 import pathlib
-import sys
-import time
 from collections import deque
 from typing import Any, TypeVar
 
@@ -32,7 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, StepResult
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
-from sb3_hrlmg.common.logger import PrefixedLogger
+from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.envs.core import GoalSpec
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
@@ -244,24 +242,12 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         )
 
     def _dump_logs(self) -> None:
-        assert self.ep_info_buffer is not None and self.ep_success_buffer is not None
-        time_elapsed = max((time.time_ns() - self.start_time) / 1e9, sys.float_info.epsilon)
-        fps = int((self.num_timesteps - self._num_timesteps_at_start) / time_elapsed)
-        self.logger.record("time/episodes", self._episode_num, exclude="tensorboard")
-        if len(self.ep_info_buffer) > 0:
-            self.logger.record("rollout/ep_rew_mean", safe_mean([ep["r"] for ep in self.ep_info_buffer]))
-            self.logger.record("rollout/ep_len_mean", safe_mean([ep["l"] for ep in self.ep_info_buffer]))
-        if len(self.ep_success_buffer) > 0:
-            self.logger.record("rollout/success_rate", safe_mean(list(self.ep_success_buffer)))
-        if self._recent_goals_reached:
-            self.logger.record("rollout/goals_reached", safe_mean(list(self._recent_goals_reached)))
-        if self._recent_subgoal_hits:
-            self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
-        self._record_logs()
-        self.logger.record("time/fps", fps)
-        self.logger.record("time/time_elapsed", int(time_elapsed), exclude="tensorboard")
-        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
-        self.logger.dump(step=self.num_timesteps)
+        def record_extra() -> None:
+            if self._recent_subgoal_hits:
+                self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
+            self._record_logs()
+
+        dump_episode_logs(self, self._recent_goals_reached, record_extra)
 
     # -------------------------------------------------------- prediction
     def initial_state(self, n_envs: int) -> np.ndarray:

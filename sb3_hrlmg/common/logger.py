@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+import time
+from collections.abc import Callable, Iterable
 from typing import Any
 
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.utils import safe_mean
 
 
 def prefixed_key(prefix: str, key: str) -> str:
@@ -37,3 +42,32 @@ class PrefixedLogger(Logger):
     def dump(self, step: int = 0) -> None:
         # the owning algorithm dumps the shared logger once for all levels
         return None
+
+
+def dump_episode_logs(
+    model: BaseAlgorithm, goals_reached: Iterable[int], record_extra: Callable[[], None] | None = None
+) -> None:
+    """Record the episode statistics every algorithm of the package logs, then dump.
+
+    ``rollout/ep_rew_mean``, ``ep_len_mean``, ``success_rate``, ``goals_reached`` and the ``time/``
+    keys; ``record_extra`` records the algorithm's own keys before the dump.
+    """
+    assert model.ep_info_buffer is not None and model.ep_success_buffer is not None
+    time_elapsed = max((time.time_ns() - model.start_time) / 1e9, sys.float_info.epsilon)
+    fps = int((model.num_timesteps - model._num_timesteps_at_start) / time_elapsed)
+    logger = model.logger
+    logger.record("time/episodes", model._episode_num, exclude="tensorboard")
+    if len(model.ep_info_buffer) > 0:
+        logger.record("rollout/ep_rew_mean", safe_mean([ep["r"] for ep in model.ep_info_buffer]))
+        logger.record("rollout/ep_len_mean", safe_mean([ep["l"] for ep in model.ep_info_buffer]))
+    if len(model.ep_success_buffer) > 0:
+        logger.record("rollout/success_rate", safe_mean(list(model.ep_success_buffer)))
+    reached = list(goals_reached)
+    if reached:
+        logger.record("rollout/goals_reached", safe_mean(reached))
+    if record_extra is not None:
+        record_extra()
+    logger.record("time/fps", fps)
+    logger.record("time/time_elapsed", int(time_elapsed), exclude="tensorboard")
+    logger.record("time/total_timesteps", model.num_timesteps, exclude="tensorboard")
+    logger.dump(step=model.num_timesteps)

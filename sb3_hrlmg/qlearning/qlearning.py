@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-import time
 from collections import deque
 from typing import Any, ClassVar, TypeVar
 
@@ -15,8 +13,9 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_hrlmg.common.logger import dump_episode_logs
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
@@ -416,23 +415,11 @@ class QLearning(BaseAlgorithm):
         return goal_cells, goal, agent
 
     def _dump_logs(self, alpha: float) -> None:
-        assert self.ep_info_buffer is not None and self.ep_success_buffer is not None
-        time_elapsed = max((time.time_ns() - self.start_time) / 1e9, sys.float_info.epsilon)
-        fps = int((self.num_timesteps - self._num_timesteps_at_start) / time_elapsed)
-        self.logger.record("time/episodes", self._episode_num, exclude="tensorboard")
-        if len(self.ep_info_buffer) > 0:
-            self.logger.record("rollout/ep_rew_mean", safe_mean([ep["r"] for ep in self.ep_info_buffer]))
-            self.logger.record("rollout/ep_len_mean", safe_mean([ep["l"] for ep in self.ep_info_buffer]))
-        if len(self.ep_success_buffer) > 0:
-            self.logger.record("rollout/success_rate", safe_mean(list(self.ep_success_buffer)))
-        if self._recent_goals_reached:
-            self.logger.record("rollout/goals_reached", safe_mean(list(self._recent_goals_reached)))
-        self.logger.record("train/epsilon", self.exploration_rate)
-        self.logger.record("train/learning_rate", alpha)
-        self.logger.record("time/fps", fps)
-        self.logger.record("time/time_elapsed", int(time_elapsed), exclude="tensorboard")
-        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
-        self.logger.dump(step=self.num_timesteps)
+        def record_extra() -> None:
+            self.logger.record("train/epsilon", self.exploration_rate)
+            self.logger.record("train/learning_rate", alpha)
+
+        dump_episode_logs(self, self._recent_goals_reached, record_extra)
 
     # ------------------------------------------------------------- prediction
     def predict(
