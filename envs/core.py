@@ -14,7 +14,7 @@ space, projection and test for the level that proposes subgoals. Learners read t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
@@ -151,6 +151,9 @@ class GoalSpec:
     :param subgoal_space: bounds of the subgoals a higher level may propose.
     :param subgoal_projection: state to achieved subgoal.
     :param subgoal_test: the subgoal test.
+    :param subgoal_cells: for a grid world, the subgoals a higher level may propose as a finite set,
+        ``(n_cells, subgoal_dim)`` (the maze's free cells); ``None`` for a continuous subgoal space.
+        Algorithms may then propose subgoals with a discrete (DQN) level over these cells.
     """
 
     goal_space: spaces.Box
@@ -159,6 +162,7 @@ class GoalSpec:
     subgoal_space: spaces.Box
     subgoal_projection: Projection
     subgoal_test: GoalTest
+    subgoal_cells: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def goal_dim(self) -> int:

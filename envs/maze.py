@@ -202,6 +202,8 @@ class Maze2DMultiGoalEnv(gym.Env):
             subgoal_space=cell_space,
             subgoal_projection=projection,
             subgoal_test=GoalTest(CELL_THRESHOLD.copy(), GoalTestMode.BOX),
+            # the cells a subgoal can name: the free ones (a wall cell can never be reached)
+            subgoal_cells=self._free_cells.astype(np.float64),
         )
 
         side = 2 * self.view_grid + 1

@@ -48,6 +48,8 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
         and a.subgoal_test == b.subgoal_test
         and a.goal_projection == b.goal_projection
         and a.subgoal_projection == b.subgoal_projection
+        and (a.subgoal_cells is None) == (b.subgoal_cells is None)
+        and (a.subgoal_cells is None or np.array_equal(a.subgoal_cells, b.subgoal_cells))
     )
 
 
@@ -139,7 +141,38 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             bound_mode=self.critic_bound_mode,  # type: ignore[attr-defined]
         )
 
+    def _subgoal_level_parts(self) -> tuple[spaces.Space, str, np.ndarray | None]:
+        """Action space, learner and subgoal cells of a level that proposes subgoals.
+
+        Over a continuous subgoal space: the subgoal ``Box`` and ``level_algorithm``. With
+        ``discrete_subgoals`` over an environment's ``subgoal_cells`` (the maze): ``Discrete(n_cells)``
+        and DQN, so the level picks a cell by its Q-values instead of following a critic's gradient
+        across walls.
+        """
+        assert self.goal_spec is not None
+        if self.uses_discrete_subgoals:
+            cells = self.goal_spec.subgoal_cells
+            assert cells is not None
+            return spaces.Discrete(len(cells)), "dqn", cells
+        return self.goal_spec.subgoal_space, self.level_algorithm, None  # type: ignore[attr-defined]
+
+    @property
+    def uses_discrete_subgoals(self) -> bool:
+        """Whether subgoals are proposed over the environment's ``subgoal_cells``."""
+        assert self.goal_spec is not None
+        choice = getattr(self, "discrete_subgoals", None)
+        has_cells = self.goal_spec.subgoal_cells is not None
+        return has_cells if choice is None else bool(choice)
+
     def _check_level_arguments(self) -> None:
+        choice = getattr(self, "discrete_subgoals", None)
+        if choice is not None and not isinstance(choice, bool | np.bool_):
+            raise ValueError(f"discrete_subgoals must be None, True or False, got {choice!r}")
+        if choice and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
+            raise ValueError(
+                "discrete_subgoals=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
+                "such as Maze2DMultiGoal-v0); use None or False here"
+            )
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:

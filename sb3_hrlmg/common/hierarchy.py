@@ -208,7 +208,9 @@ class GoalHierarchy:
                     or (stop_on_new_goal and bool(last.newly_reached.any()))
                 )
             else:
-                subgoal, buffer_action = level.act(state, goal, explore=not testing, rng=rng)
+                subgoal, buffer_action = level.act(
+                    state, goal, explore=not testing, rng=rng, achieved_subgoal=self.projections[index - 1](state)
+                )
                 child_testing = testing or (self.subgoal_testing and rng.random() < self.subgoal_test_rate)
                 stop_all = self._run_level(
                     index - 1,
@@ -230,7 +232,7 @@ class GoalHierarchy:
                 result.child_hits[index - 1] += int(child_hit)
                 stored_action = buffer_action
                 if self.hindsight_action and not child_hit:
-                    stored_action = level.scale(child_achieved)
+                    stored_action = level.subgoal_action(child_achieved)
                 level.store(state, goal, stored_action, next_state, achieved, goal_reached)
                 if child_testing and not child_hit:
                     level.store(state, goal, buffer_action, next_state, achieved, False, penalty=self.subgoal_penalty)
@@ -304,7 +306,13 @@ class GoalHierarchy:
             counts[top] = 0
         for i in range(top - 1, -1, -1):
             if ended[i]:
-                subgoal, _ = self.levels[i + 1].act(robot_state, level_goal(i + 1), explore=not deterministic, rng=rng)
+                subgoal, _ = self.levels[i + 1].act(
+                    robot_state,
+                    level_goal(i + 1),
+                    explore=not deterministic,
+                    rng=rng,
+                    achieved_subgoal=self.projections[i](robot_state),
+                )
                 row[self._subgoal_slice(i)] = subgoal
                 counts[i + 1] += 1
                 counts[i] = 0

@@ -29,7 +29,7 @@ from torch import nn
 
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
 from sb3_hrlmg.common.logger import PrefixedLogger
-from sb3_hrlmg.common.policies import BoundedTD3Policy
+from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
 from sb3_hrlmg.common.wrappers import GoalLevelEnv
 from sb3_hrlmg.envs.core import GoalTest
 
@@ -58,7 +58,8 @@ class LevelConfig:
     :param noise_std: std of the Gaussian exploration noise, as a fraction of the action half-range.
     :param her_ratio: share of sampled transitions relabelled in hindsight.
     :param goal_selection_strategy: "future" or "final".
-    :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (continuous levels only).
+    :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (a DQN level: its target network, with
+        pessimistic initial Q-values; see ``sb3_hrlmg.common.policies``).
     :param q_bound: the critic bound, usually the level's horizon.
     :param bound_mode: ``"target"`` (clip the TD targets' bootstrap) or ``"sigmoid"`` (HAC's squashed critic).
     :param learning_starts: transitions stored before this level trains.
@@ -138,6 +139,9 @@ class GoalLevel:
     :param config: the level's hyperparameters.
     :param device: torch device of the learner.
     :param seed: seed of the learner (network initialisation).
+    :param subgoal_cells: ``(n_cells, subgoal_dim)``: a discrete level whose action ``i`` proposes the
+        subgoal ``subgoal_cells[i]`` (a grid world's cells); ``action_space`` is then
+        ``Discrete(n_cells)``. ``None``: actions are used as they are.
     """
 
     def __init__(
@@ -150,6 +154,7 @@ class GoalLevel:
         config: LevelConfig,
         device: th.device | str = "cpu",
         seed: int | None = None,
+        subgoal_cells: np.ndarray | None = None,
     ) -> None:
         self.name = name
         self.config = config
@@ -160,6 +165,15 @@ class GoalLevel:
                 f"level '{name}': algorithm '{LevelAlgorithm(config.algorithm).value}' does not fit the action "
                 f"space {action_space}; use 'dqn' for Discrete actions and 'ddpg' or 'td3' for Box actions"
             )
+        self.subgoal_cells: np.ndarray | None = None
+        if subgoal_cells is not None:
+            cells = np.asarray(subgoal_cells, dtype=np.float64)
+            if cells.ndim != 2 or not isinstance(action_space, spaces.Discrete) or action_space.n != len(cells):
+                raise ValueError(
+                    f"level '{name}': subgoal_cells of shape (n_cells, subgoal_dim) needs action_space "
+                    f"Discrete(n_cells); got cells of shape {cells.shape} and {action_space}"
+                )
+            self.subgoal_cells = cells
         self.view = GoalLevelEnv(state_space, goal_space, action_space, goal_test)
         self.model = self._make_model(device, seed)
         self.buffer: GoalSequenceBuffer = self.model.replay_buffer  # type: ignore[assignment]
@@ -188,6 +202,10 @@ class GoalLevel:
         )
         net_arch = list(config.net_arch)
         if config.algorithm is LevelAlgorithm.DQN:
+            if config.bounded_critic:
+                return DQN(
+                    BoundedDQNPolicy, self.view, policy_kwargs=dict(net_arch=net_arch, q_bound=config.q_bound), **common
+                )
             return DQN("MultiInputPolicy", self.view, policy_kwargs=dict(net_arch=net_arch), **common)
         policy_kwargs: dict[str, Any] = dict(net_arch=net_arch)
         if config.bounded_critic:
@@ -208,20 +226,36 @@ class GoalLevel:
         return np.concatenate([np.asarray(parts[key], dtype=np.float64).reshape(-1) for key in self._key_order])
 
     def act(
-        self, state: np.ndarray, goal: np.ndarray, explore: bool, rng: np.random.Generator
+        self,
+        state: np.ndarray,
+        goal: np.ndarray,
+        explore: bool,
+        rng: np.random.Generator,
+        achieved_subgoal: np.ndarray | None = None,
     ) -> tuple[np.ndarray | int, np.ndarray]:
         """Choose an action; return it in environment units and in the buffer's units.
 
         Continuous levels return ``(action, scaled action in [-1, 1])``; discrete levels return
-        ``(index, index array)``. With ``explore``: a uniformly random action with probability
-        ``random_action_prob``, else (continuous) the policy plus Gaussian noise.
+        ``(index, index array)``, or ``(subgoal_cells[index], index array)`` over subgoal cells. With
+        ``explore``: a uniformly random action with probability ``random_action_prob``, else
+        (continuous) the policy plus Gaussian noise. Over subgoal cells, the cell of
+        ``achieved_subgoal`` (the one the level below is in) is never proposed: it would be reached
+        before the level below acts, and a deterministic policy proposing it again would never move.
         """
         output = self._network(self._policy_input(state, goal))
         if self.discrete:
+            excluded = -1
+            if self.subgoal_cells is not None and achieved_subgoal is not None:
+                excluded = int(self.subgoal_action(achieved_subgoal)[0])
+                output = output.copy()
+                output[excluded] = -np.inf
             if explore and rng.random() < self.config.random_action_prob:
-                index = int(rng.integers(output.shape[0]))
+                index = int(rng.integers(output.shape[0] - (excluded >= 0)))
+                index += int(0 <= excluded <= index)  # skip the excluded cell
             else:
                 index = int(np.argmax(output))
+            if self.subgoal_cells is not None:
+                return self.subgoal_cells[index].copy(), np.array([index])
             return index, np.array([index])
         scaled = output
         if explore:
@@ -238,6 +272,17 @@ class GoalLevel:
     def scale(self, action: np.ndarray) -> np.ndarray:
         """Map an action from the action space's bounds to ``[-1, 1]`` (clipped)."""
         return np.clip((np.asarray(action) - self._low) / self._half_range - 1.0, -1.0, 1.0)
+
+    def subgoal_action(self, subgoal: np.ndarray) -> np.ndarray:
+        """The buffer action that proposes ``subgoal`` (for hindsight action transitions).
+
+        Continuous levels scale it to ``[-1, 1]``; over subgoal cells it is the index of the nearest
+        cell, as a ``(1,)`` array.
+        """
+        if self.subgoal_cells is None:
+            return self.scale(subgoal)
+        distances = np.sum((self.subgoal_cells - np.asarray(subgoal, dtype=np.float64)) ** 2, axis=1)  # (n_cells,)
+        return np.array([int(np.argmin(distances))])
 
     # ---------------------------------------------------------------- learning
     def store(

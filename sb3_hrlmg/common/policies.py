@@ -10,6 +10,11 @@
     optimistic end saturates: where the pre-activation grows large the output sticks near 0 with a
     vanishing gradient, and an actor can settle on such actions (we saw an upper level propose
     subgoals next to the agent for 300k steps with Q = 0 there). Kept for faithfulness to HAC.
+* :class:`BoundedDQNPolicy`: the same bound for a goal level's DQN (the maze's levels): the target
+  network's Q-values are clipped to ``[-q_bound, 0]``, and the online network's output bias starts
+  at ``q_init`` (pessimistic). A level over many discrete subgoals tries few of them from any state;
+  with SB3's zero-centred initialisation the untried ones look like the best value there is (0), and
+  the ``max`` of every TD target would pick one of them.
 * :class:`MaskedDQNPolicy` / :class:`MaskedDQN`: DQN over the selector's Discrete(n) action space
   that never picks an already reached goal: Q-values of reached goals are masked with the
   observation's ``"reached"`` entry, in acting (greedy and random) and therefore also in the TD target's
@@ -183,3 +188,55 @@ class HierarchyPolicy(nn.Module):
         super().__init__()
         for name, policy in policies.items():
             self.add_module(name, policy)
+
+
+class BoundedQNetwork(QNetwork):
+    """SB3's ``QNetwork`` whose outputs can be clipped to ``[-q_bound, 0]`` (set on the target network).
+
+    :param q_bound: magnitude of the lower bound.
+    :param kwargs: forwarded to ``QNetwork``.
+    """
+
+    def __init__(self, *args: Any, q_bound: float, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        if q_bound <= 0:
+            raise ValueError(f"q_bound must be > 0, got {q_bound}")
+        self.q_bound = float(q_bound)
+        self.clip_output = False
+
+    def forward(self, obs: PyTorchObs) -> th.Tensor:
+        q_values = super().forward(obs)
+        return q_values.clamp(-self.q_bound, 0.0) if self.clip_output else q_values
+
+
+class BoundedDQNPolicy(DQNMultiInputPolicy):
+    """DQN ``MultiInputPolicy`` of a goal level: bounded target network, pessimistic initial Q-values.
+
+    :param q_bound: magnitude of the bound of the target network's Q-values.
+    :param q_init: initial output bias of the Q-network, in ``[-q_bound, 0]``.
+    :param kwargs: forwarded to SB3's DQN ``MultiInputPolicy``.
+    """
+
+    def __init__(self, *args: Any, q_bound: float, q_init: float | None = None, **kwargs: Any) -> None:
+        self.q_bound = float(q_bound)
+        self.q_init = -self.q_bound if q_init is None else float(q_init)
+        if not -self.q_bound <= self.q_init <= 0:
+            raise ValueError(f"q_init must be in [-q_bound, 0] = [{-self.q_bound}, 0], got {self.q_init}")
+        super().__init__(*args, **kwargs)
+
+    def make_q_net(self) -> QNetwork:
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        network = BoundedQNetwork(**net_args, q_bound=self.q_bound).to(self.device)
+        output_layer = [module for module in network.q_net if isinstance(module, nn.Linear)][-1]
+        nn.init.constant_(output_layer.bias, self.q_init)
+        return network
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        assert isinstance(self.q_net_target, BoundedQNetwork)
+        self.q_net_target.clip_output = True
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(q_bound=self.q_bound, q_init=self.q_init)
+        return data

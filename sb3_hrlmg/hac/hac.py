@@ -59,6 +59,8 @@ class HAC(HierarchicalAlgorithm):
     :param bounded_critic: bound the critics to ``[-critic_bound, 0]``.
     :param critic_bound: the bound; ``None``: ``horizon``.
     :param critic_bound_mode: "target" (clip the target critic) or "sigmoid" (HAC's squashed critic).
+    :param discrete_subgoals: levels above the bottom pick subgoals among the environment's
+        ``goal_spec.subgoal_cells`` with a DQN (the maze); ``None``: whenever the environment lists them.
     :param her_ratio: share of samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch threads while learning (``None`` leaves the setting alone).
@@ -98,6 +100,7 @@ class HAC(HierarchicalAlgorithm):
         bounded_critic: bool = True,
         critic_bound: float | None = None,
         critic_bound_mode: str = "target",
+        discrete_subgoals: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         torch_num_threads: int | None = 1,
@@ -145,6 +148,7 @@ class HAC(HierarchicalAlgorithm):
         self.bounded_critic = bounded_critic
         self.critic_bound = critic_bound
         self.critic_bound_mode = critic_bound_mode
+        self.discrete_subgoals = discrete_subgoals
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.torch_num_threads = torch_num_threads
@@ -179,10 +183,10 @@ class HAC(HierarchicalAlgorithm):
         for index in range(self.n_levels):
             top = index == self.n_levels - 1
             if index == 0:
-                action_space = self.action_space
+                action_space, subgoal_cells = self.action_space, None
                 algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else self.level_algorithm
             else:
-                action_space, algorithm = goal_spec.subgoal_space, self.level_algorithm
+                action_space, algorithm, subgoal_cells = self._subgoal_level_parts()
             level = GoalLevel(
                 f"level{index}",
                 state_space,
@@ -192,6 +196,7 @@ class HAC(HierarchicalAlgorithm):
                 self._level_config(algorithm),
                 device=self.device,
                 seed=None if self.seed is None else self.seed + index + 1,
+                subgoal_cells=subgoal_cells,
             )
             setattr(self, f"level{index}", level)
             levels.append(level)

@@ -84,6 +84,9 @@ class HRLMG(HierarchicalAlgorithm):
     :param critic_bound_mode: ``"target"``: clip the target critic, so TD targets stay in the bound
         while the online critic is linear (default); ``"sigmoid"``: HAC's squashed critic output, whose
         saturated optimistic end can trap an actor (see ``sb3_hrlmg.common.policies``).
+    :param discrete_subgoals: let the upper level pick subgoals among the environment's
+        ``goal_spec.subgoal_cells`` with a DQN (a grid world: the maze's free cells) instead of a
+        DDPG over the subgoal box; ``None``: whenever the environment lists such cells.
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
@@ -138,6 +141,7 @@ class HRLMG(HierarchicalAlgorithm):
         bounded_critic: bool = True,
         critic_bound: float | None = None,
         critic_bound_mode: str = "target",
+        discrete_subgoals: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
@@ -198,6 +202,7 @@ class HRLMG(HierarchicalAlgorithm):
         self.bounded_critic = bounded_critic
         self.critic_bound = critic_bound
         self.critic_bound_mode = critic_bound_mode
+        self.discrete_subgoals = discrete_subgoals
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
@@ -280,15 +285,17 @@ class HRLMG(HierarchicalAlgorithm):
             device=self.device,
             seed=level_seed(1),
         )
+        subgoal_actions, upper_algorithm, subgoal_cells = self._subgoal_level_parts()
         self.upper = GoalLevel(
             "upper",
             state_space,
             goal_spec.goal_space,
             goal_spec.goal_test,
-            goal_spec.subgoal_space,
-            self._level_config(self.level_algorithm),
+            subgoal_actions,
+            self._level_config(upper_algorithm),
             device=self.device,
             seed=level_seed(2),
+            subgoal_cells=subgoal_cells,
         )
         bottom_algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else self.level_algorithm
         self.bottom = GoalLevel(

@@ -1,0 +1,188 @@
+"""Subgoals over a grid world's cells: a DQN level picking among the maze's free cells."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
+from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
+from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
+
+TINY = dict(
+    horizon=4,
+    buffer_size=5_000,
+    batch_size=32,
+    gradient_steps=2,
+    learning_starts=50,
+    net_arch=(16, 16),
+)
+
+
+def maze_upper_level(env: Maze2DMultiGoalEnv, **config: object) -> GoalLevel:
+    spec = env.goal_spec
+    assert spec.subgoal_cells is not None
+    return GoalLevel(
+        "upper",
+        env.observation_space["observation"],  # type: ignore[arg-type]
+        spec.goal_space,
+        spec.goal_test,
+        spaces.Discrete(len(spec.subgoal_cells)),
+        LevelConfig(algorithm="dqn", q_bound=4.0, **config),  # type: ignore[arg-type]
+        seed=0,
+        subgoal_cells=spec.subgoal_cells,
+    )
+
+
+def test_maze_lists_its_free_cells_as_subgoal_cells() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    np.testing.assert_array_equal(cells, env.free_cells())
+    assert not env.walls[cells[:, 1].astype(int), cells[:, 0].astype(int)].any()
+
+
+def test_level_over_cells_never_proposes_the_cell_it_is_in() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    level = maze_upper_level(env, random_action_prob=0.5)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    rng = np.random.default_rng(0)
+    goal = cells[-1]
+    for cell in cells[:10]:
+        state = env.observation_table[int(cell[1]), int(cell[0])]
+        proposals = {tuple(level.act(state, goal, explore=True, rng=rng, achieved_subgoal=cell)[0]) for _ in range(200)}
+        assert tuple(cell) not in proposals
+        # with half of the actions random, most other cells come up
+        assert len(proposals) > len(cells) // 2
+        deterministic, index = level.act(state, goal, explore=False, rng=rng, achieved_subgoal=cell)
+        assert not np.array_equal(deterministic, cell)
+        np.testing.assert_array_equal(cells[index[0]], deterministic)
+
+
+def test_subgoal_action_is_the_index_of_the_nearest_cell() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    level = maze_upper_level(env)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    for index in (0, 7, len(cells) - 1):
+        np.testing.assert_array_equal(level.subgoal_action(cells[index] + 0.2), [index])
+
+
+def test_level_over_cells_needs_a_matching_discrete_action_space() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    spec = env.goal_spec
+    with pytest.raises(ValueError, match="subgoal_cells"):
+        GoalLevel(
+            "upper",
+            env.observation_space["observation"],  # type: ignore[arg-type]
+            spec.goal_space,
+            spec.goal_test,
+            spaces.Discrete(3),
+            LevelConfig(algorithm="dqn"),
+            subgoal_cells=spec.subgoal_cells,
+        )
+
+
+def test_bounded_dqn_policy_starts_pessimistic_and_clips_its_target() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    level = maze_upper_level(env)
+    policy = level.model.policy
+    assert isinstance(policy, BoundedDQNPolicy)
+    assert isinstance(policy.q_net_target, BoundedQNetwork) and policy.q_net_target.clip_output
+    assert not policy.q_net.clip_output  # type: ignore[union-attr]
+    obs = {
+        "observation": th.tensor(env.observation_table[1, 1][None], dtype=th.float32),
+        "desired_goal": th.tensor([[5.0, 5.0]]),
+    }
+    with th.no_grad():
+        q_values = policy.q_net(obs)
+        # the output bias starts at -q_bound: every untried cell looks as bad as a missed subgoal
+        assert float(q_values.mean()) < -3.0
+        last = [m for m in policy.q_net_target.q_net if isinstance(m, th.nn.Linear)][-1]
+        last.bias.fill_(-100.0)
+        assert float(policy.q_net_target(obs).min()) == -4.0
+    with pytest.raises(ValueError, match="q_init"):
+        BoundedDQNPolicy(level.view.observation_space, level.view.action_space, lambda _: 1e-3, q_bound=4.0, q_init=1.0)
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_maze_upper_levels_pick_cells_by_default(algorithm: type) -> None:
+    env = gym.make("Maze2DMultiGoal-v0", m=0)
+    model = algorithm(env, seed=0, **TINY)
+    assert model.uses_discrete_subgoals
+    upper = model.upper if algorithm is HRLMG else model.level1
+    assert isinstance(upper.view.action_space, spaces.Discrete)
+    assert upper.subgoal_cells is not None and len(upper.subgoal_cells) == len(env.unwrapped.free_cells())
+    model.learn(300)
+    # every proposal was a free cell: hindsight actions and the subgoal markers are cells
+    stored = upper.buffer.actions[: upper.buffer.size(), 0, 0].astype(int)
+    assert stored.size > 0 and stored.max() < len(upper.subgoal_cells)
+
+    continuous = algorithm(gym.make("Maze2DMultiGoal-v0", m=0), seed=0, discrete_subgoals=False, **TINY)
+    upper = continuous.upper if algorithm is HRLMG else continuous.level1
+    assert isinstance(upper.view.action_space, spaces.Box)
+
+
+def test_discrete_subgoals_need_an_environment_with_cells() -> None:
+    with pytest.raises(ValueError, match="discrete_subgoals"):
+        HRLMG(gym.make("PointMultiGoal-v0"), discrete_subgoals=True, **TINY)
+    with pytest.raises(ValueError, match="discrete_subgoals"):
+        HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), discrete_subgoals="yes", **TINY)
+
+
+def test_maze_save_load_identical_deterministic_actions(tmp_path) -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), seed=0, **TINY)
+    model.learn(400)
+    model.save(tmp_path / "maze")
+    loaded = HRLMG.load(tmp_path / "maze")
+    assert loaded.uses_discrete_subgoals
+    env = gym.make("Maze2DMultiGoal-v0", m=0)
+    obs, _ = env.reset(seed=3)
+    states = [None, None]
+    starts = np.ones(1, dtype=bool)
+    for _ in range(40):
+        (a, states[0]), (b, states[1]) = (
+            m.predict(obs, state=s, episode_start=starts, deterministic=True)
+            for m, s in zip((model, loaded), states, strict=True)
+        )
+        assert a == b
+        obs, _, terminated, truncated, _ = env.step(a)
+        starts = np.array([terminated or truncated])
+        if terminated or truncated:
+            obs, _ = env.reset()
+
+
+def maze_success_rate(model: HRLMG, episodes: int = 30) -> tuple[float, float]:
+    env = gym.make("Maze2DMultiGoal-v0", m=0)
+    obs, _ = env.reset(seed=1234)
+    state, starts = None, np.ones(1, dtype=bool)
+    successes, goals, done = 0, 0.0, 0
+    while done < episodes:
+        action, state = model.predict(obs, state=state, episode_start=starts, deterministic=True)
+        obs, _, terminated, truncated, _ = env.step(action)
+        starts = np.array([terminated or truncated])
+        if terminated or truncated:
+            done += 1
+            successes += int(terminated)
+            goals += float(obs["reached"].sum())
+            obs, _ = env.reset()
+    return successes / episodes, goals / episodes
+
+
+def test_learns_the_small_maze_cheaply() -> None:
+    """Cheap learning check (CI) of the discrete-subgoal hierarchy: m = 0 maze, 2 goals, fixed seed.
+
+    An untrained hierarchy reaches few goals within the step limit; after 30k steps it reaches most.
+    """
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), seed=0)
+    before = maze_success_rate(model)
+    model.learn(30_000)
+    after = maze_success_rate(model)
+    assert before[1] <= 0.5, before
+    assert after[1] >= 0.9 and after[0] >= 0.2, (before, after)
