@@ -180,9 +180,9 @@ def test_learns_the_small_maze_cheaply() -> None:
 
     An untrained hierarchy reaches few goals within the step limit; after 30k steps it reaches most.
     """
-    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), seed=0)
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), seed=0, batch_size=256)
     before = maze_success_rate(model)
     model.learn(30_000)
     after = maze_success_rate(model)
     assert before[1] <= 0.5, before
-    assert after[1] >= 0.9 and after[0] >= 0.2, (before, after)
+    assert after[1] >= 0.9 and after[0] >= 0.3, (before, after)

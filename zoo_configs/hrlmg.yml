@@ -34,9 +34,11 @@ PointFourRoomsMultiGoal-v0:
   env_kwargs: {n_goals: 2}
   learning_starts: 5000
 
+# The upper level picks subgoals among the free cells (discrete_subgoals, the default on the maze);
+# the README's m = 5 curve (the defaults, batch 1024) needed well over 1M steps.
 Maze2DMultiGoal-v0:
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 3e6
   policy: MultiInputPolicy
   env_kwargs: {m: 5, n_goals: 2}
   learning_starts: 5000
-  batch_size: 256
+  batch_size: 1024
