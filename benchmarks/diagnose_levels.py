@@ -3,7 +3,8 @@
 Loads a saved HRLMG or HAC model and, from random starts, asks its bottom level to reach a subgoal at
 a given distance (BFS path length on the maze, Euclidean in x, y elsewhere; the other subgoal
 dimensions are those of the start), deterministically within ``horizon`` steps. Prints the hit
-rate and a few upper-level proposals towards the first goal, which tells a bottom level that has
+rate, on the maze how much closer to random goals the upper level's proposals are, and a few
+upper-level proposals towards the first goal, which tells a bottom level that has
 not learned apart from an upper level that has not::
 
     python benchmarks/diagnose_levels.py --model results/maze_m5/checkpoint_seed0.zip \\
@@ -48,6 +49,33 @@ def nearby_subgoal(env: gym.Env, start_state: np.ndarray, low: float, high: floa
     return np.clip(subgoal, goal_spec.subgoal_space.low, goal_spec.subgoal_space.high)
 
 
+def upper_progress_on_maze(model: HierarchicalAlgorithm, env: gym.Env, trials: int, rng: np.random.Generator) -> None:
+    """The top level's deterministic proposals from random cells towards random goals, on the maze.
+
+    Prints how far (BFS path steps) the proposals are from the agent, how many the bottom level could
+    reach in ``horizon`` steps at best, and how much closer to the goal they are (path steps).
+    """
+    maze = env.unwrapped
+    cells = maze.free_cells()  # type: ignore[attr-defined]
+    top = model.actuator.levels[-1]
+    away, progress = [], []
+    for _ in range(trials):
+        start, goal = cells[rng.integers(len(cells))], cells[rng.integers(len(cells))]
+        state = maze.observation_table[start[1], start[0]]  # type: ignore[attr-defined]
+        proposal, _ = top.act(state, goal.astype(np.float64), explore=False, rng=rng, achieved_subgoal=start)
+        x, y = np.rint(np.asarray(proposal)).astype(int)
+        from_start = maze.distances_from(start)  # type: ignore[attr-defined]
+        to_goal = maze.distances_from(goal)  # type: ignore[attr-defined]
+        away.append(from_start[y, x])
+        progress.append(to_goal[start[1], start[0]] - to_goal[y, x])
+    away_steps, gained = np.asarray(away, dtype=float), np.asarray(progress, dtype=float)
+    print(
+        f"upper level, {trials} random (cell, goal) pairs: proposals {away_steps.mean():.1f} path steps away "
+        f"({np.mean(away_steps <= (model.horizon or 1)):.0%} within H), {gained.mean():.1f} steps closer to the "
+        f"goal on average, closer in {np.mean(gained > 0):.0%}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--model", required=True)
@@ -84,11 +112,14 @@ def main() -> None:
     )
 
     top = model.actuator.levels[-1]
+    if hasattr(env.unwrapped, "distances_from"):
+        upper_progress_on_maze(model, env, args.trials, rng)
     obs, _ = env.reset(seed=args.seed)
     goal = obs["desired_goals"][0]
     print(f"upper level towards goal 0 at {np.round(goal, 2)} (deterministic):")
     for _ in range(5):
-        subgoal, _ = top.act(obs["observation"], goal, explore=False, rng=rng)
+        achieved = goal_spec.subgoal_projection(obs["observation"])
+        subgoal, _ = top.act(obs["observation"], goal, explore=False, rng=rng, achieved_subgoal=achieved)
         print(f"  at {np.round(obs['achieved_goal'], 2)} proposes {np.round(subgoal, 2)}")
         for _ in range(model.horizon or 1):
             action, _ = bottom.act(obs["observation"], np.asarray(subgoal), explore=False, rng=rng)
