@@ -26,6 +26,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG, QLearning
+from sb3_hrlmg.evaluation import METRICS, run_episodes, summarize
 
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"hrlmg": HRLMG, "qlearning": QLearning}
 #: free cells of the m = 0 maze, the unit of the step budget
@@ -33,23 +34,9 @@ BASE_FREE_CELLS = 49
 
 
 def evaluate(model: BaseAlgorithm, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
-    """Deterministic episodes: success rate and goals reached (a state is carried for the hierarchy)."""
-    obs, _ = env.reset(seed=seed)
-    state, starts = None, np.ones(1, dtype=bool)
-    successes, goals, lengths, done, length = 0, 0.0, 0, 0, 0
-    while done < episodes:
-        action, state = model.predict(obs, state=state, episode_start=starts, deterministic=True)  # type: ignore[arg-type]
-        obs, _, terminated, truncated, info = env.step(action)
-        length += 1
-        starts = np.array([terminated or truncated])
-        if terminated or truncated:
-            done += 1
-            successes += int(info.get("is_success", terminated))
-            goals += float(info.get("goals_reached", obs["reached"].sum()))
-            lengths += length
-            length = 0
-            obs, _ = env.reset()
-    return {"success_rate": successes / episodes, "goals_reached": goals / episodes, "ep_len": lengths / episodes}
+    """Deterministic episodes (the hierarchy's state carried): mean success rate, goals reached, length."""
+    summary = summarize(run_episodes(model, env, episodes, deterministic=True, seed=seed))
+    return {key: summary[key]["mean"] for key in METRICS}
 
 
 def parse_budgets(items: list[str]) -> dict[str, int]:

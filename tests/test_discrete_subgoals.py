@@ -13,6 +13,7 @@ from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
+from sb3_hrlmg.evaluation import run_episodes, summarize
 
 TINY = dict(
     horizon=4,
@@ -159,20 +160,8 @@ def test_maze_save_load_identical_deterministic_actions(tmp_path) -> None:
 
 
 def maze_success_rate(model: HRLMG, episodes: int = 30) -> tuple[float, float]:
-    env = gym.make("Maze2DMultiGoal-v0", m=0)
-    obs, _ = env.reset(seed=1234)
-    state, starts = None, np.ones(1, dtype=bool)
-    successes, goals, done = 0, 0.0, 0
-    while done < episodes:
-        action, state = model.predict(obs, state=state, episode_start=starts, deterministic=True)
-        obs, _, terminated, truncated, _ = env.step(action)
-        starts = np.array([terminated or truncated])
-        if terminated or truncated:
-            done += 1
-            successes += int(terminated)
-            goals += float(obs["reached"].sum())
-            obs, _ = env.reset()
-    return successes / episodes, goals / episodes
+    summary = summarize(run_episodes(model, gym.make("Maze2DMultiGoal-v0", m=0), episodes, seed=1234))
+    return summary["success_rate"]["mean"], summary["goals_reached"]["mean"]
 
 
 def test_learns_the_small_maze_cheaply() -> None:
