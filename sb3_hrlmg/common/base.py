@@ -164,7 +164,27 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         has_cells = self.goal_spec.subgoal_cells is not None
         return has_cells if choice is None else bool(choice)
 
+    @property
+    def uses_one_hot_cells(self) -> bool:
+        """Whether the goal levels see one-hot encoded cell coordinates."""
+        assert self.goal_spec is not None
+        choice = getattr(self, "one_hot_cells", None)
+        return self.goal_spec.subgoal_cells is not None if choice is None else bool(choice)
+
+    def _cell_coordinates(self) -> tuple[int, ...] | None:
+        """The state entries a goal level one-hot encodes (``GoalLevel(cell_coordinates=...)``)."""
+        assert self.goal_spec is not None
+        return self.goal_spec.subgoal_projection.indices if self.uses_one_hot_cells else None
+
     def _check_level_arguments(self) -> None:
+        one_hot = getattr(self, "one_hot_cells", None)
+        if one_hot is not None and not isinstance(one_hot, bool | np.bool_):
+            raise ValueError(f"one_hot_cells must be None, True or False, got {one_hot!r}")
+        if one_hot and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
+            raise ValueError(
+                "one_hot_cells=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
+                "such as Maze2DMultiGoal-v0); use None or False here"
+            )
         choice = getattr(self, "discrete_subgoals", None)
         if choice is not None and not isinstance(choice, bool | np.bool_):
             raise ValueError(f"discrete_subgoals must be None, True or False, got {choice!r}")

@@ -28,6 +28,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
+from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
 from sb3_hrlmg.common.wrappers import GoalLevelEnv
@@ -142,6 +143,9 @@ class GoalLevel:
     :param subgoal_cells: ``(n_cells, subgoal_dim)``: a discrete level whose action ``i`` proposes the
         subgoal ``subgoal_cells[i]`` (a grid world's cells); ``action_space`` is then
         ``Discrete(n_cells)``. ``None``: actions are used as they are.
+    :param cell_coordinates: for a grid world, the state entries that are the agent's cell
+        coordinates: those and the goal are then one-hot encoded at the networks' input (see
+        ``sb3_hrlmg.common.encoding``); state and goal bounds must be integers there. ``None``: raw inputs.
     """
 
     def __init__(
@@ -155,6 +159,7 @@ class GoalLevel:
         device: th.device | str = "cpu",
         seed: int | None = None,
         subgoal_cells: np.ndarray | None = None,
+        cell_coordinates: tuple[int, ...] | None = None,
     ) -> None:
         self.name = name
         self.config = config
@@ -175,6 +180,22 @@ class GoalLevel:
                 )
             self.subgoal_cells = cells
         self.view = GoalLevelEnv(state_space, goal_space, action_space, goal_test)
+        self.encodings: dict[str, CellOneHot] = {}
+        if cell_coordinates is not None:
+            indices = tuple(int(i) for i in cell_coordinates)
+            if len(indices) != goal_space.shape[0] or any(not 0 <= i < state_space.shape[0] for i in indices):
+                raise ValueError(
+                    f"level '{name}': cell_coordinates must name {goal_space.shape[0]} state entries in "
+                    f"[0, {state_space.shape[0]}), got {cell_coordinates}"
+                )
+            self.encodings = {
+                "observation": CellOneHot.from_bounds(
+                    indices, state_space.low[list(indices)], state_space.high[list(indices)], state_space.shape[0]
+                ),
+                "desired_goal": CellOneHot.from_bounds(
+                    tuple(range(goal_space.shape[0])), goal_space.low, goal_space.high, goal_space.shape[0]
+                ),
+            }
         self.model = self._make_model(device, seed)
         self.buffer: GoalSequenceBuffer = self.model.replay_buffer  # type: ignore[assignment]
         self._key_order = list(self.view.observation_space.spaces.keys())  # type: ignore[attr-defined]
@@ -200,14 +221,16 @@ class GoalLevel:
             device=device,
             seed=seed,
         )
-        net_arch = list(config.net_arch)
+        policy_kwargs: dict[str, Any] = dict(net_arch=list(config.net_arch))
+        if self.encodings:
+            policy_kwargs.update(
+                features_extractor_class=CellOneHotExtractor, features_extractor_kwargs=dict(encodings=self.encodings)
+            )
         if config.algorithm is LevelAlgorithm.DQN:
             if config.bounded_critic:
-                return DQN(
-                    BoundedDQNPolicy, self.view, policy_kwargs=dict(net_arch=net_arch, q_bound=config.q_bound), **common
-                )
-            return DQN("MultiInputPolicy", self.view, policy_kwargs=dict(net_arch=net_arch), **common)
-        policy_kwargs: dict[str, Any] = dict(net_arch=net_arch)
+                bounded_kwargs = dict(policy_kwargs, q_bound=config.q_bound)
+                return DQN(BoundedDQNPolicy, self.view, policy_kwargs=bounded_kwargs, **common)
+            return DQN("MultiInputPolicy", self.view, policy_kwargs=policy_kwargs, **common)
         if config.bounded_critic:
             policy_kwargs.update(q_bound=config.q_bound, bound_mode=config.bound_mode)
         learner_class = DDPG if config.algorithm is LevelAlgorithm.DDPG else TD3
@@ -222,8 +245,12 @@ class GoalLevel:
 
     def _policy_input(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
         parts = {"observation": state, "desired_goal": goal}
-        # CombinedExtractor concatenates the flattened entries in the space's key order
-        return np.concatenate([np.asarray(parts[key], dtype=np.float64).reshape(-1) for key in self._key_order])
+        # the features extractor (CombinedExtractor, or CellOneHotExtractor with the same layout)
+        # concatenates the flattened, possibly encoded, entries in the space's key order
+        flat = {key: np.asarray(value, dtype=np.float64).reshape(-1) for key, value in parts.items()}
+        return np.concatenate(
+            [self.encodings[key].numpy(flat[key]) if key in self.encodings else flat[key] for key in self._key_order]
+        )
 
     def act(
         self,

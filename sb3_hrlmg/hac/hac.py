@@ -61,6 +61,9 @@ class HAC(HierarchicalAlgorithm):
     :param critic_bound_mode: "target" (clip the target critic) or "sigmoid" (HAC's squashed critic).
     :param discrete_subgoals: levels above the bottom pick subgoals among the environment's
         ``goal_spec.subgoal_cells`` with a DQN (the maze); ``None``: whenever the environment lists them.
+    :param one_hot_cells: on a grid world (an environment listing ``goal_spec.subgoal_cells``), feed
+        the levels' networks one-hot cell coordinates of the state and goal instead of the raw
+        numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever the environment lists such cells.
     :param her_ratio: share of samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch threads while learning (``None`` leaves the setting alone).
@@ -101,6 +104,7 @@ class HAC(HierarchicalAlgorithm):
         critic_bound: float | None = None,
         critic_bound_mode: str = "target",
         discrete_subgoals: bool | None = None,
+        one_hot_cells: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         torch_num_threads: int | None = 1,
@@ -149,6 +153,7 @@ class HAC(HierarchicalAlgorithm):
         self.critic_bound = critic_bound
         self.critic_bound_mode = critic_bound_mode
         self.discrete_subgoals = discrete_subgoals
+        self.one_hot_cells = one_hot_cells
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.torch_num_threads = torch_num_threads
@@ -197,6 +202,7 @@ class HAC(HierarchicalAlgorithm):
                 device=self.device,
                 seed=None if self.seed is None else self.seed + index + 1,
                 subgoal_cells=subgoal_cells,
+                cell_coordinates=self._cell_coordinates(),
             )
             setattr(self, f"level{index}", level)
             levels.append(level)

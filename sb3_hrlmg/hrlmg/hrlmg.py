@@ -87,6 +87,9 @@ class HRLMG(HierarchicalAlgorithm):
     :param discrete_subgoals: let the upper level pick subgoals among the environment's
         ``goal_spec.subgoal_cells`` with a DQN (a grid world: the maze's free cells) instead of a
         DDPG over the subgoal box; ``None``: whenever the environment lists such cells.
+    :param one_hot_cells: on a grid world (an environment listing ``goal_spec.subgoal_cells``), feed
+        the actuator's networks one-hot cell coordinates of the state and goal instead of the raw
+        numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever the environment lists such cells.
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
@@ -142,6 +145,7 @@ class HRLMG(HierarchicalAlgorithm):
         critic_bound: float | None = None,
         critic_bound_mode: str = "target",
         discrete_subgoals: bool | None = None,
+        one_hot_cells: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
@@ -203,6 +207,7 @@ class HRLMG(HierarchicalAlgorithm):
         self.critic_bound = critic_bound
         self.critic_bound_mode = critic_bound_mode
         self.discrete_subgoals = discrete_subgoals
+        self.one_hot_cells = one_hot_cells
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
@@ -296,6 +301,7 @@ class HRLMG(HierarchicalAlgorithm):
             device=self.device,
             seed=level_seed(2),
             subgoal_cells=subgoal_cells,
+            cell_coordinates=self._cell_coordinates(),
         )
         bottom_algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else self.level_algorithm
         self.bottom = GoalLevel(
@@ -307,6 +313,7 @@ class HRLMG(HierarchicalAlgorithm):
             self._level_config(bottom_algorithm),
             device=self.device,
             seed=level_seed(3),
+            cell_coordinates=self._cell_coordinates(),
         )
         assert self.horizon is not None
         self.actuator = GoalHierarchy(

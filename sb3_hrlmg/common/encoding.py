@@ -1,0 +1,129 @@
+"""One-hot input encoding of grid-cell coordinates, for the levels of a grid world (the maze).
+
+A goal level of the maze maps (its cell, its goal cell) to Q-values; over a perfect maze these
+change abruptly from one cell to the next (a wall between two cells makes them far apart). An MLP
+fed the raw coordinates represents that poorly: fitted by supervised regression on the exact
+shortest-path Q-values of the m = 5 maze (199 free cells, goals within 15 steps), a 3 x 64 network
+picks the best action in 78% of the pairs, against 89% with one-hot coordinates (and 100% for a
+2 x 256 network, 88% with raw coordinates). See ``benchmarks/fit_maze_q.py``.
+
+:class:`CellOneHot` describes which input entries are cell coordinates and encodes them, in numpy
+(the levels' acting path) and in torch (:class:`CellOneHotExtractor`, the SB3 features extractor of
+the levels' networks), in the same layout: every coordinate becomes ``size`` indicator entries,
+followed by the input's other entries.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+
+@dataclass(frozen=True)
+class CellOneHot:
+    """Which entries of one input are integer cell coordinates, and their ranges.
+
+    :param coordinate_indices: the input entries that are coordinates, in order.
+    :param low: smallest value of each coordinate.
+    :param sizes: number of values of each coordinate (``high - low + 1``).
+    :param input_dim: length of the input vector.
+    """
+
+    coordinate_indices: tuple[int, ...]
+    low: tuple[int, ...]
+    sizes: tuple[int, ...]
+    input_dim: int
+
+    def __post_init__(self) -> None:
+        if not (len(self.coordinate_indices) == len(self.low) == len(self.sizes)):
+            raise ValueError("coordinate_indices, low and sizes must have the same length")
+        if any(not 0 <= index < self.input_dim for index in self.coordinate_indices):
+            raise ValueError(f"coordinate_indices must lie in [0, {self.input_dim}), got {self.coordinate_indices}")
+        if len(set(self.coordinate_indices)) != len(self.coordinate_indices):
+            raise ValueError(f"coordinate_indices must be distinct, got {self.coordinate_indices}")
+        if any(size < 1 for size in self.sizes):
+            raise ValueError(f"sizes must be >= 1, got {self.sizes}")
+
+    @classmethod
+    def from_bounds(
+        cls, coordinate_indices: tuple[int, ...], low: np.ndarray, high: np.ndarray, input_dim: int
+    ) -> CellOneHot:
+        """Encoding of the coordinates ``coordinate_indices``, whose bounds must be finite integers."""
+        low, high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        if (
+            not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)))
+            or np.any(low != np.rint(low))
+            or np.any(high != np.rint(high))
+        ):
+            raise ValueError(f"one-hot cell coordinates need finite integer bounds, got low={low}, high={high}")
+        sizes = tuple(int(h - lo) + 1 for lo, h in zip(low, high, strict=True))
+        return cls(tuple(int(i) for i in coordinate_indices), tuple(int(v) for v in low), sizes, int(input_dim))
+
+    @property
+    def other_indices(self) -> tuple[int, ...]:
+        coordinates = set(self.coordinate_indices)
+        return tuple(i for i in range(self.input_dim) if i not in coordinates)
+
+    @property
+    def output_dim(self) -> int:
+        return sum(self.sizes) + self.input_dim - len(self.coordinate_indices)
+
+    def numpy(self, values: np.ndarray) -> np.ndarray:
+        """Encode ``(..., input_dim)`` into ``(..., output_dim)``; out-of-range coordinates are clipped."""
+        values = np.asarray(values, dtype=np.float64)
+        parts = []
+        for index, low, size in zip(self.coordinate_indices, self.low, self.sizes, strict=True):
+            cell = np.clip(np.rint(values[..., index]) - low, 0, size - 1).astype(np.int64)  # (...,)
+            parts.append(np.eye(size)[cell])  # (..., size)
+        parts.append(values[..., list(self.other_indices)])
+        return np.concatenate(parts, axis=-1)
+
+    def torch(self, values: th.Tensor) -> th.Tensor:
+        """The same encoding on a ``(batch, input_dim)`` tensor."""
+        parts = []
+        for index, low, size in zip(self.coordinate_indices, self.low, self.sizes, strict=True):
+            cell = th.clamp(th.round(values[:, index]) - low, 0, size - 1).long()  # (batch,)
+            parts.append(th.nn.functional.one_hot(cell, size).to(values.dtype))  # (batch, size)
+        parts.append(values[:, list(self.other_indices)])
+        return th.cat(parts, dim=1)
+
+
+class CellOneHotExtractor(BaseFeaturesExtractor):
+    """SB3 features extractor for a ``Dict`` observation: each key is encoded by its :class:`CellOneHot`
+    (keys without one are flattened as they are), concatenated in the space's key order, as SB3's
+    ``CombinedExtractor`` does with the raw entries.
+
+    :param observation_space: a ``Dict`` of 1-D ``Box`` entries.
+    :param encodings: the encoding of each key that holds cell coordinates.
+    """
+
+    def __init__(self, observation_space: gym.Space, encodings: dict[str, CellOneHot]) -> None:
+        if not isinstance(observation_space, spaces.Dict):
+            raise ValueError(f"CellOneHotExtractor needs a Dict observation space, got {observation_space}")
+        unknown = set(encodings) - set(observation_space.spaces)
+        if unknown:
+            raise ValueError(f"encodings name keys {sorted(unknown)} that the observation space lacks")
+        features_dim = 0
+        for key, subspace in observation_space.spaces.items():
+            size = int(np.prod(subspace.shape))  # type: ignore[arg-type]
+            if key in encodings:
+                if encodings[key].input_dim != size:
+                    expected = encodings[key].input_dim
+                    raise ValueError(f"encoding of '{key}' expects {expected} entries, the space has {size}")
+                size = encodings[key].output_dim
+            features_dim += size
+        super().__init__(observation_space, features_dim)
+        self.keys = list(observation_space.spaces.keys())
+        self.encodings = dict(encodings)
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:  # type: ignore[override]
+        parts = []
+        for key in self.keys:
+            flat = observations[key].flatten(start_dim=1)  # (batch, input_dim)
+            parts.append(self.encodings[key].torch(flat) if key in self.encodings else flat)
+        return th.cat(parts, dim=1)  # (batch, features_dim)
