@@ -82,3 +82,14 @@ def test_one_hot_cells_errors_name_the_parameter() -> None:
         HRLMG(gym.make("PointMultiGoal-v0"), one_hot_cells=True, **TINY)
     with pytest.raises(ValueError, match="one_hot_cells"):
         HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), one_hot_cells=1, **TINY)
+
+
+def test_a_model_with_raw_inputs_loads_with_a_clear_hint(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env = gym.make("Maze2DMultiGoal-v0", m=0)
+    HRLMG(env, seed=0, one_hot_cells=False, **TINY).save(tmp_path / "raw")
+    # a saved False is kept
+    assert not HRLMG.load(tmp_path / "raw.zip", env=env).uses_one_hot_cells
+    # a model saved before the option existed has no entry and gets the default (None: encode):
+    # simulated by overriding the saved value at load
+    with pytest.raises(RuntimeError, match="one_hot_cells=False"):
+        HRLMG.load(tmp_path / "raw.zip", env=env, one_hot_cells=None)

@@ -393,7 +393,17 @@ class HierarchicalAlgorithm(BaseAlgorithm):
     def set_parameters(
         self, load_path_or_dict: Any, exact_match: bool = True, device: th.device | str = "auto"
     ) -> None:
-        super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
+        try:
+            super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
+        except RuntimeError as error:
+            if "size mismatch" not in str(error):
+                raise
+            # the likely cause on a grid world: a model saved before `one_hot_cells` existed. A
+            # RuntimeError, as torch's: SB3's `load` treats a ValueError here as an old DQN format
+            raise RuntimeError(
+                f"the saved networks do not fit this model's ({error}). A model saved before "
+                "one_hot_cells existed has raw inputs: load it with one_hot_cells=False"
+            ) from error
         # acting runs on numpy copies of the networks: refresh them from the loaded weights
         for level in self._goal_levels().values():
             level.refresh_inference()
