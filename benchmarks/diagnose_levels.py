@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import zipfile
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -26,11 +27,12 @@ from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
 
 
-def load(path: str) -> HierarchicalAlgorithm:
+def load(path: str, **kwargs: Any) -> HierarchicalAlgorithm:
+    """Load an HRL-MG or HAC model; ``kwargs`` override saved attributes (SB3's ``load``)."""
     with zipfile.ZipFile(path) as archive:
         data = archive.read("data").decode()
     algorithm = HAC if '"n_levels"' in data else HRLMG
-    return algorithm.load(path)
+    return algorithm.load(path, **kwargs)
 
 
 def nearby_subgoal(env: gym.Env, start_state: np.ndarray, low: float, high: float, rng: np.random.Generator):
@@ -85,10 +87,13 @@ def main() -> None:
     parser.add_argument("--min-dist", type=float, default=1.0)
     parser.add_argument("--max-dist", type=float, default=2.5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--load-kwargs", default="{}", help="JSON dict for load, e.g. '{\"one_hot_cells\": false}' for old maze models"
+    )
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-    model = load(args.model)
+    model = load(args.model, **json.loads(args.load_kwargs))
     bottom = model.actuator.levels[0]
     env = gym.make(args.env, n_goals=int(model.observation_space["reached"].n), **json.loads(args.env_kwargs))
     goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
