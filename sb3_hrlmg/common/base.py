@@ -156,20 +156,25 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             return spaces.Discrete(len(cells)), "dqn", cells
         return self.goal_spec.subgoal_space, self.level_algorithm, None  # type: ignore[attr-defined]
 
+    #: options that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
+    #: ``None`` turns them on exactly there
+    GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells")
+
+    def _grid_option(self, name: str) -> bool:
+        """The resolved value of one of :attr:`GRID_OPTIONS`."""
+        assert self.goal_spec is not None
+        choice = getattr(self, name, None)
+        return self.goal_spec.subgoal_cells is not None if choice is None else bool(choice)
+
     @property
     def uses_discrete_subgoals(self) -> bool:
         """Whether subgoals are proposed over the environment's ``subgoal_cells``."""
-        assert self.goal_spec is not None
-        choice = getattr(self, "discrete_subgoals", None)
-        has_cells = self.goal_spec.subgoal_cells is not None
-        return has_cells if choice is None else bool(choice)
+        return self._grid_option("discrete_subgoals")
 
     @property
     def uses_one_hot_cells(self) -> bool:
         """Whether the goal levels see one-hot encoded cell coordinates."""
-        assert self.goal_spec is not None
-        choice = getattr(self, "one_hot_cells", None)
-        return self.goal_spec.subgoal_cells is not None if choice is None else bool(choice)
+        return self._grid_option("one_hot_cells")
 
     def _cell_coordinates(self) -> tuple[int, ...] | None:
         """The state entries a goal level one-hot encodes (``GoalLevel(cell_coordinates=...)``)."""
@@ -177,22 +182,15 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         return self.goal_spec.subgoal_projection.indices if self.uses_one_hot_cells else None
 
     def _check_level_arguments(self) -> None:
-        one_hot = getattr(self, "one_hot_cells", None)
-        if one_hot is not None and not isinstance(one_hot, bool | np.bool_):
-            raise ValueError(f"one_hot_cells must be None, True or False, got {one_hot!r}")
-        if one_hot and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
-            raise ValueError(
-                "one_hot_cells=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
-                "such as Maze2DMultiGoal-v0); use None or False here"
-            )
-        choice = getattr(self, "discrete_subgoals", None)
-        if choice is not None and not isinstance(choice, bool | np.bool_):
-            raise ValueError(f"discrete_subgoals must be None, True or False, got {choice!r}")
-        if choice and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
-            raise ValueError(
-                "discrete_subgoals=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
-                "such as Maze2DMultiGoal-v0); use None or False here"
-            )
+        for name in self.GRID_OPTIONS:
+            choice = getattr(self, name, None)
+            if choice is not None and not isinstance(choice, bool | np.bool_):
+                raise ValueError(f"{name} must be None, True or False, got {choice!r}")
+            if choice and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
+                raise ValueError(
+                    f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
+                    "such as Maze2DMultiGoal-v0); use None or False here"
+                )
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:

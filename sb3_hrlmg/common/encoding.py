@@ -15,7 +15,7 @@ followed by the input's other entries.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
@@ -38,6 +38,9 @@ class CellOneHot:
     low: tuple[int, ...]
     sizes: tuple[int, ...]
     input_dim: int
+    #: the input entries that are not coordinates (derived)
+    other_indices: list[int] = field(init=False, repr=False, compare=False)
+    _identities: list[np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (len(self.coordinate_indices) == len(self.low) == len(self.sizes)):
@@ -48,6 +51,10 @@ class CellOneHot:
             raise ValueError(f"coordinate_indices must be distinct, got {self.coordinate_indices}")
         if any(size < 1 for size in self.sizes):
             raise ValueError(f"sizes must be >= 1, got {self.sizes}")
+        # derived once: `numpy` runs at every primitive step (the levels' acting path)
+        coordinates = set(self.coordinate_indices)
+        object.__setattr__(self, "other_indices", [i for i in range(self.input_dim) if i not in coordinates])
+        object.__setattr__(self, "_identities", [np.eye(size) for size in self.sizes])
 
     @classmethod
     def from_bounds(
@@ -65,11 +72,6 @@ class CellOneHot:
         return cls(tuple(int(i) for i in coordinate_indices), tuple(int(v) for v in low), sizes, int(input_dim))
 
     @property
-    def other_indices(self) -> tuple[int, ...]:
-        coordinates = set(self.coordinate_indices)
-        return tuple(i for i in range(self.input_dim) if i not in coordinates)
-
-    @property
     def output_dim(self) -> int:
         return sum(self.sizes) + self.input_dim - len(self.coordinate_indices)
 
@@ -77,10 +79,12 @@ class CellOneHot:
         """Encode ``(..., input_dim)`` into ``(..., output_dim)``; out-of-range coordinates are clipped."""
         values = np.asarray(values, dtype=np.float64)
         parts = []
-        for index, low, size in zip(self.coordinate_indices, self.low, self.sizes, strict=True):
+        for index, low, size, identity in zip(
+            self.coordinate_indices, self.low, self.sizes, self._identities, strict=True
+        ):
             cell = np.clip(np.rint(values[..., index]) - low, 0, size - 1).astype(np.int64)  # (...,)
-            parts.append(np.eye(size)[cell])  # (..., size)
-        parts.append(values[..., list(self.other_indices)])
+            parts.append(identity[cell])  # (..., size)
+        parts.append(values[..., self.other_indices])
         return np.concatenate(parts, axis=-1)
 
     def torch(self, values: th.Tensor) -> th.Tensor:
@@ -89,7 +93,7 @@ class CellOneHot:
         for index, low, size in zip(self.coordinate_indices, self.low, self.sizes, strict=True):
             cell = th.clamp(th.round(values[:, index]) - low, 0, size - 1).long()  # (batch,)
             parts.append(th.nn.functional.one_hot(cell, size).to(values.dtype))  # (batch, size)
-        parts.append(values[:, list(self.other_indices)])
+        parts.append(values[:, self.other_indices])
         return th.cat(parts, dim=1)
 
 
