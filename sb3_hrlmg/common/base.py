@@ -158,7 +158,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
 
     #: options that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
     #: ``None`` turns them on exactly there
-    GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells")
+    GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
 
     def _grid_option(self, name: str) -> bool:
         """The resolved value of one of :attr:`GRID_OPTIONS`."""
@@ -176,6 +176,11 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         """Whether the goal levels see one-hot encoded cell coordinates."""
         return self._grid_option("one_hot_cells")
 
+    @property
+    def uses_reachable_subgoals(self) -> bool:
+        """Whether levels over subgoal cells propose greedily only cells the level below can reach."""
+        return self._grid_option("reachable_subgoals") and self.uses_discrete_subgoals
+
     def _cell_coordinates(self) -> tuple[int, ...] | None:
         """The state entries a goal level one-hot encodes (``GoalLevel(cell_coordinates=...)``)."""
         assert self.goal_spec is not None
@@ -191,6 +196,8 @@ class HierarchicalAlgorithm(BaseAlgorithm):
                     f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
                     "such as Maze2DMultiGoal-v0); use None or False here"
                 )
+        if getattr(self, "reachable_subgoals", None) and getattr(self, "discrete_subgoals", None) is False:
+            raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts subgoal cells")
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:

@@ -15,7 +15,9 @@ Rules (HAC's, Levy et al. ICLR 2019), for level i pursuing goal g_i:
 * after a child attempt, level i stores the transition towards g_i with, as its action, the
   subgoal it proposed if the child reached it, else the subgoal the child actually achieved
   (hindsight action transition); when the child was *tested* (pursued without exploration noise)
-  and missed, a penalty transition is stored too. A tested level tests all levels below it.
+  and missed, a penalty transition is stored too. A tested level tests all levels below it;
+* with ``reachable_subgoals``, a level over discrete subgoal cells greedily proposes only cells that
+  the level below values as reachable within its limit (see :meth:`GoalHierarchy.reachable_cells`).
 
 Transitions are stored in each level's :class:`~sb3_hrlmg.common.buffers.GoalSequenceBuffer`, one
 sequence per attempt, relabelled in hindsight when sampled.
@@ -86,6 +88,8 @@ class GoalHierarchy:
     :param subgoal_test_rate: probability that a proposed subgoal is tested.
     :param subgoal_penalty: reward of a tested subgoal that was missed (negative).
     :param hindsight_action: store the achieved subgoal as the action when the child missed.
+    :param reachable_subgoals: restrict the greedy proposals of levels over discrete subgoal cells
+        to the cells the level below can reach by its own Q-values (it must be a discrete level).
     """
 
     def __init__(
@@ -97,6 +101,7 @@ class GoalHierarchy:
         subgoal_test_rate: float = 0.3,
         subgoal_penalty: float = -10.0,
         hindsight_action: bool = True,
+        reachable_subgoals: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -109,6 +114,14 @@ class GoalHierarchy:
         self.subgoal_test_rate = subgoal_test_rate
         self.subgoal_penalty = subgoal_penalty
         self.hindsight_action = hindsight_action
+        self.reachable_subgoals = reachable_subgoals
+        if reachable_subgoals:
+            for child, level in zip(self.levels[:-1], self.levels[1:], strict=True):
+                if level.subgoal_cells is not None and not child.discrete:
+                    raise ValueError(
+                        f"reachable_subgoals needs a discrete (DQN) level below '{level.name}', whose Q-values "
+                        f"tell which cells it reaches; '{child.name}' has continuous actions"
+                    )
         top = len(levels) - 1
         # what each level's goals are: end goals at the top, subgoals below
         self.projections: list[Projection] = [
@@ -125,6 +138,22 @@ class GoalHierarchy:
     def reached(self, level: int, state: np.ndarray, goal: np.ndarray) -> bool:
         """Whether ``state`` reaches ``goal`` under level ``level``'s goal test."""
         return bool(self.tests[level](self.projections[level](state), goal))
+
+    def reachable_cells(self, index: int, state: np.ndarray) -> np.ndarray | None:
+        """Which subgoal cells level ``index`` may propose greedily from ``state``, ``(n_cells,)`` bool.
+
+        A cell is reachable when the level below values it above the value of a goal reached on its
+        last allowed action (``limits[index - 1]``): a subgoal it expects to miss is never proposed on
+        purpose, so a deterministic hierarchy does not wait there with an undecided level below.
+        ``None`` (no restriction) without ``reachable_subgoals`` or over a continuous subgoal space.
+        """
+        cells = self.levels[index].subgoal_cells
+        if not self.reachable_subgoals or cells is None:
+            return None
+        child = self.levels[index - 1]
+        limit = self.limits[index - 1]
+        assert limit is not None
+        return child.goal_values(state, cells) >= child.value_of_reaching_in(limit)
 
     # ------------------------------------------------------------ training
     def pursue(
@@ -209,7 +238,12 @@ class GoalHierarchy:
                 )
             else:
                 subgoal, buffer_action = level.act(
-                    state, goal, explore=not testing, rng=rng, achieved_subgoal=self.projections[index - 1](state)
+                    state,
+                    goal,
+                    explore=not testing,
+                    rng=rng,
+                    achieved_subgoal=self.projections[index - 1](state),
+                    allowed=self.reachable_cells(index, state),
                 )
                 child_testing = testing or (self.subgoal_testing and rng.random() < self.subgoal_test_rate)
                 stop_all = self._run_level(
@@ -312,6 +346,7 @@ class GoalHierarchy:
                     explore=not deterministic,
                     rng=rng,
                     achieved_subgoal=self.projections[i](robot_state),
+                    allowed=self.reachable_cells(i + 1, robot_state),
                 )
                 row[self._subgoal_slice(i)] = subgoal
                 counts[i + 1] += 1

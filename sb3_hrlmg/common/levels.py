@@ -244,13 +244,29 @@ class GoalLevel:
         self._network = _NumpyMLP(network)  # type: ignore[arg-type]
 
     def _policy_input(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The network input of ``state`` ``(..., state_dim)`` and ``goal`` ``(..., goal_dim)`` (same leading shape)."""
         parts = {"observation": state, "desired_goal": goal}
         # the features extractor (CombinedExtractor, or CellOneHotExtractor with the same layout)
         # concatenates the flattened, possibly encoded, entries in the space's key order
-        flat = {key: np.asarray(value, dtype=np.float64).reshape(-1) for key, value in parts.items()}
+        flat = {key: np.atleast_1d(np.asarray(value, dtype=np.float64)) for key, value in parts.items()}
         return np.concatenate(
-            [self.encodings[key].numpy(flat[key]) if key in self.encodings else flat[key] for key in self._key_order]
+            [self.encodings[key].numpy(flat[key]) if key in self.encodings else flat[key] for key in self._key_order],
+            axis=-1,
         )
+
+    def goal_values(self, state: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """The greedy value ``max_a Q(state, goal, a)`` of pursuing each of ``goals`` ``(n, goal_dim)``
+        from ``state``, shape ``(n,)``; a discrete level only (its numpy Q-network)."""
+        if not self.discrete:
+            raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")
+        goals = np.asarray(goals, dtype=np.float64)
+        states = np.broadcast_to(np.asarray(state, dtype=np.float64), (goals.shape[0], np.shape(state)[-1]))
+        return self._network(self._policy_input(states, goals)).max(axis=1)  # (n, n_actions) -> (n,)
+
+    def value_of_reaching_in(self, steps: int) -> float:
+        """The value of a goal reached on the ``steps``-th action: reward -1 per action before it, 0 on it."""
+        gamma = self.config.gamma
+        return -float(steps - 1) if gamma == 1.0 else -(1.0 - gamma ** (steps - 1)) / (1.0 - gamma)
 
     def act(
         self,
@@ -259,6 +275,7 @@ class GoalLevel:
         explore: bool,
         rng: np.random.Generator,
         achieved_subgoal: np.ndarray | None = None,
+        allowed: np.ndarray | None = None,
     ) -> tuple[np.ndarray | int, np.ndarray]:
         """Choose an action; return it in environment units and in the buffer's units.
 
@@ -268,6 +285,8 @@ class GoalLevel:
         (continuous) the policy plus Gaussian noise. Over subgoal cells, the cell of
         ``achieved_subgoal`` (the one the level below is in) is never proposed: it would be reached
         before the level below acts, and a deterministic policy proposing it again would never move.
+        A discrete level's greedy choice is restricted to the ``allowed`` actions ``(n_actions,)`` bool
+        when any of them is left (the random exploratory choice is not).
         """
         output = self._network(self._policy_input(state, goal))
         if self.discrete:
@@ -280,6 +299,10 @@ class GoalLevel:
                 index = int(rng.integers(output.shape[0] - (excluded >= 0)))
                 index += int(0 <= excluded <= index)  # skip the excluded cell
             else:
+                if allowed is not None:
+                    restricted = np.where(allowed, output, -np.inf)
+                    if np.isfinite(restricted).any():
+                        output = restricted
                 index = int(np.argmax(output))
             if self.subgoal_cells is not None:
                 return self.subgoal_cells[index].copy(), np.array([index])

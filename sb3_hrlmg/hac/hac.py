@@ -47,7 +47,8 @@ class HAC(HierarchicalAlgorithm):
     :param gradient_steps: updates per level after every training episode.
     :param learning_starts: primitive steps collected before the levels train.
     :param gamma: discount factor.
-    :param tau: soft target-update coefficient (1.0: HAC's "no target network").
+    :param tau: soft target-update coefficient of continuous levels (1.0: HAC's "no target network");
+        a DQN level (the maze) copies its network to its target after every training phase.
     :param level_algorithm: "ddpg" or "td3" (the maze's bottom level is always DQN).
     :param net_arch: hidden layers of every network.
     :param random_action_prob: share of uniformly random actions while exploring.
@@ -64,6 +65,12 @@ class HAC(HierarchicalAlgorithm):
     :param one_hot_cells: on a grid world (an environment listing ``goal_spec.subgoal_cells``), feed
         the levels' networks one-hot cell coordinates of the state and goal instead of the raw
         numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever the environment lists such cells.
+    :param reachable_subgoals: with ``discrete_subgoals``, a level over subgoal cells proposes
+        greedily only cells the level below values as reachable within its H actions (its Q-value at
+        least that of a goal reached on the H-th action); exploratory proposals still range over all
+        cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
+        proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
+        walking into a wall. ``None``: whenever subgoals are discrete.
     :param her_ratio: share of samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch threads while learning (``None`` leaves the setting alone).
@@ -105,6 +112,7 @@ class HAC(HierarchicalAlgorithm):
         critic_bound_mode: str = "target",
         discrete_subgoals: bool | None = None,
         one_hot_cells: bool | None = None,
+        reachable_subgoals: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         torch_num_threads: int | None = 1,
@@ -154,6 +162,7 @@ class HAC(HierarchicalAlgorithm):
         self.critic_bound_mode = critic_bound_mode
         self.discrete_subgoals = discrete_subgoals
         self.one_hot_cells = one_hot_cells
+        self.reachable_subgoals = reachable_subgoals
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.torch_num_threads = torch_num_threads
@@ -215,6 +224,7 @@ class HAC(HierarchicalAlgorithm):
             subgoal_test_rate=self.subgoal_test_rate,
             subgoal_penalty=penalty,
             hindsight_action=self.hindsight_action,
+            reachable_subgoals=self.uses_reachable_subgoals,
         )
         self.policy = HierarchyPolicy({f"level{i}": level.model.policy for i, level in enumerate(levels)})
         if self._level_counters:

@@ -69,7 +69,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param gradient_steps: updates per actuator level after every training episode.
     :param learning_starts: primitive steps collected before any learner trains.
     :param gamma: discount factor of the actuator levels.
-    :param tau: soft target-update coefficient of the actuator levels (1.0: HAC's "no target network").
+    :param tau: soft target-update coefficient of continuous actuator levels (1.0: HAC's "no target
+        network"); a DQN level (the maze) copies its network to its target after every training phase.
     :param level_algorithm: "ddpg" or "td3" for continuous levels (the maze's bottom level is always DQN).
     :param net_arch: hidden layers of every actuator network (HAC: 3 x 64).
     :param random_action_prob: share of uniformly random actions of the exploring actuator levels.
@@ -90,6 +91,12 @@ class HRLMG(HierarchicalAlgorithm):
     :param one_hot_cells: on a grid world (an environment listing ``goal_spec.subgoal_cells``), feed
         the actuator's networks one-hot cell coordinates of the state and goal instead of the raw
         numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever the environment lists such cells.
+    :param reachable_subgoals: with ``discrete_subgoals``, a level over subgoal cells proposes
+        greedily only cells the level below values as reachable within its H actions (its Q-value at
+        least that of a goal reached on the H-th action); exploratory proposals still range over all
+        cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
+        proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
+        walking into a wall. ``None``: whenever subgoals are discrete.
     :param her_ratio: share of actuator samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
@@ -146,6 +153,7 @@ class HRLMG(HierarchicalAlgorithm):
         critic_bound_mode: str = "target",
         discrete_subgoals: bool | None = None,
         one_hot_cells: bool | None = None,
+        reachable_subgoals: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
@@ -208,6 +216,7 @@ class HRLMG(HierarchicalAlgorithm):
         self.critic_bound_mode = critic_bound_mode
         self.discrete_subgoals = discrete_subgoals
         self.one_hot_cells = one_hot_cells
+        self.reachable_subgoals = reachable_subgoals
         self.her_ratio = her_ratio
         self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
@@ -324,6 +333,7 @@ class HRLMG(HierarchicalAlgorithm):
             subgoal_test_rate=self.subgoal_test_rate,
             subgoal_penalty=self.resolved_subgoal_penalty,
             hindsight_action=self.hindsight_action,
+            reachable_subgoals=self.uses_reachable_subgoals,
         )
         self.policy = HierarchyPolicy(
             {"selector": self.selector.policy, "upper": self.upper.model.policy, "bottom": self.bottom.model.policy}
