@@ -175,3 +175,95 @@ def test_learns_the_small_maze_cheaply() -> None:
     after = maze_success_rate(model)
     assert before[1] <= 0.5, before
     assert after[1] >= 0.9 and after[0] >= 0.3, (before, after)
+
+
+def maze_bottom_level(env: Maze2DMultiGoalEnv) -> GoalLevel:
+    spec = env.goal_spec
+    return GoalLevel(
+        "bottom",
+        env.observation_space["observation"],  # type: ignore[arg-type]
+        spec.subgoal_space,
+        spec.subgoal_test,
+        env.action_space,
+        LevelConfig(algorithm="dqn", q_bound=4.0, gamma=0.9),
+        seed=0,
+        cell_coordinates=spec.subgoal_projection.indices,
+    )
+
+
+def test_goal_values_are_the_greedy_q_values_of_the_network() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    bottom = maze_bottom_level(env)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    state = env.observation_table[int(cells[3, 1]), int(cells[3, 0])]
+    values = bottom.goal_values(state, cells)
+    obs = {
+        "observation": th.as_tensor(np.repeat(state[None], len(cells), axis=0), dtype=th.float32),
+        "desired_goal": th.as_tensor(cells, dtype=th.float32),
+    }
+    with th.no_grad():
+        expected = bottom.model.policy.q_net(obs).max(dim=1).values.numpy()  # type: ignore[union-attr]
+    assert values.shape == (len(cells),)
+    np.testing.assert_allclose(values, expected, atol=1e-4)
+    # the value of a goal reached on the k-th action: 0, -1, -(1 + gamma), ...
+    assert [bottom.value_of_reaching_in(k) for k in (1, 2, 3)] == pytest.approx([0.0, -1.0, -1.9])
+
+
+def test_greedy_choice_keeps_to_allowed_cells_and_exploration_does_not() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    level = maze_upper_level(env, random_action_prob=1.0)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    rng = np.random.default_rng(0)
+    state, goal = env.observation_table[int(cells[0, 1]), int(cells[0, 0])], cells[-1]
+    greedy = int(level.act(state, goal, explore=False, rng=rng)[1][0])
+    allowed = np.zeros(len(cells), dtype=bool)
+    allowed[[greedy - 1, greedy + 1]] = True
+    choice = int(level.act(state, goal, explore=False, rng=rng, allowed=allowed)[1][0])
+    assert allowed[choice]
+    # nothing allowed: the restriction is dropped
+    nothing = np.zeros(len(cells), dtype=bool)
+    assert int(level.act(state, goal, explore=False, rng=rng, allowed=nothing)[1][0]) == greedy
+    explored = {int(level.act(state, goal, explore=True, rng=rng, allowed=allowed)[1][0]) for _ in range(100)}
+    assert not explored <= set(np.flatnonzero(allowed))
+
+
+@pytest.mark.parametrize("reachable", [True, False])
+def test_upper_level_proposes_only_cells_the_bottom_level_can_reach(reachable: bool) -> None:
+    # one goal: the selector's choice is known
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), seed=0, reachable_subgoals=reachable, **TINY)
+    cells = model.upper.subgoal_cells
+    assert cells is not None and model.uses_reachable_subgoals is reachable
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    greedy = int(
+        model.upper.act(
+            obs["observation"], obs["desired_goals"][0], explore=False, rng=rng, achieved_subgoal=obs["achieved_goal"]
+        )[1][0]
+    )
+    # pretend the bottom level reaches exactly one cell within H, not the one the upper level prefers
+    reachable_index = (greedy + 1) % len(cells)
+    threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
+
+    def goal_values(state: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        values = np.full(len(goals), threshold - 1.0)
+        values[reachable_index] = threshold
+        return values
+
+    model.bottom.goal_values = goal_values  # type: ignore[method-assign]
+    _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
+    assert state is not None
+    subgoal = np.asarray(state)[0, model.actuator._subgoal_slice(0)]
+    proposed = int(model.upper.subgoal_action(subgoal)[0])
+    assert (proposed == reachable_index) is reachable
+
+
+def test_reachable_subgoals_errors_name_the_parameter() -> None:
+    with pytest.raises(ValueError, match="reachable_subgoals"):
+        HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), discrete_subgoals=False, reachable_subgoals=True, **TINY)
+    with pytest.raises(ValueError, match="reachable_subgoals"):
+        HAC(gym.make("Maze2DMultiGoal-v0", m=0), reachable_subgoals=1, **TINY)
+    with pytest.raises(ValueError, match="reachable_subgoals"):
+        HRLMG(gym.make("PointMultiGoal-v0"), reachable_subgoals=True, **TINY)

@@ -197,7 +197,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
                     "such as Maze2DMultiGoal-v0); use None or False here"
                 )
         if getattr(self, "reachable_subgoals", None) and getattr(self, "discrete_subgoals", None) is False:
-            raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts subgoal cells")
+            raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:
