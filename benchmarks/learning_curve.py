@@ -170,6 +170,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="N",
         help="only evaluate the checkpoints in --out on N deterministic episodes and print the result",
     )
+    parser.add_argument(
+        "--load-kwargs",
+        default="{}",
+        help="JSON dict of attributes to override when --evaluate-only loads, e.g. '{\"reachable_subgoals\": false}'",
+    )
     return parser.parse_args(argv)
 
 
@@ -180,7 +185,9 @@ def main() -> None:
         if args.evaluate_only:
             env = Monitor(make_env(args.algo, args.env, {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}))
             env.reset(seed=20_000 + seed)
-            model = ALGORITHMS[args.algo].load(Path(args.out) / f"checkpoint_seed{seed}", env=env)
+            model = ALGORITHMS[args.algo].load(
+                Path(args.out) / f"checkpoint_seed{seed}", env=env, **json.loads(args.load_kwargs)
+            )
             print(f"seed {seed}: " + json.dumps(evaluate(model, env, args.evaluate_only)), flush=True)
         else:
             run_seed(args, seed, json.loads(args.hyperparams))
