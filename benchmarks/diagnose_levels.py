@@ -5,7 +5,9 @@ a given distance (BFS path length on the maze, Euclidean in x, y elsewhere; the 
 dimensions are those of the start), deterministically within ``horizon`` steps. Prints the hit
 rate, on the maze how much closer to random goals the upper level's proposals are, and a few
 upper-level proposals towards the first goal, which tells a bottom level that has
-not learned apart from an upper level that has not::
+not learned apart from an upper level that has not. With ``--episodes N`` on the maze it also
+sorts the failures of N deterministic episodes by what the agent did at the end (sitting on one
+cell, cycling, or still travelling)::
 
     python benchmarks/diagnose_levels.py --model results/maze_m5/checkpoint_seed0.zip \\
         --env Maze2DMultiGoal-v0 --env-kwargs '{"m": 5}' --min-dist 2 --max-dist 5
@@ -64,7 +66,10 @@ def upper_progress_on_maze(model: HierarchicalAlgorithm, env: gym.Env, trials: i
     for _ in range(trials):
         start, goal = cells[rng.integers(len(cells))], cells[rng.integers(len(cells))]
         state = maze.observation_table[start[1], start[0]]  # type: ignore[attr-defined]
-        proposal, _ = top.act(state, goal.astype(np.float64), explore=False, rng=rng, achieved_subgoal=start)
+        allowed = model.actuator.reachable_cells(model.actuator.n_levels - 1, state)
+        proposal, _ = top.act(
+            state, goal.astype(np.float64), explore=False, rng=rng, achieved_subgoal=start, allowed=allowed
+        )
         x, y = np.rint(np.asarray(proposal)).astype(int)
         from_start = maze.distances_from(start)  # type: ignore[attr-defined]
         to_goal = maze.distances_from(goal)  # type: ignore[attr-defined]
@@ -78,6 +83,61 @@ def upper_progress_on_maze(model: HierarchicalAlgorithm, env: gym.Env, trials: i
     )
 
 
+def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: int, seed: int) -> None:
+    """Deterministic episodes on the maze; sort the failed ones by what the agent did at the end.
+
+    * *sitting*: one cell during the last ``TAIL`` steps (the bottom level walks into a wall);
+    * *cycling*: a few cells, revisited (the hierarchy goes round a loop);
+    * *travelling*: still exploring new ground when time ran out.
+
+    For sitting episodes it also prints how far (path steps) the subgoal the agent sat under was:
+    beyond H, the bottom level's Q-values are equal for every action and its greedy action may
+    be a wall.
+    """
+    maze = env.unwrapped
+    subgoal_slice = model.actuator._subgoal_slice(0)
+    modes = {"sitting": 0, "cycling": 0, "travelling": 0}
+    sitting_distances: list[int] = []
+    successes = 0
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=seed + episode)
+        state, start, done = None, np.ones(1, dtype=bool), False
+        visits: list[tuple[int, int]] = []
+        subgoals: list[tuple[int, int]] = []
+        info: dict[str, Any] = {}
+        while not done:
+            action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(1, dtype=bool)
+            subgoals.append(tuple(np.rint(np.asarray(state)[0, subgoal_slice]).astype(int).tolist()))  # type: ignore[arg-type]
+            obs, _, terminated, truncated, info = env.step(action)
+            visits.append(tuple(obs["achieved_goal"].astype(int).tolist()))  # type: ignore[arg-type]
+            done = terminated or truncated
+        if info.get("is_success"):
+            successes += 1
+            continue
+        tail = visits[-TAIL:]
+        if len(set(tail)) == 1:
+            modes["sitting"] += 1
+            x, y = subgoals[-1]
+            sitting_distances.append(int(maze.distances_from(tail[0])[y, x]))  # type: ignore[attr-defined]
+        elif len(set(tail)) < len(tail) // 2:
+            modes["cycling"] += 1
+        else:
+            modes["travelling"] += 1
+    failed = episodes - successes
+    print(
+        f"{episodes} deterministic episodes: {successes / episodes:.0%} success; failed {failed}: "
+        + ", ".join(f"{mode} {count}" for mode, count in modes.items())
+        + f" (last {TAIL} steps)"
+    )
+    if sitting_distances:
+        print(f"  sitting under subgoals {sorted(sitting_distances)} path steps away (H = {model.horizon})")
+
+
+#: steps at the end of a failed episode that :func:`failure_modes_on_maze` looks at
+TAIL = 150
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--model", required=True)
@@ -87,6 +147,9 @@ def main() -> None:
     parser.add_argument("--min-dist", type=float, default=1.0)
     parser.add_argument("--max-dist", type=float, default=2.5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--episodes", type=int, default=0, help="maze only: also sort the failures of N deterministic episodes"
+    )
     parser.add_argument(
         "--load-kwargs", default="{}", help="JSON dict for load, e.g. '{\"one_hot_cells\": false}' for old maze models"
     )
@@ -119,12 +182,17 @@ def main() -> None:
     top = model.actuator.levels[-1]
     if hasattr(env.unwrapped, "distances_from"):
         upper_progress_on_maze(model, env, args.trials, rng)
+    if args.episodes and hasattr(env.unwrapped, "distances_from"):
+        failure_modes_on_maze(model, env, args.episodes, seed=1000 + args.seed)
     obs, _ = env.reset(seed=args.seed)
     goal = obs["desired_goals"][0]
     print(f"upper level towards goal 0 at {np.round(goal, 2)} (deterministic):")
     for _ in range(5):
         achieved = goal_spec.subgoal_projection(obs["observation"])
-        subgoal, _ = top.act(obs["observation"], goal, explore=False, rng=rng, achieved_subgoal=achieved)
+        allowed = model.actuator.reachable_cells(model.actuator.n_levels - 1, obs["observation"])
+        subgoal, _ = top.act(
+            obs["observation"], goal, explore=False, rng=rng, achieved_subgoal=achieved, allowed=allowed
+        )
         print(f"  at {np.round(obs['achieved_goal'], 2)} proposes {np.round(subgoal, 2)}")
         for _ in range(model.horizon or 1):
             action, _ = bottom.act(obs["observation"], np.asarray(subgoal), explore=False, rng=rng)
