@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.hierarchy import GoalHierarchy
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
@@ -267,3 +268,21 @@ def test_reachable_subgoals_errors_name_the_parameter() -> None:
         HAC(gym.make("Maze2DMultiGoal-v0", m=0), reachable_subgoals=1, **TINY)
     with pytest.raises(ValueError, match="reachable_subgoals"):
         HRLMG(gym.make("PointMultiGoal-v0"), reachable_subgoals=True, **TINY)
+
+
+def test_reachable_subgoals_need_a_discrete_level_below() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    spec = env.goal_spec
+    continuous_bottom = GoalLevel(
+        "bottom",
+        env.observation_space["observation"],  # type: ignore[arg-type]
+        spec.subgoal_space,
+        spec.subgoal_test,
+        spaces.Box(-1.0, 1.0, shape=(2,)),
+        LevelConfig(algorithm="ddpg", q_bound=4.0),
+        seed=0,
+    )
+    upper = maze_upper_level(env)
+    with pytest.raises(ValueError, match="reachable_subgoals needs a discrete"):
+        GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=True)
+    GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=False)
