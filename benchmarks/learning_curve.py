@@ -140,12 +140,24 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             **result,
         }
+        # checkpoint first, then the curve line: a run stopped in between redoes at most one batch
+        save_checkpoint(model, out, seed)
         with curve_path.open("a") as handle:
             handle.write(json.dumps(row) + "\n")
         print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in row.items()), flush=True)
-        model.save(checkpoint)
-        model.save_replay_buffer(out / f"buffers_seed{seed}.pkl")
     return curve_path
+
+
+def save_checkpoint(model: BaseAlgorithm, out: Path, seed: int) -> None:
+    """Save the model and its replay buffers, each to a temporary file renamed over the old one, so
+    that a run stopped while saving keeps its previous checkpoint intact."""
+    for final, write in (
+        (out / f"buffers_seed{seed}.pkl", model.save_replay_buffer),
+        (out / f"checkpoint_seed{seed}.zip", model.save),
+    ):
+        temporary = final.with_name(f"{final.stem}.tmp{final.suffix}")
+        write(temporary)  # type: ignore[operator]
+        os.replace(temporary, final)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
