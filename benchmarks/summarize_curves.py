@@ -14,24 +14,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("folder", help="an --out folder of learning_curve.py")
     parser.add_argument("--threshold", type=float, default=0.9, help="success rate to report the first crossing of")
+    parser.add_argument("--last", type=int, default=10, help="batches averaged in the 'mean of the last' column")
     args = parser.parse_args()
     curves = {
         path.stem.removeprefix("curve_"): [json.loads(line) for line in path.read_text().splitlines() if line]
         for path in sorted(Path(args.folder).glob("curve_seed*.jsonl"))
     }
     print(
-        "| seed | batches | primitive steps | final success | best success "
+        f"| seed | batches | primitive steps | final success | mean of the last {args.last} | best success "
         f"| first >= {args.threshold:.0%} at steps | wall time (s) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for seed, rows in curves.items():
         if not rows:
             continue
         crossing = next((row["timesteps"] for row in rows if row["success_rate"] >= args.threshold), None)
+        tail = [row["success_rate"] for row in rows[-args.last :]]
+        best = max(row["success_rate"] for row in rows)
+        first = "never" if crossing is None else f"{crossing:,}"
         print(
             f"| {seed.removeprefix('seed')} | {len(rows)} | {rows[-1]['timesteps']:,} | {rows[-1]['success_rate']:.2f} "
-            f"| {max(row['success_rate'] for row in rows):.2f} | {'never' if crossing is None else f'{crossing:,}'} "
-            f"| {rows[-1]['wall_time_s']:.0f} |"
+            f"| {sum(tail) / len(tail):.2f} | {best:.2f} | {first} | {rows[-1]['wall_time_s']:.0f} |"
         )
     print()
     print("success rate per batch (deterministic test episodes):")
