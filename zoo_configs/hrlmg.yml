@@ -34,8 +34,9 @@ PointFourRoomsMultiGoal-v0:
   env_kwargs: {n_goals: 2}
   learning_starts: 5000
 
-# The upper level picks subgoals among the free cells (discrete_subgoals, the default on the maze);
-# the README's m = 5 curve (the defaults, batch 1024) needed well over 1M steps.
+# The upper level picks subgoals among the free cells the bottom level can reach (discrete_subgoals
+# and reachable_subgoals, the defaults on the maze); with these defaults and batch 1024 the README's
+# m = 5 runs first reached 90% after 1.8-1.9M steps.
 Maze2DMultiGoal-v0:
   n_timesteps: !!float 3e6
   policy: MultiInputPolicy
