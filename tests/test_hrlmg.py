@@ -282,3 +282,23 @@ def test_learns_cheaply() -> None:
     after = bottom_level_hit_rate(model)
     assert before <= 0.3, before
     assert after >= 0.7, (before, after)
+
+
+def test_reference_selectors_choose_by_their_rule_and_survive_save_load(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from sb3_hrlmg.common.selectors import first_unreached, nearest_unreached
+
+    obs = {
+        "achieved_goal": np.array([0.0, 0.0]),
+        "desired_goals": np.array([[5.0, 0.0], [1.0, 0.0], [0.5, 0.0]]),
+        "reached": np.array([0.0, 0.0, 1.0]),
+    }
+    assert nearest_unreached(obs) == 1 and first_unreached(obs) == 0
+    model = make_model(selector="nearest")
+    assert model.selector_rule == "nearest"
+    model.save(tmp_path / "nearest")
+    assert HRLMG.load(tmp_path / "nearest").selector_rule == "nearest"
+    # a rule given at load replaces the saved one, and the learned selector can be swapped out
+    make_model().save(tmp_path / "learned")
+    assert HRLMG.load(tmp_path / "learned", selector="listed").selector_rule == "listed"
+    with pytest.raises(ValueError, match="selector must be"):
+        make_model(selector="closest")

@@ -247,6 +247,10 @@ class HRLMG(HierarchicalAlgorithm):
     # --------------------------------------------------------------- set-up
     def _check_arguments(self) -> None:
         self._check_level_arguments()
+        if isinstance(getattr(self, "selector", None), str):
+            # `HRLMG.load(path, selector="nearest")` sets the constructor's name as an attribute,
+            # which the learned selector built below would silently replace
+            self.selector_rule = self.selector  # type: ignore[assignment]
         if self.selector_rule != "dqn" and self.selector_rule not in REFERENCE_SELECTORS:
             raise ValueError(
                 f"selector must be 'dqn' or one of {sorted(REFERENCE_SELECTORS)}, got {self.selector_rule!r}"
