@@ -83,6 +83,10 @@ def upper_progress_on_maze(model: HierarchicalAlgorithm, env: gym.Env, trials: i
     )
 
 
+#: steps at the end of a failed episode that :func:`failure_modes_on_maze` looks at
+TAIL = 150
+
+
 def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: int, seed: int) -> None:
     """Deterministic episodes on the maze; sort the failed ones by what the agent did at the end.
 
@@ -132,10 +136,6 @@ def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: 
     )
     if sitting_distances:
         print(f"  sitting under subgoals {sorted(sitting_distances)} path steps away (H = {model.horizon})")
-
-
-#: steps at the end of a failed episode that :func:`failure_modes_on_maze` looks at
-TAIL = 150
 
 
 def main() -> None:

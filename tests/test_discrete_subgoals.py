@@ -220,7 +220,7 @@ def test_greedy_choice_keeps_to_allowed_cells_and_exploration_does_not() -> None
     state, goal = env.observation_table[int(cells[0, 1]), int(cells[0, 0])], cells[-1]
     greedy = int(level.act(state, goal, explore=False, rng=rng)[1][0])
     allowed = np.zeros(len(cells), dtype=bool)
-    allowed[[greedy - 1, greedy + 1]] = True
+    allowed[[(greedy - 1) % len(cells), (greedy + 1) % len(cells)]] = True
     choice = int(level.act(state, goal, explore=False, rng=rng, allowed=allowed)[1][0])
     assert allowed[choice]
     # nothing allowed: the restriction is dropped
