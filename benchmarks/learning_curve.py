@@ -15,9 +15,11 @@ Example (the README's numbers)::
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import resource
+import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -93,6 +95,41 @@ def evaluate(model: BaseAlgorithm, env: gym.Env, n_episodes: int) -> dict[str, f
     return result
 
 
+def git_commit() -> str:
+    """The repository's commit, with ``-dirty`` when tracked files differ from it (``unknown`` outside git)."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return commit + ("-dirty" if dirty else "")
+
+
+def resolved_hyperparameters(model: BaseAlgorithm) -> dict[str, Any]:
+    """Every constructor argument of ``model`` as the model holds it (defaults and derived values such
+    as the horizon resolved), JSON-ready: what a curve row is traced to."""
+    skipped = {"self", "env", "policy", "policy_kwargs", "tensorboard_log", "verbose", "device", "_init_setup_model"}
+    aliases = {"selector": "selector_rule"}  # constructor name -> attribute, where they differ
+    values: dict[str, Any] = {}
+    for name in inspect.signature(type(model).__init__).parameters:
+        if name in skipped or name.startswith("*"):
+            continue
+        value = getattr(model, aliases.get(name, name), None)
+        if callable(value) and not isinstance(value, type):
+            value = repr(value)
+        values[name] = (
+            value
+            if isinstance(value, str | int | float | bool | type(None))
+            else json.loads(json.dumps(value, default=str))
+        )
+    return values
+
+
 def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -> Path:
     """Train one seed in batches with the evaluation after each; returns the curve file."""
     out = Path(args.out)
@@ -121,6 +158,8 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
         model = algorithm(env, seed=seed, tensorboard_log=args.tensorboard_log, **hyperparams)  # type: ignore[call-arg]
         curve_path.write_text("")
 
+    # every row names the code and the settings it came from
+    provenance = {"commit": git_commit(), "hyperparams": resolved_hyperparameters(model), "run_args": vars(args)}
     start = time.time() - wall_offset
     while batch < args.max_batches and model.num_timesteps < args.max_steps:
         model.learn(
@@ -139,6 +178,7 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
             "wall_time_s": round(time.time() - start, 1),
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             **result,
+            **provenance,
         }
         # checkpoint first, then the curve line: a run stopped in between redoes at most one batch
         save_checkpoint(model, out, seed)
