@@ -96,6 +96,11 @@ class HierarchicalAlgorithm(BaseAlgorithm):
     def _record_logs(self) -> None:
         """Record the subclass's own scalars before a dump."""
 
+    @property
+    def _actuator_depth(self) -> int:
+        """Goal levels below the end goal that share the step limit (the default horizon's root)."""
+        return 2
+
     # ----------------------------------------------------------- set-up
     def _init_statistics(self, stats_window_size: int) -> None:
         self._level_counters: dict[str, dict[str, Any]] = {}
@@ -119,7 +124,8 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         if self.horizon is None:
             n_goals = int(self.observation_space["reached"].n)  # type: ignore[attr-defined]
             steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
-            self.horizon = max(2, math.ceil(math.sqrt(steps_per_goal)))
+            # HAC's rule: H ** levels covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
+            self.horizon = max(2, math.ceil(steps_per_goal ** (1.0 / self._actuator_depth) - 1e-9))
 
     def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
         assert self.horizon is not None

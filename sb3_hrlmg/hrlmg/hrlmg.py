@@ -25,10 +25,19 @@ from sb3_hrlmg.hrlmg.policies import HierarchyPolicy
 
 
 class LevelBuffers(NamedTuple):
-    """The replay buffers of the three learners."""
+    """The replay buffers of the three learners (``actuator_levels=2``)."""
 
     selector: OptionReplayBuffer
     upper: GoalSequenceBuffer
+    bottom: GoalSequenceBuffer
+
+
+class ThreeLevelBuffers(NamedTuple):
+    """The replay buffers of the four learners (``actuator_levels=3``)."""
+
+    selector: OptionReplayBuffer
+    upper: GoalSequenceBuffer
+    middle: GoalSequenceBuffer
     bottom: GoalSequenceBuffer
 
 
@@ -60,9 +69,13 @@ class HRLMG(HierarchicalAlgorithm):
     :param env: the multi-goal environment (an id or an instance with the package's observation
         layout and a ``goal_spec``). ``None`` only when loading.
     :param policy: "MultiInputPolicy" (the hierarchy of SB3 policies; kept for SB3/RL Zoo construction).
-    :param horizon: H, the most primitive actions per subgoal; ``None``: ``ceil(sqrt(L))`` with L the
-        environment's step limit per goal (HAC's 23 for the Ant reacher's 500, 27 for four rooms' 700).
-    :param option_attempts: subgoals the upper level may propose per option; ``None``: ``horizon``.
+    :param actuator_levels: goal levels of the actuator: 2 (the paper's upper and bottom level) or 3
+        (beyond the paper: a middle level between them, as in HAC's 3-level agents).
+    :param horizon: H, the most actions per goal of each actuator level below the top (primitive
+        actions at the bottom, subgoals above); ``None``: ``ceil(L ** (1 / actuator_levels))`` with L
+        the environment's step limit per goal (HAC's rule: 23 for the Ant reacher's 500 with 2 levels,
+        27 for four rooms' 700).
+    :param option_attempts: subgoals the actuator's top level may propose per option; ``None``: ``horizon``.
     :param learning_rate: Adam learning rate of both actuator levels.
     :param buffer_size: replay capacity of each actuator level, in transitions.
     :param batch_size: minibatch size of the actuator levels' updates.
@@ -126,11 +139,15 @@ class HRLMG(HierarchicalAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": HierarchyPolicy}  # type: ignore[dict-item]
     policy: HierarchyPolicy  # type: ignore[assignment]
+    bottom: GoalLevel
+    middle: GoalLevel  # actuator_levels=3 only
+    upper: GoalLevel
 
     def __init__(
         self,
         env: GymEnv | str | None = None,
         policy: str | type = "MultiInputPolicy",
+        actuator_levels: int = 2,
         horizon: int | None = None,
         option_attempts: int | None = None,
         learning_rate: float = 1e-3,
@@ -182,6 +199,8 @@ class HRLMG(HierarchicalAlgorithm):
             raise ValueError(
                 "HRLMG takes no policy_kwargs: set net_arch / selector_net_arch and the per-level arguments instead"
             )
+        if actuator_levels not in (2, 3):
+            raise ValueError(f"actuator_levels must be 2 or 3, got {actuator_levels!r}")
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -195,6 +214,7 @@ class HRLMG(HierarchicalAlgorithm):
             seed=seed,
             supported_action_spaces=(spaces.Box, spaces.Discrete),
         )
+        self.actuator_levels = actuator_levels
         self.horizon = horizon
         self.option_attempts = option_attempts
         self.buffer_size = buffer_size
@@ -303,52 +323,54 @@ class HRLMG(HierarchicalAlgorithm):
             device=self.device,
             seed=level_seed(1),
         )
-        subgoal_actions, upper_algorithm, subgoal_cells = self._subgoal_level_parts()
-        self.upper = GoalLevel(
-            "upper",
-            state_space,
-            goal_spec.goal_space,
-            goal_spec.goal_test,
-            subgoal_actions,
-            self._level_config(upper_algorithm),
-            device=self.device,
-            seed=level_seed(2),
-            subgoal_cells=subgoal_cells,
-            cell_coordinates=self._cell_coordinates(),
-        )
+        subgoal_actions, subgoal_algorithm, subgoal_cells = self._subgoal_level_parts()
         bottom_algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else self.level_algorithm
-        self.bottom = GoalLevel(
-            "bottom",
-            state_space,
-            goal_spec.subgoal_space,
-            goal_spec.subgoal_test,
-            self.action_space,
-            self._level_config(bottom_algorithm),
-            device=self.device,
-            seed=level_seed(3),
-            cell_coordinates=self._cell_coordinates(),
-        )
+        levels: list[GoalLevel] = []
+        for index, name in enumerate(self.level_names):
+            top = index == self.actuator_levels - 1
+            level = GoalLevel(
+                name,
+                state_space,
+                goal_spec.goal_space if top else goal_spec.subgoal_space,
+                goal_spec.goal_test if top else goal_spec.subgoal_test,
+                self.action_space if index == 0 else subgoal_actions,
+                self._level_config(bottom_algorithm if index == 0 else subgoal_algorithm),
+                device=self.device,
+                # seeds 2 (upper) and 3 (bottom) as before the middle level existed
+                seed=level_seed(2 if top else 3 + index),
+                subgoal_cells=None if index == 0 else subgoal_cells,
+                cell_coordinates=self._cell_coordinates(),
+            )
+            setattr(self, name, level)
+            levels.append(level)
         assert self.horizon is not None
         self.actuator = GoalHierarchy(
-            [self.bottom, self.upper],
+            levels,
             goal_spec,
-            limits=[self.horizon, self.resolved_option_attempts],
+            limits=[self.horizon] * (self.actuator_levels - 1) + [self.resolved_option_attempts],
             subgoal_testing=self.subgoal_testing,
             subgoal_test_rate=self.subgoal_test_rate,
             subgoal_penalty=self.resolved_subgoal_penalty,
             hindsight_action=self.hindsight_action,
             reachable_subgoals=self.uses_reachable_subgoals,
         )
-        self.policy = HierarchyPolicy(
-            {"selector": self.selector.policy, "upper": self.upper.model.policy, "bottom": self.bottom.model.policy}
-        )
+        level_policies = {name: level.model.policy for name, level in self._goal_levels().items()}
+        self.policy = HierarchyPolicy({"selector": self.selector.policy, **level_policies})
         if self._level_counters:
             self._restore_level_counters()
 
     @property
-    def replay_buffer(self) -> LevelBuffers:  # type: ignore[override]
-        """The three learners' replay buffers."""
-        return LevelBuffers(self.selector.replay_buffer, self.upper.buffer, self.bottom.buffer)  # type: ignore[arg-type]
+    def level_names(self) -> tuple[str, ...]:
+        """The actuator's levels, bottom first: ``("bottom", "upper")``, or ``("bottom", "middle", "upper")``."""
+        return ("bottom", "middle", "upper") if self.actuator_levels == 3 else ("bottom", "upper")
+
+    @property
+    def replay_buffer(self) -> LevelBuffers | ThreeLevelBuffers:  # type: ignore[override]
+        """The learners' replay buffers, selector first, then the actuator's from the top down."""
+        selector: OptionReplayBuffer = self.selector.replay_buffer  # type: ignore[assignment]
+        if self.actuator_levels == 3:
+            return ThreeLevelBuffers(selector, self.upper.buffer, self.middle.buffer, self.bottom.buffer)
+        return LevelBuffers(selector, self.upper.buffer, self.bottom.buffer)
 
     @property
     def resolved_option_attempts(self) -> int:
@@ -421,8 +443,8 @@ class HRLMG(HierarchicalAlgorithm):
         if self.num_timesteps < self.learning_starts:
             return
         progress = self._current_progress_remaining
-        self.upper.train(self.gradient_steps, self.batch_size, progress)
-        self.bottom.train(self.gradient_steps, self.batch_size, progress)
+        for level in reversed(self.actuator.levels):  # top first, as before the middle level existed
+            level.train(self.gradient_steps, self.batch_size, progress)
         selector_buffer = self.selector.replay_buffer
         assert selector_buffer is not None
         learned = self.selector_rule == "dqn"
@@ -438,7 +460,7 @@ class HRLMG(HierarchicalAlgorithm):
     # ------------------------------------------------------------ persistence
     # ------------------------------------------------------------- hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:
-        return {"bottom": self.bottom, "upper": self.upper}
+        return {name: getattr(self, name) for name in self.level_names}
 
     def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
         return {"selector": self.selector}
@@ -456,6 +478,10 @@ class HRLMG(HierarchicalAlgorithm):
     @property
     def _stop_on_new_goal(self) -> bool:
         return self.dynamic_goal_test
+
+    @property
+    def _actuator_depth(self) -> int:
+        return self.actuator_levels
 
     def _record_logs(self) -> None:
         self.logger.record("rollout/options", self._total_options)
