@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, StepResult
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
+from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
@@ -121,11 +122,26 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         if self.goal_spec is not None and not same_goal_spec(self.goal_spec, goal_spec):
             raise ValueError("the environment's goal_spec differs from the one this model was trained with")
         self.goal_spec = goal_spec
+        self._resolve_environment_defaults()
         if self.horizon is None:
             n_goals = int(self.observation_space["reached"].n)  # type: ignore[attr-defined]
             steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
             # HAC's rule: H ** levels covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
             self.horizon = max(2, math.ceil(steps_per_goal ** (1.0 / self._actuator_depth) - 1e-9))
+
+    def _resolve_environment_defaults(self) -> None:
+        """Give the arguments left at ``None`` their value for this environment (``sb3_hrlmg.defaults``)."""
+        assert self.env is not None
+        algorithm = next((cls.__name__ for cls in type(self).__mro__ if cls.__name__ in GENERIC_DEFAULTS), "")
+        spec = self.env.get_attr("spec")[0]
+        for name, value in environment_defaults(algorithm, getattr(spec, "id", None)).items():
+            if getattr(self, name, None) is None:
+                setattr(self, name, value)
+
+    def _episode_step_limit(self) -> int:
+        """The step limit of the training environment's episodes."""
+        assert self.env is not None
+        return int(self.env.get_attr("max_episode_steps")[0])
 
     def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
         assert self.horizon is not None
@@ -236,7 +252,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
 
     def learn(
         self: SelfHierarchicalAlgorithm,
-        total_timesteps: int,
+        total_timesteps: int | None = None,
         callback: MaybeCallback = None,
         log_interval: int = 10,
         tb_log_name: str | None = None,
@@ -248,13 +264,19 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         The learners are updated after every episode; an episode cut by the budget or by a callback
         goes on at the next ``learn(..., reset_num_timesteps=False)``.
 
-        :param total_timesteps: primitive steps to train for.
+        :param total_timesteps: primitive steps to train for; ``None``: the paper's protocol of 2,000
+            training episodes counted at the episode step limit
+            (``sb3_hrlmg.defaults.default_total_timesteps``: 2M steps on ``AntMultiGoal-v0`` with 2 goals).
         :param callback: SB3 callback(s), called after every primitive step.
         :param log_interval: episodes between log dumps (None or 0: never).
         :param tb_log_name: TensorBoard run name (default: the algorithm's class name).
         :param reset_num_timesteps: restart the step counter (False: continue a loaded run).
         :param progress_bar: show a tqdm/rich progress bar.
         """
+        if total_timesteps is None:
+            if self.env is None:
+                raise ValueError("learn() without total_timesteps needs an environment to read its step limit from")
+            total_timesteps = default_total_timesteps(self._episode_step_limit())
         total_timesteps, callback = self._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name or type(self).__name__, progress_bar
         )

@@ -45,7 +45,8 @@ class HAC(HierarchicalAlgorithm):
     :param buffer_size: replay capacity of each level, in transitions.
     :param batch_size: minibatch size of the updates.
     :param gradient_steps: updates per level after every training episode.
-    :param learning_starts: primitive steps collected before the levels train.
+    :param learning_starts: primitive steps collected before any learner trains; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor.
     :param tau: soft target-update coefficient of continuous levels (1.0: HAC's "no target network");
         a DQN level (the maze) copies its network to its target after every training phase.
@@ -96,7 +97,7 @@ class HAC(HierarchicalAlgorithm):
         buffer_size: int = 500_000,
         batch_size: int = 1024,
         gradient_steps: int = 40,
-        learning_starts: int = 5_000,
+        learning_starts: int | None = None,
         gamma: float = 0.98,
         tau: float = 0.05,
         level_algorithm: str = "ddpg",

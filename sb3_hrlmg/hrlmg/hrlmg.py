@@ -80,7 +80,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param buffer_size: replay capacity of each actuator level, in transitions.
     :param batch_size: minibatch size of the actuator levels' updates.
     :param gradient_steps: updates per actuator level after every training episode.
-    :param learning_starts: primitive steps collected before any learner trains.
+    :param learning_starts: primitive steps collected before any learner trains; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor of the actuator levels.
     :param tau: soft target-update coefficient of continuous actuator levels (1.0: HAC's "no target
         network"); a DQN level (the maze) copies its network to its target after every training phase.
@@ -154,7 +155,7 @@ class HRLMG(HierarchicalAlgorithm):
         buffer_size: int = 500_000,
         batch_size: int = 1024,
         gradient_steps: int = 40,
-        learning_starts: int = 5_000,
+        learning_starts: int | None = None,
         gamma: float = 0.98,
         tau: float = 0.05,
         level_algorithm: str = "ddpg",

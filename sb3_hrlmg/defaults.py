@@ -1,0 +1,52 @@
+"""Defaults that depend on the environment: ``learn()``'s training budget and per-environment
+hyperparameters.
+
+``HRLMG("AntMultiGoal-v0").learn()`` trains the configuration listed here for that environment
+for the default budget. A constructor argument whose default is ``None`` and that appears in
+:data:`ENVIRONMENT_DEFAULTS` takes the value listed for the environment's id (``env.spec.id``),
+else the value in :data:`GENERIC_DEFAULTS`; an argument given explicitly always wins. The zoo
+configs (``zoo_configs/*.yml``) carry the same values, and a test keeps them in step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+#: training episodes of ``learn()`` without ``total_timesteps``: the paper's protocol, 20 batches of
+#: 100 training episodes. Counted as primitive steps at the episode step limit (the most those
+#: episodes can take), since ``learn`` counts steps.
+DEFAULT_TRAINING_EPISODES = 2_000
+
+#: values of the environment-dependent arguments where the environment has no entry below
+GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
+    "HRLMG": {"learning_starts": 5_000},
+    "HAC": {"learning_starts": 5_000},
+}
+
+#: per algorithm class and environment id: the best configuration we have measured (the README's
+#: results name the runs behind each entry)
+ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
+    "HRLMG": {
+        # HAC's "no updates in the first 25 episodes" (the README's Ant runs)
+        "AntMultiGoal-v0": {"learning_starts": 25_000},
+        "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
+    },
+    "HAC": {
+        "AntMultiGoal-v0": {"learning_starts": 25_000},
+        "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
+    },
+}
+
+
+def environment_defaults(algorithm: str, env_id: str | None) -> dict[str, Any]:
+    """The environment-dependent arguments of ``algorithm`` (a class name) on ``env_id``."""
+    values = dict(GENERIC_DEFAULTS.get(algorithm, {}))
+    if env_id is not None:
+        values.update(ENVIRONMENT_DEFAULTS.get(algorithm, {}).get(env_id, {}))
+    return values
+
+
+def default_total_timesteps(max_episode_steps: int) -> int:
+    """``learn()``'s budget in primitive steps: :data:`DEFAULT_TRAINING_EPISODES` full-length episodes."""
+    return DEFAULT_TRAINING_EPISODES * int(max_episode_steps)
