@@ -265,6 +265,7 @@ class HAC(HierarchicalAlgorithm):
         return result.last_step.keep_training
 
     def _train_learners(self) -> None:
+        assert self.learning_starts is not None, "resolved from the environment in _read_environment"
         if self.num_timesteps < self.learning_starts:
             return
         for level in self._goal_levels().values():

@@ -441,6 +441,7 @@ class HRLMG(HierarchicalAlgorithm):
         return result.obs, step.episode_done, step.keep_training
 
     def _train_learners(self) -> None:
+        assert self.learning_starts is not None, "resolved from the environment in _read_environment"
         if self.num_timesteps < self.learning_starts:
             return
         progress = self._current_progress_remaining
