@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -13,7 +14,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.common.base import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
 from sb3_hrlmg.common.levels import GoalLevel
@@ -127,6 +128,11 @@ class HRLMG(HierarchicalAlgorithm):
     :param selector_exploration_initial_eps: its initial epsilon.
     :param selector_exploration_final_eps: its final epsilon.
     :param selector_net_arch: hidden layers of the selector's Q-network.
+    :param actuator_from: path of a saved HRLMG model whose actuator (every goal level's networks and
+        optimisers) this model starts from, with a fresh selector: an actuator does not depend on the
+        number of goals, only the selector's input does, so a model trained on 2 goals can start a
+        10-goal one. The goal spaces, tests, state space, ``actuator_levels``, ``horizon`` and network
+        shapes must match (a clear ``ValueError`` says which does not). Beyond the paper.
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
         fastest on one thread, which leaves the other core to the simulation); ``None`` leaves it.
     :param stats_window_size: episodes averaged in the rollout logs.
@@ -187,6 +193,7 @@ class HRLMG(HierarchicalAlgorithm):
         selector_exploration_initial_eps: float = 1.0,
         selector_exploration_final_eps: float = 0.05,
         selector_net_arch: tuple[int, ...] | list[int] = (64, 64),
+        actuator_from: str | Path | None = None,
         torch_num_threads: int | None = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -262,8 +269,12 @@ class HRLMG(HierarchicalAlgorithm):
 
         if self.env is not None:
             self._read_environment()
+        #: the saved model the actuator was transferred from (``actuator_from``), kept for the record
+        self.actuator_source: str | None = None
         if _init_setup_model:
             self._setup_model()
+            if actuator_from is not None:
+                self.transfer_actuator(actuator_from)
 
     # --------------------------------------------------------------- set-up
     def _check_arguments(self) -> None:
@@ -359,6 +370,39 @@ class HRLMG(HierarchicalAlgorithm):
         self.policy = HierarchyPolicy({"selector": self.selector.policy, **level_policies})
         if self._level_counters:
             self._restore_level_counters()
+
+    def transfer_actuator(self, path: str | Path) -> None:
+        """Copy the actuator (weights and optimiser states of every goal level) of the HRLMG saved at
+        ``path`` into this model; the selector is left as it is. See ``actuator_from``."""
+        source = HRLMG.load(path, device=self.device)
+        assert source.goal_spec is not None and self.goal_spec is not None
+        checks = {
+            "goal and subgoal spaces and tests (goal_spec)": same_goal_spec(source.goal_spec, self.goal_spec),
+            "robot state space": source.observation_space["observation"] == self.observation_space["observation"],  # type: ignore[index]
+            f"actuator_levels ({source.actuator_levels} there)": source.actuator_levels == self.actuator_levels,
+            f"horizon ({source.horizon} there)": source.horizon == self.horizon,
+        }
+        differing = [name for name, same in checks.items() if not same]
+        if differing:
+            raise ValueError(
+                f"cannot start from the actuator of {path}: its {', '.join(differing)} differ from this model's "
+                f"(here: actuator_levels={self.actuator_levels}, horizon={self.horizon}); pass the source's "
+                "values, on an environment of the same family"
+            )
+        for name in self.level_names:
+            mine, theirs = getattr(self, name).model, getattr(source, name).model
+            try:
+                mine.policy.load_state_dict(theirs.policy.state_dict())
+            except RuntimeError as error:
+                raise ValueError(
+                    f"cannot start from the actuator of {path}: the networks of level '{name}' differ "
+                    f"(net_arch, level_algorithm, bounded_critic or one_hot_cells): {error}"
+                ) from error
+            optimizers = ["policy"] if getattr(self, name).discrete else ["actor", "critic"]
+            for owner in optimizers:
+                getattr(mine, owner).optimizer.load_state_dict(getattr(theirs, owner).optimizer.state_dict())
+            getattr(self, name).refresh_inference()
+        self.actuator_source = str(path)
 
     @property
     def level_names(self) -> tuple[str, ...]:
