@@ -41,7 +41,12 @@ class MujocoMultiGoalEnv(MujocoEnv):
     heading for.
 
     ``reset(options=...)`` accepts ``"start"`` (x, y) and ``"goals"`` ``(n_goals, goal_dim)`` to pin
-    the episode; what is not pinned is drawn by the arena's rules with ``np_random``.
+    the episode; what is not pinned is drawn by the arena's rules with ``np_random``. A pin whose
+    start already reaches every goal is a ValueError (the episode would be over before it starts).
+
+    As Gymnasium asks, ``reset`` must come before the first ``step`` and again once an episode has
+    terminated or truncated; ``step`` raises a RuntimeError otherwise (Gymnasium leaves stepping a
+    finished episode undefined; here it would keep reporting the last goal as reached).
 
     :param n_goals: number of desired goals per episode.
     :param max_episode_steps: step limit; ``None`` for the single-goal limit times ``n_goals``.
@@ -124,6 +129,9 @@ class MujocoMultiGoalEnv(MujocoEnv):
         self._phi_low, self._phi_high = phi.low, phi.high
         self._start_xy = np.zeros(2)
         self._elapsed_steps = 0
+        # True until reset() and again once an episode has ended: the goals are placeholders before
+        # the first reset, and a finished episode has nothing left to reach
+        self._needs_reset = True
 
     # --------------------------------------------------------------- task hooks
     def _build_goal_spec(self, goal_test: core.GoalTest) -> core.GoalSpec:
@@ -314,6 +322,14 @@ class MujocoMultiGoalEnv(MujocoEnv):
         state = self._state()
         achieved = state[self._phi_indices].clip(self._phi_low, self._phi_high)
         newly = self.tracker.update(achieved)  # a goal at the start counts as reached
+        self._needs_reset = self.tracker.all_reached
+        if self._needs_reset:
+            # only a pin can do this (sampled goals keep away from the start): the episode would be
+            # over before its first step, as the maze refuses too
+            raise ValueError(
+                f"the start {start.tolist()} already reaches every goal {goals.tolist()} under the goal test; pin "
+                "(reset(options={'start': ..., 'goals': ...})) a start that leaves at least one goal unreached"
+            )
         if newly.any():
             self._color_reached(newly)
         info = self.tracker.info(newly)
@@ -335,6 +351,11 @@ class MujocoMultiGoalEnv(MujocoEnv):
     def step(  # type: ignore[override]
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError(
+                "call reset() before step(): "
+                + ("the episode has ended (terminated or truncated)" if self._elapsed_steps else "no episode started")
+            )
         if not isinstance(action, np.ndarray):
             action = np.asarray(action, dtype=np.float64)
         if action.shape != self._action_shape:
@@ -351,17 +372,13 @@ class MujocoMultiGoalEnv(MujocoEnv):
         if newly.any():
             self._color_reached(newly)
         terminated = self.tracker.all_reached
+        truncated = self._elapsed_steps >= self._max_episode_steps
+        self._needs_reset = terminated or truncated
         info = self.tracker.info(newly)
         self._add_info(info)
         if self.render_mode == "human":
             self.render()
-        return (
-            self._get_obs(state, achieved),
-            1.0 if terminated else 0.0,
-            terminated,
-            self._elapsed_steps >= self._max_episode_steps,
-            info,
-        )
+        return self._get_obs(state, achieved), 1.0 if terminated else 0.0, terminated, truncated, info
 
 
 __all__ = ["GOAL_RGBA", "REACHED_RGBA", "SUBGOAL_RGBA", "MujocoMultiGoalEnv"]

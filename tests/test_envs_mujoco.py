@@ -306,3 +306,45 @@ def test_point_crossing_time() -> None:
 @pytest.mark.parametrize("filename", sorted(mjcf.MODELS))
 def test_shipped_assets_match_generator(filename: str) -> None:
     assert mjcf.asset_path(filename).read_text(encoding="utf-8") == mjcf.model_xml(filename)
+
+
+@pytest.mark.parametrize("env_cls", [PointMultiGoalEnv, PointFourRoomsMultiGoalEnv, AntMultiGoalEnv])
+def test_step_needs_reset_first_and_after_the_episode_ends(env_cls: type) -> None:
+    env = env_cls(n_goals=1, max_episode_steps=3)  # the class itself: no OrderEnforcing wrapper
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\): no episode started"):
+        env.step(action)
+    env.reset(seed=0)
+    for _ in range(3):
+        *_, terminated, truncated, _ = env.step(action)
+    assert truncated and not terminated
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\): the episode has ended"):
+        env.step(action)
+    env.reset(seed=1)
+    env.step(action)  # a new episode steps again
+
+
+def test_step_after_termination_raises() -> None:
+    env = PointMultiGoalEnv(n_goals=1)
+    env.reset(seed=0, options={"start": (0.0, 0.0), "goals": np.array([[0.7, 0.0]])})
+    terminated = False
+    for _ in range(50):
+        _, reward, terminated, _, _ = env.step(np.array([1.0, 0.0], dtype=np.float32))
+        if terminated:
+            break
+    assert terminated and reward == 1.0
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        env.step(np.array([1.0, 0.0], dtype=np.float32))
+
+
+def test_pinned_start_on_the_only_goal_is_refused() -> None:
+    env = make("PointMultiGoal-v0", n_goals=1)
+    with pytest.raises(ValueError, match="already reaches every goal"):
+        env.reset(seed=0, options={"start": (1.0, 1.0), "goals": np.array([[1.2, 1.0]])})
+    with pytest.raises(RuntimeError, match=r"call reset\(\)"):
+        env.step(np.zeros(2, dtype=np.float32))
+    env.reset(seed=0, options={"start": (1.0, 1.0), "goals": np.array([[5.0, 5.0]])})
+    ant = make("AntMultiGoal-v0", n_goals=1)
+    start_qpos, _ = ant._initial_state(np.array([1.0, 1.0]))
+    with pytest.raises(ValueError, match="already reaches every goal"):
+        ant.reset(seed=0, options={"start": (1.0, 1.0), "goals": start_qpos[None, :3]})
