@@ -10,7 +10,8 @@ Conventions
   layout depends only on ``maze_seed``. ``loop_fraction`` then knocks out that share of the
   remaining walls between two such cells, which adds loops (the maze stays connected).
 * Actions, ``Discrete(4)``: 0 up (``y - 1``), 1 down (``y + 1``), 2 left (``x - 1``), 3 right
-  (``x + 1``). A move into a wall leaves the agent where it is.
+  (``x + 1``), given as an integer (a Python or numpy integer, or a 0-d integer array; floats,
+  strings and booleans are refused). A move into a wall leaves the agent where it is.
 * Goals are cells (``goal_dim = 2``). The start and the goals are drawn every episode with the
   environment's ``np_random`` on distinct free cells, and the start reaches no goal.
 * Reward: -1 on every step after which some goal is still unreached, 0 on the step that reaches the
@@ -56,6 +57,21 @@ _AGENT_RGB = np.array([220, 40, 40], dtype=np.uint8)
 
 def _is_int(value: Any) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def _action_index(action: Any) -> int:
+    """The integer of an action given as a numpy integer or a 0-d integer array (what ``predict`` gives).
+
+    Floats, strings and booleans are refused rather than truncated: ``int(1.7)`` would move down.
+    """
+    if isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer):
+        return int(action)
+    if not _is_int(action):
+        raise ValueError(
+            f"action must be an integer in {{0, 1, 2, 3}} (up, down, left, right): a Python int, a numpy integer "
+            f"or a 0-d integer array; got {action!r} ({type(action).__name__})"
+        )
+    return int(action)
 
 
 def generate_maze(size: int, rng: np.random.Generator, loop_fraction: float = 0.0) -> np.ndarray:
@@ -126,7 +142,8 @@ class Maze2DMultiGoalEnv(gym.Env):
     :param m: difficulty, an integer in ``[0, 19]``; the grid side is ``n = 11 + 2 m``. Default 0.
     :param size: alternative to ``m``: the grid side ``n`` itself, an odd integer in ``[11, 49]``.
     :param n_goals: number of goals per episode, at least 1 and at most the free cells minus one.
-    :param view_grid: radius ``k`` of the local view, an integer ``>= 0`` (``k = 1``: a 3 x 3 view).
+    :param view_grid: radius ``k`` of the local view, an integer in ``[0, n - 2]`` (``k = 1``: a 3 x 3
+        view; ``n - 2`` already shows the whole grid from every free cell).
     :param maze_seed: seed of the wall layout (``np.random.default_rng(maze_seed)``), an integer
         ``>= 0``; the layout does not change with ``reset(seed=...)``.
     :param loop_fraction: share in ``[0, 1]`` of the walls left between two maze rooms that are
@@ -161,8 +178,13 @@ class Maze2DMultiGoalEnv(gym.Env):
         super().__init__()
         self._n = self._check_size(m, size)
         self.m = (self._n - 11) // 2
-        if not _is_int(view_grid) or view_grid < 0:
-            raise ValueError(f"view_grid must be an integer >= 0 (k of the (2k+1)x(2k+1) view), got {view_grid!r}")
+        # from any free cell a radius of n - 2 already shows the whole grid; more would only add
+        # wall padding (and allocate an (n, n, (2k+1)**2) observation table)
+        if not _is_int(view_grid) or not 0 <= view_grid <= self._n - 2:
+            raise ValueError(
+                f"view_grid must be an integer in [0, {self._n - 2}] for this {self._n} x {self._n} grid (k of the "
+                f"(2k+1)x(2k+1) view; k = n - 2 already shows the whole grid), got {view_grid!r}"
+            )
         if not _is_int(maze_seed) or maze_seed < 0:
             raise ValueError(f"maze_seed must be an integer >= 0, got {maze_seed!r}")
         if isinstance(loop_fraction, bool) or not isinstance(loop_fraction, int | float | np.number):
@@ -452,7 +474,8 @@ class Maze2DMultiGoalEnv(gym.Env):
         return self._observation(), self._tracker.info(np.zeros(self._n_goals, dtype=bool))
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
-        a = int(action)
+        # a Python int is what the learners pass; anything else is checked, not truncated by int()
+        a = action if type(action) is int else _action_index(action)
         if not 0 <= a < 4:
             raise ValueError(f"action must be in {{0, 1, 2, 3}} (up, down, left, right), got {action!r}")
         if self._cell < 0:

@@ -323,3 +323,34 @@ def test_rgb_render() -> None:
     env.set_subgoal_markers(None)
     cleared = env.render()
     np.testing.assert_array_equal(cleared[far[1] * p, far[0] * p], image[far[1] * p, far[0] * p])
+
+
+@pytest.mark.parametrize("action", [-0.5, 1.7, 2.0, "2", True, np.True_, np.array([1]), np.array(1.0), None])
+def test_actions_that_are_not_integers_are_refused(action: object) -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be an integer in \{0, 1, 2, 3\}"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("action", [2, np.int64(2), np.int8(2), np.array(2), np.array(2, dtype=np.uint8)])
+def test_integer_actions_of_every_kind_move_alike(action: object) -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    env.reset(seed=0)
+    expected = Maze2DMultiGoalEnv(m=0)
+    expected.reset(seed=0)
+    np.testing.assert_array_equal(env.step(action)[0]["observation"], expected.step(LEFT)[0]["observation"])
+    with pytest.raises(ValueError, match=r"action must be in \{0, 1, 2, 3\}"):
+        env.step(np.int64(4))
+
+
+def test_view_grid_larger_than_the_grid_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"view_grid must be an integer in \[0, 9\] for this 11 x 11 grid"):
+        Maze2DMultiGoalEnv(m=0, view_grid=10_000)
+    with pytest.raises(ValueError, match=r"view_grid must be an integer in \[0, 9\]"):
+        Maze2DMultiGoalEnv(m=0, view_grid=10)
+    whole = Maze2DMultiGoalEnv(m=0, view_grid=9)  # the largest: the whole grid from every free cell
+    whole.reset(seed=0)
+    x, y = whole.position
+    view = whole.local_view()
+    np.testing.assert_array_equal(view[9 - y : 9 - y + 11, 9 - x : 9 - x + 11], whole.walls.astype(np.int8))
