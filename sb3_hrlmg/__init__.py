@@ -1,5 +1,6 @@
 """sb3_hrlmg: hierarchical multi-goal navigation with sparse rewards for Stable-Baselines3."""
 
+from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her, make_dqn_her
 from sb3_hrlmg.envs import ENV_ENTRY_POINTS, register_envs
 from sb3_hrlmg.hac import HAC
 from sb3_hrlmg.hrlmg import HRLMG
@@ -8,4 +9,14 @@ from sb3_hrlmg.version import __version__
 
 register_envs()
 
-__all__ = ["ENV_ENTRY_POINTS", "HAC", "HRLMG", "QLearning", "__version__", "register_envs"]
+__all__ = [
+    "ENV_ENTRY_POINTS",
+    "HAC",
+    "HRLMG",
+    "FlatGoalEnv",
+    "QLearning",
+    "__version__",
+    "make_ddpg_her",
+    "make_dqn_her",
+    "register_envs",
+]
