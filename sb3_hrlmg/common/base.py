@@ -23,14 +23,18 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
-from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, StepResult
-from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
+from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
+from sb3_hrlmg.common.persistence import check_env_set, check_saved_algorithm
+from sb3_hrlmg.common.policies import HierarchyPolicy
+from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.envs.core import GoalSpec
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
@@ -102,24 +106,48 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
         self._recent_subgoal_hits: deque[float] = deque(maxlen=stats_window_size)
 
-    def _read_environment(self) -> None:
-        assert self.env is not None
-        name = type(self).__name__
+    @classmethod
+    def _env_and_policy(cls, env: GymEnv | str | type | None, policy: str | type) -> tuple[GymEnv | str | None, Any]:
+        """The constructor's ``(env, policy)``, also when given in SB3's positional order ``(policy, env)``.
+
+        The package's form is ``HRLMG(env)``; SB3's is ``HRLMG("MultiInputPolicy", env)``. A first
+        argument that names a policy (one of ``policy_aliases``, another SB3 policy name such as
+        "MlpPolicy", which SB3 then refuses by name, or a policy class) is the policy.
+        """
+
+        def names_policy(value: object) -> bool:
+            if isinstance(value, str):
+                return value in cls.policy_aliases or (value.endswith("Policy") and "-v" not in value)
+            return isinstance(value, type) and issubclass(value, BasePolicy | HierarchyPolicy)
+
+        if not names_policy(env):
+            return env, policy  # type: ignore[return-value]
+        return (None if names_policy(policy) else policy), env  # type: ignore[return-value]
+
+    def _check_observation_layout(self) -> None:
         if not isinstance(self.observation_space, spaces.Dict) or any(
             key not in self.observation_space.spaces for key in REQUIRED_KEYS
         ):
             raise ValueError(
-                f"{name} needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); "
+                f"{type(self).__name__} needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); "
                 f"got {self.observation_space}"
             )
+
+    def _steps_per_goal(self) -> float:
+        """The episodes' step limit (a ``TimeLimit`` wrapper's when smaller) per desired goal."""
+        assert self.env is not None
+        n_goals = int(self.observation_space["reached"].n)  # type: ignore[index]
+        return episode_step_limit(self.env) / n_goals
+
+    def _read_environment(self) -> None:
+        assert self.env is not None
+        self._check_observation_layout()
         goal_spec = self.env.get_attr("goal_spec")[0]
         if self.goal_spec is not None and not same_goal_spec(self.goal_spec, goal_spec):
             raise ValueError("the environment's goal_spec differs from the one this model was trained with")
         self.goal_spec = goal_spec
         if self.horizon is None:
-            n_goals = int(self.observation_space["reached"].n)  # type: ignore[attr-defined]
-            steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
-            self.horizon = max(2, math.ceil(math.sqrt(steps_per_goal)))
+            self.horizon = max(2, math.ceil(math.sqrt(self._steps_per_goal())))
 
     def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
         assert self.horizon is not None
@@ -205,6 +233,14 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         for name in ("gradient_steps", "learning_starts"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        check_learning_rate("learning_rate", self.learning_rate)
+        check_net_arch("net_arch", self.net_arch)  # type: ignore[attr-defined]
+        penalty = self.subgoal_penalty  # type: ignore[attr-defined]
+        if penalty is not None and (isinstance(penalty, bool) or not np.isfinite(penalty) or penalty > 0):
+            raise ValueError(
+                f"subgoal_penalty (the reward of a missed tested subgoal) must be a finite number <= 0, or None "
+                f"for -horizon; got {penalty!r}"
+            )
         for name in ("subgoal_test_rate", "action_noise_std"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
@@ -222,6 +258,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             learner.set_logger(PrefixedLogger(self.logger, name))
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
+        check_env_set(self)
         if self.env is not None and self.goal_spec is not None:
             self._read_environment()
         total_timesteps, callback = super()._setup_learn(*args, **kwargs)
@@ -283,7 +320,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         # The hierarchy runs one environment: it is stepped directly rather than through the
         # DummyVecEnv, whose per-step deep copy of the infos would cost more than the point's physics.
         # Auto-reset and the Monitor's episode statistics behave as with the VecEnv.
-        new_obs, _, terminated, truncated, info = self._single_env.step(action)
+        new_obs, reward, terminated, truncated, info = self._single_env.step(action)
         self.num_timesteps += 1
         done = bool(terminated or truncated)
         next_state = new_obs["observation"]
@@ -293,7 +330,16 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             self._update_info_buffer([info], np.array([True]))
             self._recent_goals_reached.append(int(info["goals_reached"]))
             new_obs, _ = self._single_env.reset()
-        callback.update_locals(locals())
+        step_locals = locals()
+        # and SB3's off-policy loop's names, in a VecEnv's layout (n_envs = 1), which callbacks such
+        # as StopTrainingOnMaxEpisodes read; `done` and `info` stay for the package's own callbacks
+        step_locals.update(
+            new_obs={key: value[None] for key, value in new_obs.items()},
+            rewards=np.array([reward], dtype=np.float32),
+            dones=np.array([done]),
+            infos=[info],
+        )
+        callback.update_locals(step_locals)
         keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
         return StepResult(
             new_obs, np.asarray(next_state), info["newly_reached"], done, bool(terminated), keep_training, info
@@ -391,6 +437,29 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             if hasattr(learner, "exploration_rate"):
                 learner.exploration_rate = float(counters["exploration_rate"])
 
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfHierarchicalAlgorithm],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfHierarchicalAlgorithm:
+        """SB3's ``load``, first checking that ``path`` holds a model of this class (not another of the package's)."""
+        check_saved_algorithm(cls, path)
+        return super().load(  # type: ignore[return-value]
+            path,
+            env=env,
+            device=device,
+            custom_objects=custom_objects,
+            print_system_info=print_system_info,
+            force_reset=force_reset,
+            **kwargs,
+        )
+
     def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         self._collect_level_counters()
         super().save(path, exclude=exclude, include=include)
@@ -434,6 +503,15 @@ class HierarchicalAlgorithm(BaseAlgorithm):
                 f"{path} does not hold the replay buffers of this {type(self).__name__} "
                 f"(a dict with keys {sorted(expected)})"
             )
+        for name, current in self._named_buffers().items():
+            for attribute in ("observation_space", "action_space"):
+                saved, expected_space = getattr(buffers[name], attribute, None), getattr(current, attribute)
+                if saved != expected_space:
+                    raise ValueError(
+                        f"{path} holds replay buffers of another environment: the {name} buffer's {attribute} is "
+                        f"{saved}, this {type(self).__name__}'s is {expected_space}. Load the buffers saved with "
+                        "this model (same environment and arguments)"
+                    )
         for name, level in self._goal_levels().items():
             level.buffer = buffers[name]
             level.model.replay_buffer = buffers[name]

@@ -35,6 +35,28 @@ from sb3_hrlmg.common.wrappers import GoalLevelEnv
 from sb3_hrlmg.envs.core import GoalTest
 
 
+def check_learning_rate(name: str, value: float | Schedule) -> None:
+    """Raise a ValueError naming ``name`` unless ``value`` is a finite rate >= 0 or a schedule.
+
+    0 is accepted: it is what SB3's and the RL Zoo's loading for inference sets (no update then).
+    A schedule is checked at both ends of training.
+    """
+    rates = [value(1.0), value(0.0)] if callable(value) else [value]
+    for rate in rates:
+        if isinstance(rate, bool) or not isinstance(rate, int | float | np.number) or not 0.0 <= rate < np.inf:
+            where = " (a schedule's value at the start or the end of training)" if callable(value) else ""
+            raise ValueError(f"{name} must be a finite number >= 0 or a schedule of such numbers, got {rate!r}{where}")
+
+
+def check_net_arch(name: str, value: Any) -> None:
+    """Raise a ValueError naming ``name`` unless ``value`` lists hidden-layer widths that are integers >= 1."""
+    widths = tuple(value) if isinstance(value, list | tuple) else None
+    if widths is None or any(isinstance(w, bool) or not isinstance(w, int | np.integer) or w < 1 for w in widths):
+        raise ValueError(
+            f"{name} must be a list of hidden-layer widths, each an integer >= 1 (e.g. [64, 64]), got {value!r}"
+        )
+
+
 class LevelAlgorithm(str, Enum):
     """The SB3 learner of a level."""
 
@@ -94,8 +116,8 @@ class LevelConfig:
                 raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
         if self.noise_std < 0:
             raise ValueError(f"noise_std must be >= 0, got {self.noise_std}")
-        if not callable(self.learning_rate) and self.learning_rate < 0:
-            raise ValueError(f"learning_rate must be >= 0 or a schedule, got {self.learning_rate}")
+        check_learning_rate("learning_rate", self.learning_rate)
+        check_net_arch("net_arch", self.net_arch)
         if self.buffer_size < 1:
             raise ValueError(f"buffer_size must be >= 1, got {self.buffer_size}")
 

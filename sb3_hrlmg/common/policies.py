@@ -24,6 +24,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -179,15 +180,34 @@ class HierarchyPolicy(nn.Module):
     """Container of a hierarchy's SB3 policies, one submodule per learner (e.g. ``selector``, ``upper``).
 
     It holds no parameters of its own: its ``state_dict()`` is the whole hierarchy's weights, which
-    is what ``save``/``load`` store.
+    is what ``save``/``load`` store. Acting needs the whole hierarchy (its option and attempt rules
+    live in the algorithm), so :meth:`predict` is the algorithm's.
 
     :param policies: the learners' policies by name.
+    :param predict: the algorithm's stateful ``predict`` (``model.predict``), which
+        ``model.policy.predict`` calls, as SB3's policies offer one.
     """
 
-    def __init__(self, policies: dict[str, BasePolicy]) -> None:
+    def __init__(self, policies: dict[str, BasePolicy], predict: Callable[..., Any] | None = None) -> None:
         super().__init__()
         for name, policy in policies.items():
             self.add_module(name, policy)
+        self._predict_with_hierarchy = predict
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The hierarchy's actions and next state: the same as ``model.predict`` with these arguments."""
+        if self._predict_with_hierarchy is None:
+            raise RuntimeError(
+                "this HierarchyPolicy was built without its algorithm's predict: use model.predict(...), or build it "
+                "with HierarchyPolicy(policies, predict=model.predict)"
+            )
+        return self._predict_with_hierarchy(observation, state, episode_start, deterministic)
 
 
 class BoundedQNetwork(QNetwork):

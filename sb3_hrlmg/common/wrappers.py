@@ -21,6 +21,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_hrlmg.envs.core import GoalTest
 
@@ -77,3 +79,27 @@ class GoalLevelEnv(_OptionView):
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Sparse level reward (paper Eqs. 6-7), vectorised: 0 where reached, else -1."""
         return self.goal_test.reward(achieved_goal, desired_goal)
+
+
+def episode_step_limit(venv: VecEnv) -> int:
+    """The step limit the episodes of ``venv``'s (first) environment really have.
+
+    The environment's own ``max_episode_steps`` or, when smaller, the limit of a Gymnasium
+    ``TimeLimit`` around it: ``gym.make(id, max_episode_steps=50)`` adds such a wrapper and leaves
+    the environment's own limit as it was, so reading only the latter would size the hierarchy for
+    episodes longer than the ones it gets.
+
+    :param venv: the algorithm's (one-environment) VecEnv.
+    """
+    limits = [int(venv.get_attr("max_episode_steps")[0])]
+    if isinstance(venv, DummyVecEnv):
+        wrapper = venv.envs[0]
+        while isinstance(wrapper, gym.Wrapper):
+            if isinstance(wrapper, TimeLimit):
+                limits.append(int(wrapper._max_episode_steps))
+            wrapper = wrapper.env
+    else:  # the wrappers live in other processes: their spec records gym.make's limit
+        spec = venv.get_attr("spec")[0]
+        if spec is not None and spec.max_episode_steps is not None:
+            limits.append(int(spec.max_episode_steps))
+    return min(limits)

@@ -128,6 +128,7 @@ class HAC(HierarchicalAlgorithm):
             raise ValueError("HAC takes no policy_kwargs: set net_arch and the per-level arguments instead")
         if n_levels not in (2, 3):
             raise ValueError(f"n_levels must be 2 or 3, got {n_levels}")
+        env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -174,11 +175,10 @@ class HAC(HierarchicalAlgorithm):
             self._setup_model()
 
     def _read_environment(self) -> None:
+        self._check_observation_layout()  # before the horizon below reads the layout
         if self.horizon is None and self.env is not None:
             # HAC's rule: H ** n_levels covers the step limit per goal
-            n_goals = int(self.observation_space["reached"].n)  # type: ignore[index]
-            steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
-            self.horizon = max(2, int(np.ceil(steps_per_goal ** (1.0 / self.n_levels) - 1e-9)))
+            self.horizon = max(2, int(np.ceil(self._steps_per_goal() ** (1.0 / self.n_levels) - 1e-9)))
         super()._read_environment()
 
     def _setup_model(self) -> None:
@@ -226,7 +226,9 @@ class HAC(HierarchicalAlgorithm):
             hindsight_action=self.hindsight_action,
             reachable_subgoals=self.uses_reachable_subgoals,
         )
-        self.policy = HierarchyPolicy({f"level{i}": level.model.policy for i, level in enumerate(levels)})
+        self.policy = HierarchyPolicy(
+            {f"level{i}": level.model.policy for i, level in enumerate(levels)}, predict=self.predict
+        )
         if self._level_counters:
             self._restore_level_counters()
 

@@ -16,7 +16,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
-from sb3_hrlmg.common.levels import GoalLevel
+from sb3_hrlmg.common.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
 from sb3_hrlmg.common.wrappers import SelectorOptionEnv
@@ -182,6 +182,7 @@ class HRLMG(HierarchicalAlgorithm):
             raise ValueError(
                 "HRLMG takes no policy_kwargs: set net_arch / selector_net_arch and the per-level arguments instead"
             )
+        env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -264,10 +265,23 @@ class HRLMG(HierarchicalAlgorithm):
         for name in ("selector_gradient_steps", "selector_learning_starts"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("selector_gamma", "selector_exploration_fraction"):
+        for name in (
+            "selector_gamma",
+            "selector_exploration_fraction",
+            "selector_exploration_initial_eps",
+            "selector_exploration_final_eps",
+        ):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
+        interval = self.selector_target_update_interval
+        if isinstance(interval, bool) or not isinstance(interval, int | np.integer) or interval < 1:
+            raise ValueError(
+                f"selector_target_update_interval (options between target-network copies) must be an integer >= 1, "
+                f"got {interval!r}"
+            )
+        check_learning_rate("selector_learning_rate", self.selector_learning_rate)
+        check_net_arch("selector_net_arch", self.selector_net_arch)
 
     def _setup_model(self) -> None:
         if self.goal_spec is None:
@@ -340,7 +354,8 @@ class HRLMG(HierarchicalAlgorithm):
             reachable_subgoals=self.uses_reachable_subgoals,
         )
         self.policy = HierarchyPolicy(
-            {"selector": self.selector.policy, "upper": self.upper.model.policy, "bottom": self.bottom.model.policy}
+            {"selector": self.selector.policy, "upper": self.upper.model.policy, "bottom": self.bottom.model.policy},
+            predict=self.predict,
         )
         if self._level_counters:
             self._restore_level_counters()

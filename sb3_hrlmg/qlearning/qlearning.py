@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+import pathlib
 from collections import deque
 from typing import Any, ClassVar, TypeVar
 
@@ -16,6 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_hrlmg.common.logger import dump_episode_logs
+from sb3_hrlmg.common.persistence import check_env_set, check_saved_algorithm
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
@@ -297,6 +300,7 @@ class QLearning(BaseAlgorithm):
         return self.env.envs[0]
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
+        check_env_set(self)
         self._read_environment()
         assert self._env_cell_index is not None
         if not np.array_equal(self._env_cell_index, self.policy.cell_index.numpy()):
@@ -401,7 +405,8 @@ class QLearning(BaseAlgorithm):
             keep_training = callback.on_step()
             obs = new_obs
         self.exploration_rate = eps
-        self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+        if total_timesteps > 0:  # learn(0) trains nothing, and leaves the progress where it was
+            self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
         self._last_obs = {key: np.asarray(value)[None] for key, value in obs.items()}  # type: ignore[assignment]
         callback.on_training_end()
         return self
@@ -443,5 +448,28 @@ class QLearning(BaseAlgorithm):
         return actions, state
 
     # ------------------------------------------------------------ persistence
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfQLearning],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfQLearning:
+        """SB3's ``load``, first checking that ``path`` holds a QLearning model (not another of the package's)."""
+        check_saved_algorithm(cls, path)
+        return super().load(  # type: ignore[return-value]
+            path,
+            env=env,
+            device=device,
+            custom_objects=custom_objects,
+            print_system_info=print_system_info,
+            force_reset=force_reset,
+            **kwargs,
+        )
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_env_cell_index"]
