@@ -36,7 +36,8 @@ class HAC(HierarchicalAlgorithm):
     ``tau=1.0`` reproduce that; the defaults here are this package's (target clipping, tau 0.05).
 
     :param env: the multi-goal environment (an id or an instance); ``None`` only when loading.
-    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies).
+    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies). SB3's positional
+        order ``HAC("MultiInputPolicy", env)`` works as well as ``HAC(env)``.
     :param n_levels: 2 or 3.
     :param horizon: H, actions per goal of every level below the top; ``None``: HAC's
         ``ceil(L ** (1 / n_levels))`` with L the step limit per goal (23 for the Ant reacher with 2

@@ -60,6 +60,7 @@ class HRLMG(HierarchicalAlgorithm):
     :param env: the multi-goal environment (an id or an instance with the package's observation
         layout and a ``goal_spec``). ``None`` only when loading.
     :param policy: "MultiInputPolicy" (the hierarchy of SB3 policies; kept for SB3/RL Zoo construction).
+        SB3's positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
     :param horizon: H, the most primitive actions per subgoal; ``None``: ``ceil(sqrt(L))`` with L the
         environment's step limit per goal (HAC's 23 for the Ant reacher's 500, 27 for four rooms' 700).
     :param option_attempts: subgoals the upper level may propose per option; ``None``: ``horizon``.
