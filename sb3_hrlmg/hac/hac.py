@@ -36,7 +36,8 @@ class HAC(HierarchicalAlgorithm):
     ``tau=1.0`` reproduce that; the defaults here are this package's (target clipping, tau 0.05).
 
     :param env: the multi-goal environment (an id or an instance); ``None`` only when loading.
-    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies).
+    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies). SB3's positional
+        order ``HAC("MultiInputPolicy", env)`` works as well as ``HAC(env)``.
     :param n_levels: 2 or 3.
     :param horizon: H, actions per goal of every level below the top; ``None``: HAC's
         ``ceil(L ** (1 / n_levels))`` with L the step limit per goal (23 for the Ant reacher with 2
@@ -129,6 +130,7 @@ class HAC(HierarchicalAlgorithm):
             raise ValueError("HAC takes no policy_kwargs: set net_arch and the per-level arguments instead")
         if n_levels not in (2, 3):
             raise ValueError(f"n_levels must be 2 or 3, got {n_levels}")
+        env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -175,11 +177,10 @@ class HAC(HierarchicalAlgorithm):
             self._setup_model()
 
     def _read_environment(self) -> None:
+        self._check_observation_layout()  # before the horizon below reads the layout
         if self.horizon is None and self.env is not None:
             # HAC's rule: H ** n_levels covers the step limit per goal
-            n_goals = int(self.observation_space["reached"].n)  # type: ignore[index]
-            steps_per_goal = int(self.env.get_attr("max_episode_steps")[0]) / n_goals
-            self.horizon = max(2, int(np.ceil(steps_per_goal ** (1.0 / self.n_levels) - 1e-9)))
+            self.horizon = max(2, int(np.ceil(self._steps_per_goal() ** (1.0 / self.n_levels) - 1e-9)))
         super()._read_environment()
 
     def _setup_model(self) -> None:
@@ -227,7 +228,9 @@ class HAC(HierarchicalAlgorithm):
             hindsight_action=self.hindsight_action,
             reachable_subgoals=self.uses_reachable_subgoals,
         )
-        self.policy = HierarchyPolicy({f"level{i}": level.model.policy for i, level in enumerate(levels)})
+        self.policy = HierarchyPolicy(
+            {f"level{i}": level.model.policy for i, level in enumerate(levels)}, predict=self.predict
+        )
         if self._level_counters:
             self._restore_level_counters()
 

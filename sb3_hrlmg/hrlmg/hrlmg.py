@@ -17,7 +17,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from sb3_hrlmg.common.base import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
-from sb3_hrlmg.common.levels import GoalLevel
+from sb3_hrlmg.common.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
 from sb3_hrlmg.common.wrappers import SelectorOptionEnv
@@ -70,6 +70,7 @@ class HRLMG(HierarchicalAlgorithm):
     :param env: the multi-goal environment (an id or an instance with the package's observation
         layout and a ``goal_spec``). ``None`` only when loading.
     :param policy: "MultiInputPolicy" (the hierarchy of SB3 policies; kept for SB3/RL Zoo construction).
+        SB3's positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
     :param actuator_levels: goal levels of the actuator: 2 (the paper's upper and bottom level) or 3
         (beyond the paper: a middle level between them, as in HAC's 3-level agents).
     :param horizon: H, the most actions per goal of each actuator level below the top (primitive
@@ -209,6 +210,7 @@ class HRLMG(HierarchicalAlgorithm):
             )
         if actuator_levels not in (2, 3):
             raise ValueError(f"actuator_levels must be 2 or 3, got {actuator_levels!r}")
+        env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -296,10 +298,23 @@ class HRLMG(HierarchicalAlgorithm):
         for name in ("selector_gradient_steps", "selector_learning_starts"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("selector_gamma", "selector_exploration_fraction"):
+        for name in (
+            "selector_gamma",
+            "selector_exploration_fraction",
+            "selector_exploration_initial_eps",
+            "selector_exploration_final_eps",
+        ):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
+        interval = self.selector_target_update_interval
+        if isinstance(interval, bool) or not isinstance(interval, int | np.integer) or interval < 1:
+            raise ValueError(
+                f"selector_target_update_interval (options between target-network copies) must be an integer >= 1, "
+                f"got {interval!r}"
+            )
+        check_learning_rate("selector_learning_rate", self.selector_learning_rate)
+        check_net_arch("selector_net_arch", self.selector_net_arch)
 
     def _setup_model(self) -> None:
         if self.goal_spec is None:
@@ -367,7 +382,7 @@ class HRLMG(HierarchicalAlgorithm):
             reachable_subgoals=self.uses_reachable_subgoals,
         )
         level_policies = {name: level.model.policy for name, level in self._goal_levels().items()}
-        self.policy = HierarchyPolicy({"selector": self.selector.policy, **level_policies})
+        self.policy = HierarchyPolicy({"selector": self.selector.policy, **level_policies}, predict=self.predict)
         if self._level_counters:
             self._restore_level_counters()
 
