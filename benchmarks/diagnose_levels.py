@@ -9,7 +9,7 @@ not learned apart from an upper level that has not. With ``--episodes N`` on the
 sorts the failures of N deterministic episodes by what the agent did at the end (sitting on one
 cell, cycling, or still travelling)::
 
-    python benchmarks/diagnose_levels.py --model results/maze_m5/checkpoint_seed0.zip \\
+    python benchmarks/diagnose_levels.py --model results/maze_m5/checkpoint_seed0/model.zip \\
         --env Maze2DMultiGoal-v0 --env-kwargs '{"m": 5}' --min-dist 2 --max-dist 5
 """
 
@@ -30,7 +30,12 @@ from sb3_hrlmg.common.base import HierarchicalAlgorithm
 
 
 def load(path: str, **kwargs: Any) -> HierarchicalAlgorithm:
-    """Load an HRL-MG or HAC model; ``kwargs`` override saved attributes (SB3's ``load``)."""
+    """Load an HRL-MG or HAC model; ``kwargs`` override saved attributes (SB3's ``load``).
+
+    :param path: a saved model (``.zip``) or a ``learning_curve.py`` checkpoint folder (its ``model.zip``).
+    """
+    if os.path.isdir(path):
+        path = os.path.join(path, "model.zip")
     with zipfile.ZipFile(path) as archive:
         data = archive.read("data").decode()
     algorithm = HAC if '"n_levels"' in data else HRLMG
@@ -140,7 +145,7 @@ def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", required=True)
+    parser.add_argument("--model", required=True, help="a model .zip or a checkpoint_seed<k> folder")
     parser.add_argument("--env", required=True)
     parser.add_argument("--env-kwargs", default="{}")
     parser.add_argument("--trials", type=int, default=50)
