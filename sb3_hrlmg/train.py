@@ -53,8 +53,9 @@ def prepare_argv(argv: list[str], default_algo: str = DEFAULT_ALGO) -> list[str]
         config = default_config(algo)
         if config is None:
             raise FileNotFoundError(
-                f"no zoo config for {algo!r}: zoo_configs/{algo}.yml is neither beside the package (a source "
-                "checkout) nor in the current folder; pass one with -conf FILE"
+                f"no zoo config for {algo!r}: zoo_configs/{algo}.yml is neither installed with the package "
+                "(sb3_hrlmg.zoo_configs), nor beside it (a source checkout), nor in the current folder; "
+                "reinstall the package or pass a config with -conf FILE"
             )
         argv += ["-conf", str(config)]
     return argv

@@ -19,6 +19,7 @@ is stock ``DDPG`` and registered as is):
 from __future__ import annotations
 
 import importlib
+import importlib.resources
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,6 +30,8 @@ import optuna
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.utils import ConstantSchedule
 
+#: the package data holding the zoo configs in an installed wheel (``zoo_configs/`` of the repository)
+CONFIG_PACKAGE = "sb3_hrlmg.zoo_configs"
 #: the folder of the zoo configs in a source checkout (the repository's top level)
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 
@@ -262,12 +265,23 @@ def get_algorithm(name: str) -> type[BaseAlgorithm]:
     return ALGOS[name]
 
 
+def _packaged_config_dir() -> Path | None:
+    """The folder of the installed package data :data:`CONFIG_PACKAGE`, if it is one on disk."""
+    try:
+        folder = importlib.resources.files(CONFIG_PACKAGE)
+    except ModuleNotFoundError:  # an editable install made before the configs were package data
+        return None
+    # the zoo reads -conf from a path: only a folder on disk will do (not a zipped package)
+    return folder if isinstance(folder, Path) and folder.is_dir() else None
+
+
 def default_config(name: str) -> Path | None:
-    """The zoo config of one of the package's algorithms: ``zoo_configs/<name>.yml`` beside the
-    package (a source checkout or an editable install), else in the current folder; ``None`` if neither.
+    """The zoo config of one of the package's algorithms, ``<name>.yml``: from the installed package
+    data ``sb3_hrlmg.zoo_configs`` (a wheel or an editable install), else ``zoo_configs/`` beside the
+    package (a source checkout), else in the current folder; ``None`` if none has it.
     """
-    for folder in (CONFIG_DIR, Path.cwd() / "zoo_configs"):
-        path = folder / f"{name}.yml"
-        if path.is_file():
-            return path
+    folders = [_packaged_config_dir(), CONFIG_DIR, Path.cwd() / "zoo_configs"]
+    for folder in folders:
+        if folder is not None and (folder / f"{name}.yml").is_file():
+            return (folder / f"{name}.yml").resolve()
     return None

@@ -3,8 +3,10 @@
 The repository maps its top-level folder ``envs/`` onto the subpackage ``sb3_hrlmg.envs``
 (``package_dir`` in ``setup.cfg``). These tests check, from a working directory outside the
 repository, that both install kinds import the package from where they should, that no top-level
-module ``envs`` is ever importable, that the wheel carries the MJCF assets and the ``py.typed``
-marker, and that every registered environment id can be made and reset.
+module ``envs`` is ever importable, that the wheel carries the MJCF assets, the ``py.typed``
+marker and the zoo configs (``zoo_configs/`` as ``sb3_hrlmg.zoo_configs``), that every registered
+environment id can be made and reset, and that the zoo runner trains from the installed wheel in a
+folder outside the repository with the packaged config.
 """
 
 from __future__ import annotations
@@ -183,6 +185,10 @@ def test_wheel_install(tmp_path: Path) -> None:
     repo_assets = {p.name for p in (REPO_ROOT / "envs" / "assets").glob("*.xml")}
     wheel_assets = {n.rsplit("/", 1)[1] for n in names if re.fullmatch(r"sb3_hrlmg/envs/assets/[^/]+\.xml", n)}
     assert wheel_assets == repo_assets
+    # The zoo configs are package data, exactly the repository's.
+    repo_configs = {p.name for p in (REPO_ROOT / "zoo_configs").glob("*.yml")}
+    wheel_configs = {n.rsplit("/", 1)[1] for n in names if re.fullmatch(r"sb3_hrlmg/zoo_configs/[^/]+\.yml", n)}
+    assert repo_configs and wheel_configs == repo_configs
 
     site = tmp_path / "site"
     install = subprocess.run(
@@ -201,6 +207,37 @@ def test_wheel_install(tmp_path: Path) -> None:
     assert _is_within(report["envs"], site / "sb3_hrlmg" / "envs"), report["envs"]
     assert report["top_level_envs"] is None, f"a top-level module `envs` is importable: {report['top_level_envs']}"
     assert set(report["made"]) == set(sb3_hrlmg.ENV_ENTRY_POINTS)
+
+    # The zoo runner, from the wheel, outside the repository: the packaged config is found and used.
+    wheel_env = _clean_env(PYTHONPATH=str(site))
+    found = subprocess.run(
+        [sys.executable, "-c", "from sb3_hrlmg.zoo import default_config; print(default_config('hrlmg'))"],
+        cwd=run_dir,
+        env=wheel_env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert found.returncode == 0, found.stderr
+    assert _is_within(found.stdout.strip(), site / "sb3_hrlmg" / "zoo_configs"), found.stdout
+    train = subprocess.run(
+        [
+            sys.executable, "-m", "sb3_hrlmg.train", "--algo", "hrlmg", "--env", "PointMultiGoal-v0",
+            "-n", "80", "-f", "logs", "--eval-freq", "-1", "--seed", "0", "--num-threads", "1",
+            "--env-kwargs", "max_episode_steps:40", "n_goals:2",
+            "-params", "learning_starts:40", "batch_size:16", "gradient_steps:1",
+        ],
+        cwd=run_dir,
+        env=wheel_env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert train.returncode == 0, f"training from the wheel failed:\n{train.stdout[-3000:]}\n{train.stderr[-3000:]}"
+    run = run_dir / "logs" / "hrlmg" / "PointMultiGoal-v0_1"
+    assert (run / "PointMultiGoal-v0.zip").is_file()
+    args_yml = (run / "PointMultiGoal-v0" / "args.yml").read_text()
+    assert str(site / "sb3_hrlmg" / "zoo_configs" / "hrlmg.yml") in args_yml
 
 
 @pytest.mark.parametrize("env_id", sorted(EXPECTED_IDS))

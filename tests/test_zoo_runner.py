@@ -113,7 +113,8 @@ def test_prepare_argv_fills_in_the_default_config(tmp_path: Path, monkeypatch: p
     assert prepare_argv(["--env", ENV_ID]) == ["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)]
     assert prepare_argv(["--algo", "hrlmg", "-conf", "mine.yml"]) == ["--algo", "hrlmg", "-conf", "mine.yml"]
     assert prepare_argv(["--algo", "ppo"]) == ["--algo", "ppo"]  # a stock zoo algorithm: the zoo's own config
-    # a regular install has no zoo_configs/ beside the package: -conf is then required
+    # without the package data and the checkout's folder, -conf is required
+    monkeypatch.setattr(zoo, "CONFIG_PACKAGE", "sb3_hrlmg.no_such_configs")
     monkeypatch.setattr(zoo, "CONFIG_DIR", tmp_path / "absent")
     monkeypatch.chdir(tmp_path)
     with pytest.raises(FileNotFoundError, match="-conf FILE"):
