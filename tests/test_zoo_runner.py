@@ -127,6 +127,34 @@ def test_optimize_without_pandas_fails_before_the_trials(monkeypatch: pytest.Mon
         prepare_argv(["--algo", "hrlmg", "-optimize"])
 
 
+def test_budget_at_or_below_learning_starts_warns_and_optimize_refuses(tmp_path: Path) -> None:
+    import warnings
+
+    from sb3_hrlmg import train
+
+    # the config's learning_starts (5000 on the Point task)
+    with pytest.warns(train.NoTrainingWarning, match=r"-n = 100 steps is at or below learning_starts = 5000 \("):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "100"])
+    # -params overrides it; equal counts too (the budget ends as training would start)
+    with pytest.warns(train.NoTrainingWarning, match=r"-n = 200 steps .* learning_starts = 200 \(-params\)"):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "200", "-params", "learning_starts:200"])
+    # the constructor's default when the config has none
+    config = tmp_path / "mine.yml"
+    config.write_text(f"{ENV_ID}:\n  n_timesteps: 300\n  policy: MultiInputPolicy\n")
+    with pytest.warns(train.NoTrainingWarning, match=r"n_timesteps of .*mine.yml = 300 .*\(the default of hrlmg\)"):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "201", "-params", "learning_starts:200"])
+
+    # -optimize: every trial would score the untrained policy, so it does not start
+    flags = ["--algo", "hrlmg", "--env", ENV_ID, "-optimize", "-n", "1000", "--n-trials", "2"]
+    with pytest.raises(ValueError, match=r"-optimize refused: -n = 1000 .* learning_starts = 5000"):
+        prepare_argv(flags)
+    with pytest.raises(SystemExit, match=r"sb3_hrlmg.train: error: -optimize refused.*-params learning_starts:"):
+        train.main(flags)
+
+
 def sample(algo: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """One random trial of an algorithm's sampler: (what it returns, the trial's raw parameters)."""
     from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
