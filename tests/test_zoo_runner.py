@@ -46,7 +46,6 @@ TRAIN_FLAGS = [
     "batch_size:32",
     "gradient_steps:2",
     "learning_rate:0.0005",  # the zoo makes a ConstantSchedule of it: the adapter's job
-    "monitor_kwargs:dict(info_keywords=('is_success','goals_reached'))",
     "--seed",
     "0",
     "--num-threads",
@@ -202,7 +201,7 @@ def test_train_writes_the_zoo_layout(trained: Path) -> None:
     args = (run / ENV_ID / "args.yml").read_text()
     assert "hrlmg.yml" in args  # the default -conf was filled in
     monitor = (run / "0.monitor.csv").read_text().splitlines()
-    assert monitor[1] == "r,l,t,is_success,goals_reached"
+    assert monitor[1] == "r,l,t,is_success"  # the config's monitor_kwargs
     assert len(monitor) >= 3 and all(line.split(",")[1] == "50" for line in monitor[2:])
     evaluations = np.load(run / "evaluations.npz")
     assert list(evaluations["timesteps"]) == [200, 400]
@@ -211,6 +210,26 @@ def test_train_writes_the_zoo_layout(trained: Path) -> None:
     assert events and events[0].stat().st_size > 0
     model = HRLMG.load(run / f"{ENV_ID}.zip")
     assert model.num_timesteps == 400 and model.batch_size == 32 and model.learning_rate == 0.0005
+
+
+def test_plot_train_draws_the_success_rate(trained: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("seaborn", reason="rl_zoo3.plots needs seaborn (the [zoo] extra)")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+    from rl_zoo3.plots.plot_train import plot_train
+
+    shown = []
+    monkeypatch.setattr(plt, "show", lambda: shown.append(plt.gcf()))
+    monkeypatch.setattr(sys, "argv", ["plot_train", "-a", "hrlmg", "-e", ENV_ID, "-f", str(trained / "logs")])
+    monkeypatch.setattr(sys, "argv", [*sys.argv, "-y", "success", "-w", "2"])  # 8 episodes in 400 steps
+    plot_train()
+    (figure,) = shown
+    lines = figure.gca().get_lines()
+    assert lines and len(lines[0].get_ydata()) > 0
+    assert all(0.0 <= value <= 1.0 for value in lines[0].get_ydata())
+    plt.close(figure)
 
 
 def test_enjoy_runs_the_zoo_script(trained: Path) -> None:
@@ -328,6 +347,7 @@ def test_baseline_trains_and_reports(algo: str, tmp_path: Path) -> None:
     )
     run = tmp_path / "logs" / algo / f"{spec['env']}_1"
     assert (run / f"{spec['env']}.zip").is_file() and (run / "evaluations.npz").is_file()
+    assert (run / "0.monitor.csv").read_text().splitlines()[1] == "r,l,t,is_success"  # the config's monitor_kwargs
     result = run_module(
         "sb3_hrlmg.enjoy",
         ["--algo", algo, "--env", spec["env"], "-f", "logs", "--n-eval-episodes", "2", "--json", "report.json"],

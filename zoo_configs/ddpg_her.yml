@@ -16,6 +16,7 @@
 AntMultiGoal-v0:
   n_timesteps: !!float 2e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
@@ -35,6 +36,7 @@ AntMultiGoal-v0:
 AntFourRoomsMultiGoal-v0:
   n_timesteps: !!float 3e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
@@ -54,6 +56,7 @@ AntFourRoomsMultiGoal-v0:
 PointMultiGoal-v0:
   n_timesteps: !!float 3e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
@@ -73,6 +76,7 @@ PointMultiGoal-v0:
 PointFourRoomsMultiGoal-v0:
   n_timesteps: !!float 5e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
@@ -93,6 +97,7 @@ PointFourRoomsMultiGoal-v0:
 Maze2DMultiGoal-v0:
   n_timesteps: !!float 5e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
   env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer

@@ -7,6 +7,7 @@
 AntMultiGoal-v0:
   n_timesteps: !!float 2e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   n_levels: 2
   learning_starts: 25000
@@ -15,6 +16,7 @@ AntMultiGoal-v0:
 AntFourRoomsMultiGoal-v0:
   n_timesteps: !!float 3e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 1}
   n_levels: 2
   learning_starts: 40000
@@ -23,6 +25,7 @@ AntFourRoomsMultiGoal-v0:
 PointMultiGoal-v0:
   n_timesteps: !!float 3e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   n_levels: 2
   learning_starts: 5000
@@ -30,6 +33,7 @@ PointMultiGoal-v0:
 PointFourRoomsMultiGoal-v0:
   n_timesteps: !!float 5e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   n_levels: 2
   learning_starts: 5000
@@ -37,6 +41,7 @@ PointFourRoomsMultiGoal-v0:
 Maze2DMultiGoal-v0:
   n_timesteps: !!float 5e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
   n_levels: 2
   learning_starts: 5000

@@ -7,6 +7,7 @@
 AntMultiGoal-v0:
   n_timesteps: !!float 2e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 25000
   batch_size: 1024
@@ -16,6 +17,7 @@ AntMultiGoal-v0:
 AntFourRoomsMultiGoal-v0:
   n_timesteps: !!float 3e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 40000
   batch_size: 1024
@@ -25,12 +27,14 @@ AntFourRoomsMultiGoal-v0:
 PointMultiGoal-v0:
   n_timesteps: !!float 3e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 5000
 
 PointFourRoomsMultiGoal-v0:
   n_timesteps: !!float 5e5
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 5000
 
@@ -40,6 +44,7 @@ PointFourRoomsMultiGoal-v0:
 Maze2DMultiGoal-v0:
   n_timesteps: !!float 3e6
   policy: MultiInputPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
   learning_starts: 5000
   batch_size: 1024

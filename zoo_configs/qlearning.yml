@@ -8,6 +8,7 @@
 Maze2DMultiGoal-v0:
   n_timesteps: !!float 1e7
   policy: TabularPolicy
+  monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
   learning_rate: 1.0
   gamma: 0.99
