@@ -185,6 +185,19 @@ def test_wheel_install(tmp_path: Path) -> None:
     repo_assets = {p.name for p in (REPO_ROOT / "envs" / "assets").glob("*.xml")}
     wheel_assets = {n.rsplit("/", 1)[1] for n in names if re.fullmatch(r"sb3_hrlmg/envs/assets/[^/]+\.xml", n)}
     assert wheel_assets == repo_assets
+    # The license travels with the metadata; the extras declare what `make install` (".[dev]") needs
+    # beyond the core: the zoo's plots (seaborn) and evaluate_model.py --video (imageio, imageio-ffmpeg).
+    assert any(re.fullmatch(r"sb3_hrlmg-[^/]+\.dist-info/(licenses/)?LICENSE", n) for n in names), "no LICENSE"
+    with zipfile.ZipFile(wheel) as archive:
+        (metadata_name,) = (n for n in names if n.endswith(".dist-info/METADATA"))
+        metadata = archive.read(metadata_name).decode()
+    requires = re.findall(r"^Requires-Dist: (.+)$", metadata, flags=re.M)
+    for package, extra in [("seaborn", "zoo"), ("imageio", "video"), ("imageio-ffmpeg", "video")]:
+        for needed_by in (extra, "dev"):
+            assert any(re.match(rf"{package}\b(?!-).*extra == .{needed_by}.", r) for r in requires), (
+                f"{package} is not in the [{needed_by}] extra: {requires}"
+            )
+    assert "License: MIT" in metadata
     # The zoo configs are package data, exactly the repository's.
     repo_configs = {p.name for p in (REPO_ROOT / "zoo_configs").glob("*.yml")}
     wheel_configs = {n.rsplit("/", 1)[1] for n in names if re.fullmatch(r"sb3_hrlmg/zoo_configs/[^/]+\.yml", n)}
