@@ -4,8 +4,10 @@ The model is loaded from its ``.zip`` (the algorithm is read from the file unles
 given), ``--episodes`` deterministic episodes are played with :func:`sb3_hrlmg.evaluation.run_episodes`
 and written to ``--out``:
 
-* ``report.json``: the command's settings, the summary (mean and std of the success rate, goals
-  reached and episode length) and every episode's record (path, goal order, subgoals);
+* ``report.json``: the command's settings, the success rate, the mean and std of the goals reached,
+  the episode length and return, the files written, and every episode's record (path, goal order,
+  subgoals), in the layout of :func:`sb3_hrlmg.evaluation.evaluation_report` (the one
+  ``python -m sb3_hrlmg.enjoy --report --json`` writes);
 * ``episode_<k>.png``: the first ``--plots`` episodes from above (walls, goals numbered in the order
   reached, the path in red, the subgoals proposed in green);
 * with ``--video``: ``episode_0.mp4`` (``episode_0.gif`` when no ffmpeg is available), the first
@@ -38,7 +40,7 @@ import numpy as np
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
-from sb3_hrlmg.evaluation import EpisodeRecord, format_summary, run_episodes, summarize
+from sb3_hrlmg.evaluation import EpisodeRecord, evaluation_report, format_summary, run_episodes, summarize
 from sb3_hrlmg.plotting import plot_episode
 
 ALGOS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
@@ -161,22 +163,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"video: {video} ({len(replay.frames)} frames, {replay.length} steps, {replay.goals_reached} goals)")
     env.close()
 
-    report = {
-        "algo": algo,
-        "model": str(args.model),
-        "env": args.env,
-        "n_goals": n_goals,
-        "env_kwargs": json.loads(args.env_kwargs),
-        "max_episode_steps": args.max_episode_steps,
-        "episodes": args.episodes,
-        "seed": args.seed,
-        "deterministic": deterministic,
-        "elapsed_s": round(elapsed, 2),
-        "summary": summary,
-        "plots": plots,
-        "video": video,
-        "records": [record.to_dict() for record in records],
-    }
+    env_kwargs = {"n_goals": n_goals, **json.loads(args.env_kwargs)}
+    if args.max_episode_steps is not None:
+        env_kwargs["max_episode_steps"] = args.max_episode_steps
+    report = evaluation_report(
+        records,
+        algo=algo,
+        env_id=args.env,
+        model_path=args.model,
+        env_kwargs=env_kwargs,
+        n_goals=n_goals,
+        deterministic=deterministic,
+        seed=args.seed,
+        elapsed_s=elapsed,
+        files={"plots": plots, "video": video},
+    )
     report_path = args.out / "report.json"
     report_path.write_text(json.dumps(report, indent=1))
     print(f"report: {report_path}")

@@ -10,7 +10,8 @@ package's algorithms registered and ``-f logs`` (where the trainer writes) as th
 run (last, ``--load-best`` or a checkpoint), the environment rebuilt as in training (the saved
 config's wrappers and ``env_kwargs``, then ``--env-kwargs``), ``--n-eval-episodes`` whole episodes,
 deterministic unless ``--stochastic``; it prints the success rate (all goals reached), the goals
-reached, the episode length and return, and writes them as JSON with ``--json``. ``-n`` and
+reached, the episode length and return, and writes them as JSON with ``--json``, in the layout of
+:func:`sb3_hrlmg.evaluation.evaluation_report` (the one ``examples/evaluate_model.py`` writes). ``-n`` and
 ``--no-render`` are accepted and ignored there (episodes, never steps, are counted; nothing renders).
 """
 
@@ -20,6 +21,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,7 @@ import numpy as np
 import yaml
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg.evaluation import evaluation_report, format_report
 from sb3_hrlmg.zoo import ALGORITHMS, AlgorithmNotAvailableError, get_algorithm, register_with_zoo
 
 #: the trainer's default log folder (the zoo's enjoy would default to its hub download folder)
@@ -103,6 +106,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"--n-eval-episodes must be >= 1, got {n_episodes}")
 
     episodes: list[dict[str, Any]] = []
+    started = time.time()
     obs = env.reset()
     state = None
     episode_start = np.ones((1,), dtype=bool)
@@ -129,26 +133,18 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
             episode_return, episode_length = 0.0, 0
     env.close()
 
-    lengths = np.array([episode["length"] for episode in episodes], dtype=float)
-    returns = np.array([episode["return"] for episode in episodes], dtype=float)
-    goals = [episode["goals_reached"] for episode in episodes if episode["goals_reached"] is not None]
-    return {
-        "algo": args.algo,
-        "env": env_name.gym_id,
-        "model_path": model_path,
-        "env_kwargs": {key: value for key, value in env_kwargs.items() if _jsonable(value)},
-        "deterministic": deterministic,
-        "seed": args.seed,
-        "n_episodes": len(episodes),
-        "n_goals": n_goals,
-        "success_rate": float(np.mean([episode["success"] for episode in episodes])),
-        "goals_reached_mean": float(np.mean(goals)) if goals else None,
-        "episode_length_mean": float(lengths.mean()),
-        "episode_length_std": float(lengths.std()),
-        "episode_return_mean": float(returns.mean()),
-        "episode_return_std": float(returns.std()),
-        "episodes": episodes,
-    }
+    # the layout examples/evaluate_model.py writes too
+    return evaluation_report(
+        episodes,
+        algo=args.algo,
+        env_id=env_name.gym_id,
+        model_path=model_path,
+        env_kwargs=env_kwargs,
+        n_goals=n_goals,
+        deterministic=deterministic,
+        seed=args.seed,
+        elapsed_s=time.time() - started,
+    )
 
 
 def _zoo_algorithm(name: str) -> Any:
@@ -157,32 +153,6 @@ def _zoo_algorithm(name: str) -> Any:
     if name not in ALGOS:
         raise AlgorithmNotAvailableError(f"unknown algorithm {name!r}: choose one of {', '.join(ALGOS)}")
     return ALGOS[name]
-
-
-def _jsonable(value: Any) -> bool:
-    try:
-        json.dumps(value)
-    except TypeError:
-        return False
-    return True
-
-
-def format_report(report: dict[str, Any]) -> str:
-    """The report as the lines the command prints."""
-    n = report["n_episodes"]
-    successes = round(report["success_rate"] * n)
-    goals = "n/a" if report["goals_reached_mean"] is None else f"{report['goals_reached_mean']:.2f}"
-    of_goals = "" if report["n_goals"] is None else f" of {report['n_goals']}"
-    mode = "deterministic" if report["deterministic"] else "stochastic"
-    return "\n".join(
-        [
-            f"{report['algo']} on {report['env']}: {n} {mode} episodes of {report['model_path']}",
-            f"success rate: {report['success_rate']:.3f} ({successes}/{n})",
-            f"goals reached: {goals}{of_goals} per episode",
-            f"episode length: {report['episode_length_mean']:.1f} +/- {report['episode_length_std']:.1f}",
-            f"episode return: {report['episode_return_mean']:.2f} +/- {report['episode_return_std']:.2f}",
-        ]
-    )
 
 
 def main(argv: list[str] | None = None) -> None:

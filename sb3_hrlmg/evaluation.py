@@ -4,8 +4,10 @@
 or a stock SB3 model on a flat view of a task) and returns one :class:`EpisodeRecord` per episode:
 the outcome, the achieved (x, y) path, the order in which the goals were reached and, for the
 package's hierarchies, the subgoals the upper levels proposed, read from the prediction state.
-:func:`summarize` and :func:`summarize_over_seeds` turn records into the numbers of a report, and
-:func:`read_learning_curves` reads the JSON-lines curves of ``benchmarks/learning_curve.py``.
+:func:`summarize` and :func:`summarize_over_seeds` turn records into the numbers of a report,
+:func:`evaluation_report` builds the JSON report that ``python -m sb3_hrlmg.enjoy --report --json``
+and ``examples/evaluate_model.py`` both write, and :func:`read_learning_curves` reads the JSON-lines
+curves of ``benchmarks/learning_curve.py``.
 
 Example::
 
@@ -22,7 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -357,6 +359,136 @@ def format_summary(summary: dict[str, Any]) -> str:
     return " | ".join(parts) + f" ({count})"
 
 
+# ------------------------------------------------------------------- the JSON report
+#: the keys of :func:`evaluation_report`, in order: the one layout of the package's evaluation reports
+REPORT_KEYS = (
+    "algo",
+    "env",
+    "model_path",
+    "env_kwargs",
+    "n_goals",
+    "deterministic",
+    "seed",
+    "n_episodes",
+    "success_rate",
+    "goals_reached_mean",
+    "goals_reached_std",
+    "episode_length_mean",
+    "episode_length_std",
+    "episode_return_mean",
+    "episode_return_std",
+    "elapsed_s",
+    "files",
+    "episodes",
+)
+#: the keys every entry of a report's ``episodes`` has (an :class:`EpisodeRecord` adds its path, goals, ...)
+EPISODE_KEYS = ("success", "goals_reached", "length", "return")
+
+
+def _jsonable(value: Any) -> bool:
+    try:
+        json.dumps(value)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _episode_entry(episode: EpisodeRecord | Mapping[str, Any]) -> dict[str, Any]:
+    if isinstance(episode, EpisodeRecord):
+        entry = episode.to_dict()
+        entry["return"] = entry.pop("reward")
+    else:
+        entry = dict(episode)
+    missing = [key for key in EPISODE_KEYS if key not in entry]
+    if missing:
+        raise ValueError(f"an episode of the report lacks {missing}: give {list(EPISODE_KEYS)} (or an EpisodeRecord)")
+    goals = entry["goals_reached"]
+    head = {
+        "success": bool(entry["success"]),
+        "goals_reached": None if goals is None else int(goals),
+        "length": int(entry["length"]),
+        "return": float(entry["return"]),
+    }
+    return {**head, **{key: value for key, value in entry.items() if key not in head}}
+
+
+def evaluation_report(
+    episodes: Sequence[EpisodeRecord | Mapping[str, Any]],
+    *,
+    algo: str,
+    env_id: str,
+    model_path: str | Path,
+    env_kwargs: Mapping[str, Any] | None = None,
+    n_goals: int | None = None,
+    deterministic: bool = True,
+    seed: int | None = None,
+    elapsed_s: float | None = None,
+    files: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The evaluation report of a model, JSON-ready, with the keys :data:`REPORT_KEYS` in that order.
+
+    :param episodes: the evaluation episodes: :class:`EpisodeRecord` (their path, goals and subgoals
+        are kept) or mappings with at least :data:`EPISODE_KEYS` (``goals_reached`` may be ``None``).
+    :param algo: the algorithm's name (``hrlmg``, ``hac``, ...).
+    :param env_id: the environment id.
+    :param model_path: the model file evaluated.
+    :param env_kwargs: the environment's keyword arguments (values that are not JSON are left out).
+    :param n_goals: goals per episode; ``None``: from the records' goals, if any.
+    :param deterministic: whether the actions were deterministic.
+    :param seed: the seed of the first reset.
+    :param elapsed_s: the evaluation's wall-clock time.
+    :param files: what the command wrote besides the report (e.g. ``{"plots": [...], "video": ...}``).
+    :raises ValueError: without episodes, or for an episode that lacks a key of :data:`EPISODE_KEYS`.
+    """
+    if not episodes:
+        raise ValueError("an evaluation report needs at least one episode")
+    entries = [_episode_entry(episode) for episode in episodes]
+    if n_goals is None:
+        n_goals = next((len(e.goals) for e in episodes if isinstance(e, EpisodeRecord)), None)
+    goals = [float(entry["goals_reached"]) for entry in entries if entry["goals_reached"] is not None]
+    goal_stats = _mean_std(goals) if goals else {"mean": None, "std": None}
+    lengths = _mean_std([float(entry["length"]) for entry in entries])
+    returns = _mean_std([float(entry["return"]) for entry in entries])
+    return {
+        "algo": algo,
+        "env": env_id,
+        "model_path": str(model_path),
+        "env_kwargs": {key: value for key, value in (env_kwargs or {}).items() if _jsonable(value)},
+        "n_goals": None if n_goals is None else int(n_goals),
+        "deterministic": bool(deterministic),
+        "seed": seed,
+        "n_episodes": len(entries),
+        "success_rate": float(np.mean([entry["success"] for entry in entries])),
+        "goals_reached_mean": goal_stats["mean"],
+        "goals_reached_std": goal_stats["std"],
+        "episode_length_mean": lengths["mean"],
+        "episode_length_std": lengths["std"],
+        "episode_return_mean": returns["mean"],
+        "episode_return_std": returns["std"],
+        "elapsed_s": None if elapsed_s is None else round(float(elapsed_s), 2),
+        "files": dict(files or {}),
+        "episodes": entries,
+    }
+
+
+def format_report(report: Mapping[str, Any]) -> str:
+    """The lines a command prints for an :func:`evaluation_report`."""
+    n = report["n_episodes"]
+    successes = round(report["success_rate"] * n)
+    goals = "n/a" if report["goals_reached_mean"] is None else f"{report['goals_reached_mean']:.2f}"
+    of_goals = "" if report["n_goals"] is None else f" of {report['n_goals']}"
+    mode = "deterministic" if report["deterministic"] else "stochastic"
+    return "\n".join(
+        [
+            f"{report['algo']} on {report['env']}: {n} {mode} episodes of {report['model_path']}",
+            f"success rate: {report['success_rate']:.3f} ({successes}/{n})",
+            f"goals reached: {goals}{of_goals} per episode",
+            f"episode length: {report['episode_length_mean']:.1f} +/- {report['episode_length_std']:.1f}",
+            f"episode return: {report['episode_return_mean']:.2f} +/- {report['episode_return_std']:.2f}",
+        ]
+    )
+
+
 # ------------------------------------------------------------------- learning curves
 def read_learning_curves(source: str | Path) -> dict[str, list[dict[str, Any]]]:
     """The rows of ``learning_curve.py``'s curves: a folder of ``curve_seed<k>.jsonl`` or one such file.
@@ -374,9 +506,13 @@ def read_learning_curves(source: str | Path) -> dict[str, list[dict[str, Any]]]:
 
 
 __all__ = [
+    "EPISODE_KEYS",
     "METRICS",
+    "REPORT_KEYS",
     "EpisodeRecord",
     "EpisodeRecorder",
+    "evaluation_report",
+    "format_report",
     "format_summary",
     "read_learning_curves",
     "run_episodes",

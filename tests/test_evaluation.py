@@ -20,8 +20,11 @@ from stable_baselines3 import DDPG
 
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.evaluation import (
+    EPISODE_KEYS,
+    REPORT_KEYS,
     EpisodeRecord,
     EpisodeRecorder,
+    evaluation_report,
     format_summary,
     read_learning_curves,
     run_episodes,
@@ -206,11 +209,38 @@ def test_evaluate_model_script(point_hrlmg: HRLMG, tmp_path: Path) -> None:
     assert result.returncode == 0, result.stdout + result.stderr
     assert "evaluation: success" in result.stdout
     report = json.loads((out / "report.json").read_text())
+    assert tuple(report) == REPORT_KEYS
     assert report["algo"] == "hrlmg" and report["n_goals"] == 2  # read from the zip
-    assert report["summary"]["n_episodes"] == 1 and report["records"][0]["length"] == 8
+    assert report["n_episodes"] == 1 and report["episodes"][0]["length"] == 8
+    assert report["env_kwargs"] == {"n_goals": 2, "max_episode_steps": 8}
+    assert report["files"]["plots"] == [str(out / "episode_0.png")]
     assert (out / "episode_0.png").stat().st_size > 1000
-    video = Path(report["video"])
+    video = Path(report["files"]["video"])
     assert video.suffix in (".mp4", ".gif") and video.exists() and video.stat().st_size > 0
+
+
+def test_evaluation_report_one_layout_for_records_and_plain_episodes(point_hrlmg: HRLMG) -> None:
+    records = run_episodes(point_hrlmg, gym.make("PointMultiGoal-v0", max_episode_steps=6), n_episodes=2, seed=0)
+    common = {"algo": "hrlmg", "env_id": "PointMultiGoal-v0", "model_path": Path("m.zip"), "seed": 0}
+    from_records = evaluation_report(records, env_kwargs={"n_goals": 2, "wrapper": object()}, **common)
+    plain = [
+        {"success": r.success, "goals_reached": r.goals_reached, "length": r.length, "return": r.reward}
+        for r in records
+    ]
+    from_plain = evaluation_report(plain, n_goals=2, **common)
+    assert tuple(from_records) == tuple(from_plain) == REPORT_KEYS
+    assert from_records["env_kwargs"] == {"n_goals": 2}  # values that are not JSON are left out
+    for key in REPORT_KEYS:
+        if key not in ("episodes", "env_kwargs"):
+            assert from_records[key] == from_plain[key], key
+    assert from_records["n_goals"] == 2 and from_records["episode_length_mean"] == 6.0
+    assert all(tuple(e)[: len(EPISODE_KEYS)] == EPISODE_KEYS for e in from_records["episodes"] + from_plain["episodes"])
+    assert "path" in from_records["episodes"][0] and "reward" not in from_records["episodes"][0]
+    json.dumps(from_records)
+    with pytest.raises(ValueError, match="lacks \\['return'\\]"):
+        evaluation_report([{"success": True, "goals_reached": 1, "length": 3}], **common)
+    with pytest.raises(ValueError, match="at least one episode"):
+        evaluation_report([], **common)
 
 
 def load_compare() -> Any:

@@ -254,6 +254,25 @@ def test_enjoy_report_prints_and_writes_json(trained: Path) -> None:
     assert report["episode_length_mean"] == 50.0
 
 
+def test_enjoy_and_evaluate_model_write_the_same_report_layout(trained: Path) -> None:
+    from sb3_hrlmg.evaluation import EPISODE_KEYS, REPORT_KEYS
+
+    args = ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "--exp-id", "1", "--n-eval-episodes", "1"]
+    run_module("sb3_hrlmg.enjoy", [*args, "--json", "enjoy.json", "--verbose", "0"], trained)
+    model = trained / "logs" / "hrlmg" / f"{ENV_ID}_1" / f"{ENV_ID}.zip"
+    script = Path(__file__).resolve().parents[1] / "examples" / "evaluate_model.py"
+    command = [sys.executable, str(script), "--model", str(model), "--env", ENV_ID, "--episodes", "1"]
+    command += ["--max-episode-steps", "50", "--plots", "0", "--out", str(trained / "evaluated")]
+    result = subprocess.run(command, cwd=trained, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    enjoyed = json.loads((trained / "enjoy.json").read_text())
+    evaluated = json.loads((trained / "evaluated" / "report.json").read_text())
+    assert tuple(enjoyed) == tuple(evaluated) == REPORT_KEYS
+    assert set(EPISODE_KEYS) <= set(enjoyed["episodes"][0]) and set(EPISODE_KEYS) <= set(evaluated["episodes"][0])
+    for key in ("algo", "env", "n_goals", "deterministic", "seed", "n_episodes", "episode_length_mean"):
+        assert enjoyed[key] == evaluated[key], key
+
+
 def test_enjoy_reports_a_missing_run(tmp_path: Path) -> None:
     result = run_module("sb3_hrlmg.enjoy", ["--algo", "hrlmg", "--env", ENV_ID, "--report"], tmp_path, check=False)
     assert result.returncode != 0 and "logs/hrlmg folder was not found" in result.stderr
