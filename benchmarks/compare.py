@@ -1,10 +1,25 @@
 """Compare learning curves: success against training episodes with the spread over seeds, and a table.
 
-Either reads existing ``learning_curve.py`` output folders (``--runs LABEL=FOLDER ...``) or trains the
-runs first (``--train``): for every ``--algo`` (``hrlmg``, ``hac``) and seed, batches of
-``--batch-episodes`` training episodes, each followed by ``--test-episodes`` deterministic test
-episodes, with ``learning_curve.py`` itself (checkpointed after every batch):
-``OUT/<algo>/curve_seed<k>.jsonl``.
+Either reads existing runs (``--runs LABEL=PATH ...``) or trains them first (``--train``): for every
+``--algo`` (``hrlmg``, ``hac``) and seed, batches of ``--batch-episodes`` training episodes, each
+followed by ``--test-episodes`` deterministic test episodes, with ``learning_curve.py`` itself
+(checkpointed after every batch): ``OUT/<algo>/curve_seed<k>.jsonl``.
+
+A ``--runs`` path is read by what it holds (``--format`` forces one for all), see
+:func:`sb3_hrlmg.evaluation.read_curves`; every seed or run under it is one curve of its label:
+
+* ``learning_curve.py`` output: a folder of ``curve_seed<k>.jsonl`` (or one such file);
+* RL-Zoo logs: a run folder ``logs/<algo>/<env>_<n>/`` or a folder of them (``logs/<algo>/``, every
+  run a seed): the evaluations of ``evaluations.npz`` (``successes``, the zoo's ``--eval-freq``;
+  training episodes counted from the monitor files), else the training episodes' ``is_success`` of
+  ``*.monitor.csv`` (the configs' ``monitor_kwargs``), 10 episodes per point;
+* TensorBoard: an event file or a folder with ``events.out.tfevents.*`` below it (every folder of
+  events a seed), the scalar ``--tb-tag`` (default: ``eval/success_rate``, else
+  ``rollout/success_rate``) against its step; ``time/episodes`` gives the training episodes.
+
+Zoo and TensorBoard points are evaluations (or windows), not ``learning_curve.py`` batches: the
+"batch" columns number them. Where a run does not count training episodes, the x axis becomes
+``timesteps``.
 
 Written to ``--out``: ``compare.png`` (mean over seeds, min-max band, seeds faintly),
 ``results.md`` (per run: final and best success, first batch at or above ``--threshold``; then per
@@ -13,6 +28,7 @@ seed) and ``results.json`` (the same numbers).
 Examples::
 
     python benchmarks/compare.py --runs HRL-MG=results/point2 HAC=results/hac_point2 --out results/compare_point2
+    python benchmarks/compare.py --runs zoo=logs/hrlmg tb=runs/point2 --x timesteps --out results/compare_logs
     python benchmarks/compare.py --train --algo hrlmg hac --env PointMultiGoal-v0 --n-goals 2 --seeds 0 1 2 \\
         --batch-episodes 50 --test-episodes 50 --max-batches 20 --out results/compare_point2
 """
@@ -32,7 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import learning_curve
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.evaluation import read_learning_curves
+from sb3_hrlmg.evaluation import CURVE_FORMATS, read_curves
 from sb3_hrlmg.plotting import aggregate_curves, plot_learning_curves
 
 ALGOS = learning_curve.ALGORITHMS
@@ -71,14 +87,14 @@ def run_statistics(curves: Curves, threshold: float) -> dict[str, Any]:
         first = first_at_or_above(rows, threshold)
         seeds[seed] = {
             "batches": len(rows),
-            "train_episodes": int(rows[-1]["train_episodes"]),
+            "train_episodes": _count(rows[-1].get("train_episodes")),
             "timesteps": int(rows[-1]["timesteps"]),
             "wall_time_s": float(rows[-1].get("wall_time_s", float("nan"))),
             "final_success": float(rows[-1]["success_rate"]),
             "best_success": float(best["success_rate"]),
             "best_batch": int(best["batch"]),
             "first_batch_above": None if first is None else int(first["batch"]),
-            "first_episodes_above": None if first is None else int(first["train_episodes"]),
+            "first_episodes_above": None if first is None else _count(first.get("train_episodes")),
         }
     finals = np.array([s["final_success"] for s in seeds.values()])
     by_batch = aggregate_curves(curves, "success_rate", "batch")
@@ -98,8 +114,17 @@ def run_statistics(curves: Curves, threshold: float) -> dict[str, Any]:
     }
 
 
+def _count(value: Any) -> int | None:
+    # zoo and TensorBoard runs may not count training episodes
+    return None if value is None else int(value)
+
+
 def _never(value: Any) -> str:
     return "never" if value is None else f"{value:,}"
+
+
+def _unknown(value: Any) -> str:
+    return "n/a" if value is None else f"{value:,}"
 
 
 def markdown_table(stats: dict[str, dict[str, Any]], threshold: float) -> str:
@@ -130,10 +155,10 @@ def markdown_table(stats: dict[str, dict[str, Any]], threshold: float) -> str:
             first = (
                 "never"
                 if s["first_batch_above"] is None
-                else f"{s['first_batch_above']} ({s['first_episodes_above']:,})"
+                else f"{s['first_batch_above']} ({_unknown(s['first_episodes_above'])})"
             )
             lines.append(
-                f"| {label} | {seed.removeprefix('seed')} | {s['batches']} | {s['train_episodes']:,} "
+                f"| {label} | {seed.removeprefix('seed')} | {s['batches']} | {_unknown(s['train_episodes'])} "
                 f"| {s['timesteps']:,} | {s['final_success']:.2f} | {s['best_success']:.2f} ({s['best_batch']}) "
                 f"| {first} | {s['wall_time_s']:.0f} |"
             )
@@ -146,14 +171,22 @@ def parse_runs(specs: list[str]) -> dict[str, Path]:
     for spec in specs:
         label, sep, folder = spec.partition("=")
         if not sep or not label or not folder:
-            raise SystemExit(f"--runs takes LABEL=FOLDER, got {spec!r}")
+            raise SystemExit(f"--runs takes LABEL=PATH, got {spec!r}")
         runs[label] = Path(folder)
     return runs
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", nargs="+", default=[], metavar="LABEL=FOLDER", help="learning_curve.py folders")
+    parser.add_argument(
+        "--runs",
+        nargs="+",
+        default=[],
+        metavar="LABEL=PATH",
+        help="learning_curve.py folders, RL-Zoo logs or TensorBoard logs (see above)",
+    )
+    parser.add_argument("--format", choices=CURVE_FORMATS, default="auto", help="how to read every --runs path")
+    parser.add_argument("--tb-tag", default=None, help="TensorBoard scalar of the success rate")
     parser.add_argument("--train", action="store_true", help="train the --algo runs first (into OUT/<algo>)")
     parser.add_argument("--algo", nargs="+", choices=sorted(ALGOS), default=["hrlmg"], help="algorithms to train")
     parser.add_argument("--env", default="PointMultiGoal-v0")
@@ -171,7 +204,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     if not args.runs and not args.train:
-        parser.error("give --runs LABEL=FOLDER ... and/or --train")
+        parser.error("give --runs LABEL=PATH ... and/or --train")
     return args
 
 
@@ -191,13 +224,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     curves: dict[str, Curves] = {}
     for label, folder in runs.items():
-        read = read_learning_curves(folder)
+        try:
+            read = read_curves(folder, args.format, args.tb_tag)
+        except (ValueError, OSError) as error:
+            raise SystemExit(f"run {label}: {error}") from error
         if not read:
-            raise SystemExit(f"run {label}: no curve_seed*.jsonl rows in {folder}")
+            raise SystemExit(f"run {label}: no success rates in {folder} (read as {args.format})")
         curves[label] = read
     stats = {label: run_statistics(run, args.threshold) for label, run in curves.items()}
 
-    figure = plot_learning_curves(curves, args.out / "compare.png", band=args.band, x=args.x)
+    x = args.x
+    if any(row.get(x) is None for run in curves.values() for rows in run.values() for row in rows):
+        print(f"some runs do not record {x}: plotting against timesteps")
+        x = "timesteps"
+    figure = plot_learning_curves(curves, args.out / "compare.png", band=args.band, x=x)
     table = markdown_table(stats, args.threshold)
     sources = "\n".join(f"- {label}: `{folder}`" for label, folder in runs.items())
     (args.out / "results.md").write_text(

@@ -266,3 +266,91 @@ def test_compare_script(tmp_path: Path) -> None:
     assert "| FAST | 2 | 3 | 0.9" in table and "| SLOW | 2 | 3 |" in table and "never" in table
     assert (out / "compare.png").read_bytes()[:4] == PNG_MAGIC
     assert json.loads((out / "results.json").read_text())["sources"]["SLOW"] == str(tmp_path / "slow")
+
+
+# ------------------------------------------------------------------- zoo and TensorBoard logs
+def write_zoo_run(folder: Path, successes: list[list[float]], eval_every: int = 100, episode_length: int = 25) -> Path:
+    """A synthetic zoo run folder: ``evaluations.npz`` (as EvalCallback writes it) and a monitor file."""
+    folder.mkdir(parents=True)
+    n = len(successes)
+    np.savez(
+        folder / "evaluations.npz",
+        timesteps=np.arange(1, n + 1) * eval_every,
+        results=np.zeros((n, len(successes[0]))),
+        ep_lengths=np.full((n, len(successes[0])), episode_length),
+        successes=np.array(successes, dtype=bool),
+    )
+    episodes = n * eval_every // episode_length
+    lines = ['#{"t_start": 0.0, "env_id": "PointMultiGoal-v0"}', "r,l,t,is_success"]
+    lines += [f"-25.0,{episode_length},{0.1 * (k + 1):.1f},{k % 2 == 1}" for k in range(episodes)]
+    (folder / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def write_tensorboard_run(folder: Path, values: list[float], tag: str = "eval/success_rate") -> Path:
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(str(folder))
+    for index, value in enumerate(values, start=1):
+        writer.add_scalar(tag, value, 100 * index)
+        writer.add_scalar("time/episodes", 4 * index, 100 * index)
+    writer.close()
+    return folder
+
+
+def test_read_zoo_curves_from_evaluations_and_monitor(tmp_path: Path) -> None:
+    from sb3_hrlmg.evaluation import curve_format, read_curves, read_zoo_curves
+
+    logs = tmp_path / "logs" / "hrlmg"
+    write_zoo_run(logs / "PointMultiGoal-v0_1", [[0, 0], [1, 0], [1, 1]])
+    write_zoo_run(logs / "PointMultiGoal-v0_2", [[0, 1], [1, 1], [1, 1]])
+    assert curve_format(logs) == curve_format(logs / "PointMultiGoal-v0_1") == "zoo"
+    curves = read_curves(logs)
+    assert sorted(curves) == ["PointMultiGoal-v0_1", "PointMultiGoal-v0_2"]
+    rows = curves["PointMultiGoal-v0_1"]
+    assert [row["success_rate"] for row in rows] == [0.0, 0.5, 1.0]
+    assert [row["timesteps"] for row in rows] == [100, 200, 300]
+    assert [row["train_episodes"] for row in rows] == [4, 8, 12]  # 25-step episodes ended by then
+    assert read_zoo_curves(logs / "PointMultiGoal-v0_2")["PointMultiGoal-v0_2"][0]["success_rate"] == 0.5
+
+    # no evaluations: the training episodes' is_success, 10 episodes per row
+    (logs / "PointMultiGoal-v0_1" / "evaluations.npz").unlink()
+    (row,) = read_zoo_curves(logs / "PointMultiGoal-v0_1")["PointMultiGoal-v0_1"]
+    assert row["train_episodes"] == 10 and row["timesteps"] == 250 and row["success_rate"] == 0.5
+
+
+def test_read_tensorboard_curves(tmp_path: Path) -> None:
+    from sb3_hrlmg.evaluation import curve_format, read_curves
+
+    runs = tmp_path / "tb"
+    write_tensorboard_run(runs / "HRLMG_1", [0.0, 0.5, 1.0])
+    write_tensorboard_run(runs / "HRLMG_2", [0.25, 0.75], tag="rollout/success_rate")
+    assert curve_format(runs) == "tensorboard"
+    curves = read_curves(runs)
+    assert sorted(curves) == ["HRLMG_1", "HRLMG_2"]
+    assert [row["success_rate"] for row in curves["HRLMG_1"]] == [0.0, 0.5, 1.0]
+    assert [row["timesteps"] for row in curves["HRLMG_1"]] == [100, 200, 300]
+    assert [row["train_episodes"] for row in curves["HRLMG_1"]] == [4, 8, 12]
+    assert [row["success_rate"] for row in curves["HRLMG_2"]] == [0.25, 0.75]  # the fallback tag
+    (event_file,) = (runs / "HRLMG_1").glob("events.out.tfevents.*")
+    assert curve_format(event_file) == "tensorboard" and len(read_curves(event_file)["HRLMG_1"]) == 3
+    with pytest.raises(ValueError, match=r"no scalar eval/nope .*--tb-tag"):
+        read_curves(runs, "tensorboard", tag="eval/nope")
+    with pytest.raises(ValueError, match=r"not a learning_curve\.py output"):
+        read_curves(tmp_path / "absent")
+
+
+def test_compare_script_reads_zoo_and_tensorboard_logs(tmp_path: Path) -> None:
+    compare = load_compare()
+    write_zoo_run(tmp_path / "logs" / "hrlmg" / "PointMultiGoal-v0_1", [[0, 0], [1, 1], [1, 1]])
+    write_tensorboard_run(tmp_path / "tb" / "HAC_1", [0.0, 0.5])
+    write_curves(tmp_path / "own", {0: [0.2, 0.95]})
+    out = tmp_path / "cmp"
+    runs = [f"ZOO={tmp_path / 'logs' / 'hrlmg'}", f"TB={tmp_path / 'tb'}", f"OWN={tmp_path / 'own'}"]
+    stats = compare.main(["--runs", *runs, "--out", str(out), "--threshold", "0.9"])
+    assert stats["ZOO"]["seeds"]["PointMultiGoal-v0_1"]["first_batch_above"] == 2
+    assert stats["ZOO"]["seeds"]["PointMultiGoal-v0_1"]["timesteps"] == 300
+    assert stats["TB"]["final_success_mean"] == 0.5 and stats["TB"]["seeds"]["HAC_1"]["train_episodes"] == 8
+    assert stats["OWN"]["first_batch_above_mean_curve"] == 2
+    assert (out / "compare.png").read_bytes()[:4] == PNG_MAGIC
+    assert "| ZOO | PointMultiGoal-v0_1 | 3 | 12 | 300 |" in (out / "results.md").read_text()

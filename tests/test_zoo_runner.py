@@ -232,6 +232,16 @@ def test_plot_train_draws_the_success_rate(trained: Path, monkeypatch: pytest.Mo
     plt.close(figure)
 
 
+def test_compare_reads_the_zoo_and_tensorboard_logs(trained: Path) -> None:
+    from sb3_hrlmg.evaluation import read_curves
+
+    (rows,) = read_curves(trained / "logs" / "hrlmg").values()  # evaluations.npz's successes
+    assert [row["timesteps"] for row in rows] == [200, 400] and [row["train_episodes"] for row in rows] == [4, 8]
+    (tb_rows,) = read_curves(trained / "tb").values()  # eval/success_rate of the same evaluations
+    assert [row["timesteps"] for row in tb_rows] == [200, 400]
+    assert [row["success_rate"] for row in tb_rows] == [row["success_rate"] for row in rows]
+
+
 def test_enjoy_runs_the_zoo_script(trained: Path) -> None:
     result = run_module(
         "sb3_hrlmg.enjoy", ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "-n", "120", "--no-render"], trained
