@@ -137,6 +137,7 @@ def test_zoo_config_covers_every_env_and_builds() -> None:
         for key in ("policy_kwargs", "replay_buffer_kwargs"):
             entry[key] = eval(entry[key])  # the RL Zoo evaluates these strings the same way
         entry.pop("noise_type", None), entry.pop("noise_std", None)
+        assert "is_success" in eval(entry.pop("monitor_kwargs"))["info_keywords"]  # the zoo's, for its Monitor
         if isinstance(entry.get("train_freq"), list):
             entry["train_freq"] = tuple(entry["train_freq"])
         entry.update(buffer_size=1_000)
