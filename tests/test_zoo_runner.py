@@ -46,7 +46,6 @@ TRAIN_FLAGS = [
     "batch_size:32",
     "gradient_steps:2",
     "learning_rate:0.0005",  # the zoo makes a ConstantSchedule of it: the adapter's job
-    "monitor_kwargs:dict(info_keywords=('is_success','goals_reached'))",
     "--seed",
     "0",
     "--num-threads",
@@ -113,7 +112,8 @@ def test_prepare_argv_fills_in_the_default_config(tmp_path: Path, monkeypatch: p
     assert prepare_argv(["--env", ENV_ID]) == ["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)]
     assert prepare_argv(["--algo", "hrlmg", "-conf", "mine.yml"]) == ["--algo", "hrlmg", "-conf", "mine.yml"]
     assert prepare_argv(["--algo", "ppo"]) == ["--algo", "ppo"]  # a stock zoo algorithm: the zoo's own config
-    # a regular install has no zoo_configs/ beside the package: -conf is then required
+    # without the package data and the checkout's folder, -conf is required
+    monkeypatch.setattr(zoo, "CONFIG_PACKAGE", "sb3_hrlmg.no_such_configs")
     monkeypatch.setattr(zoo, "CONFIG_DIR", tmp_path / "absent")
     monkeypatch.chdir(tmp_path)
     with pytest.raises(FileNotFoundError, match="-conf FILE"):
@@ -124,6 +124,34 @@ def test_optimize_without_pandas_fails_before_the_trials(monkeypatch: pytest.Mon
     monkeypatch.setitem(sys.modules, "pandas", None)  # makes `import pandas` raise ImportError
     with pytest.raises(ModuleNotFoundError, match="pip install pandas"):
         prepare_argv(["--algo", "hrlmg", "-optimize"])
+
+
+def test_budget_at_or_below_learning_starts_warns_and_optimize_refuses(tmp_path: Path) -> None:
+    import warnings
+
+    from sb3_hrlmg import train
+
+    # the config's learning_starts (5000 on the Point task)
+    with pytest.warns(train.NoTrainingWarning, match=r"-n = 100 steps is at or below learning_starts = 5000 \("):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "100"])
+    # -params overrides it; equal counts too (the budget ends as training would start)
+    with pytest.warns(train.NoTrainingWarning, match=r"-n = 200 steps .* learning_starts = 200 \(-params\)"):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "200", "-params", "learning_starts:200"])
+    # the constructor's default when the config has none
+    config = tmp_path / "mine.yml"
+    config.write_text(f"{ENV_ID}:\n  n_timesteps: 300\n  policy: MultiInputPolicy\n")
+    with pytest.warns(train.NoTrainingWarning, match=r"n_timesteps of .*mine.yml = 300 .*\(the default of hrlmg\)"):
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        prepare_argv(["--algo", "hrlmg", "--env", ENV_ID, "-n", "201", "-params", "learning_starts:200"])
+
+    # -optimize: every trial would score the untrained policy, so it does not start
+    flags = ["--algo", "hrlmg", "--env", ENV_ID, "-optimize", "-n", "1000", "--n-trials", "2"]
+    with pytest.raises(ValueError, match=r"-optimize refused: -n = 1000 .* learning_starts = 5000"):
+        prepare_argv(flags)
+    with pytest.raises(SystemExit, match=r"sb3_hrlmg.train: error: -optimize refused.*-params learning_starts:"):
+        train.main(flags)
 
 
 def sample(algo: str) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -173,7 +201,7 @@ def test_train_writes_the_zoo_layout(trained: Path) -> None:
     args = (run / ENV_ID / "args.yml").read_text()
     assert "hrlmg.yml" in args  # the default -conf was filled in
     monitor = (run / "0.monitor.csv").read_text().splitlines()
-    assert monitor[1] == "r,l,t,is_success,goals_reached"
+    assert monitor[1] == "r,l,t,is_success"  # the config's monitor_kwargs
     assert len(monitor) >= 3 and all(line.split(",")[1] == "50" for line in monitor[2:])
     evaluations = np.load(run / "evaluations.npz")
     assert list(evaluations["timesteps"]) == [200, 400]
@@ -182,6 +210,36 @@ def test_train_writes_the_zoo_layout(trained: Path) -> None:
     assert events and events[0].stat().st_size > 0
     model = HRLMG.load(run / f"{ENV_ID}.zip")
     assert model.num_timesteps == 400 and model.batch_size == 32 and model.learning_rate == 0.0005
+
+
+def test_plot_train_draws_the_success_rate(trained: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("seaborn", reason="rl_zoo3.plots needs seaborn (the [zoo] extra)")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+    from rl_zoo3.plots.plot_train import plot_train
+
+    shown = []
+    monkeypatch.setattr(plt, "show", lambda: shown.append(plt.gcf()))
+    monkeypatch.setattr(sys, "argv", ["plot_train", "-a", "hrlmg", "-e", ENV_ID, "-f", str(trained / "logs")])
+    monkeypatch.setattr(sys, "argv", [*sys.argv, "-y", "success", "-w", "2"])  # 8 episodes in 400 steps
+    plot_train()
+    (figure,) = shown
+    lines = figure.gca().get_lines()
+    assert lines and len(lines[0].get_ydata()) > 0
+    assert all(0.0 <= value <= 1.0 for value in lines[0].get_ydata())
+    plt.close(figure)
+
+
+def test_compare_reads_the_zoo_and_tensorboard_logs(trained: Path) -> None:
+    from sb3_hrlmg.evaluation import read_curves
+
+    (rows,) = read_curves(trained / "logs" / "hrlmg").values()  # evaluations.npz's successes
+    assert [row["timesteps"] for row in rows] == [200, 400] and [row["train_episodes"] for row in rows] == [4, 8]
+    (tb_rows,) = read_curves(trained / "tb").values()  # eval/success_rate of the same evaluations
+    assert [row["timesteps"] for row in tb_rows] == [200, 400]
+    assert [row["success_rate"] for row in tb_rows] == [row["success_rate"] for row in rows]
 
 
 def test_enjoy_runs_the_zoo_script(trained: Path) -> None:
@@ -204,6 +262,25 @@ def test_enjoy_report_prints_and_writes_json(trained: Path) -> None:
     assert report["env_kwargs"] == {"max_episode_steps": 50, "n_goals": 2}  # rebuilt from the run's args.yml
     assert 0.0 <= report["success_rate"] <= 1.0 and 0.0 <= report["goals_reached_mean"] <= 2.0
     assert report["episode_length_mean"] == 50.0
+
+
+def test_enjoy_and_evaluate_model_write_the_same_report_layout(trained: Path) -> None:
+    from sb3_hrlmg.evaluation import EPISODE_KEYS, REPORT_KEYS
+
+    args = ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "--exp-id", "1", "--n-eval-episodes", "1"]
+    run_module("sb3_hrlmg.enjoy", [*args, "--json", "enjoy.json", "--verbose", "0"], trained)
+    model = trained / "logs" / "hrlmg" / f"{ENV_ID}_1" / f"{ENV_ID}.zip"
+    script = Path(__file__).resolve().parents[1] / "examples" / "evaluate_model.py"
+    command = [sys.executable, str(script), "--model", str(model), "--env", ENV_ID, "--episodes", "1"]
+    command += ["--max-episode-steps", "50", "--plots", "0", "--out", str(trained / "evaluated")]
+    result = subprocess.run(command, cwd=trained, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    enjoyed = json.loads((trained / "enjoy.json").read_text())
+    evaluated = json.loads((trained / "evaluated" / "report.json").read_text())
+    assert tuple(enjoyed) == tuple(evaluated) == REPORT_KEYS
+    assert set(EPISODE_KEYS) <= set(enjoyed["episodes"][0]) and set(EPISODE_KEYS) <= set(evaluated["episodes"][0])
+    for key in ("algo", "env", "n_goals", "deterministic", "seed", "n_episodes", "episode_length_mean"):
+        assert enjoyed[key] == evaluated[key], key
 
 
 def test_enjoy_reports_a_missing_run(tmp_path: Path) -> None:
@@ -299,6 +376,7 @@ def test_baseline_trains_and_reports(algo: str, tmp_path: Path) -> None:
     )
     run = tmp_path / "logs" / algo / f"{spec['env']}_1"
     assert (run / f"{spec['env']}.zip").is_file() and (run / "evaluations.npz").is_file()
+    assert (run / "0.monitor.csv").read_text().splitlines()[1] == "r,l,t,is_success"  # the config's monitor_kwargs
     result = run_module(
         "sb3_hrlmg.enjoy",
         ["--algo", algo, "--env", spec["env"], "-f", "logs", "--n-eval-episodes", "2", "--json", "report.json"],
