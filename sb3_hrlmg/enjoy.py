@@ -59,6 +59,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--env-kwargs", type=str, nargs="+", action=StoreDict, help="extra env kwargs (key:value)")
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet")
     parser.add_argument("--report", action="store_true", help="our evaluation report instead of the zoo's enjoy")
+    parser.add_argument(
+        "--model",
+        type=Path,
+        default=None,
+        help="evaluate this saved model file (e.g. one of models/) instead of a run of -f; implies --report",
+    )
     parser.add_argument("--n-eval-episodes", type=int, default=None, help="episodes of the report (default 10)")
     parser.add_argument("--json", type=Path, default=None, help="write the report to this JSON file")
     return parser
@@ -84,12 +90,26 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
 
     algo_class = get_algorithm(args.algo) if args.algo in ALGORITHMS else _zoo_algorithm(args.algo)
     env_name = EnvironmentName(args.env)
-    _, model_path, log_path = get_model_path(
-        args.exp_id, args.folder, args.algo, env_name, args.load_best, args.load_checkpoint, args.load_last_checkpoint
-    )
-    run_params = os.path.join(log_path, env_name)
-    hyperparams, stats_path = get_saved_hyperparams(run_params, test_mode=True)
-    env_kwargs = _env_kwargs(run_params, hyperparams, args.env_kwargs)
+    if args.model is not None:
+        # a model file outside the zoo's log layout: no saved hyperparameters, the env kwargs given here
+        if not args.model.is_file():
+            raise ValueError(f"--model {args.model} is not a file")
+        hyperparams: dict[str, Any] = {}
+        model_path, stats_path = str(args.model), None
+        env_kwargs = dict(args.env_kwargs or {})
+    else:
+        _, model_path, log_path = get_model_path(
+            args.exp_id,
+            args.folder,
+            args.algo,
+            env_name,
+            args.load_best,
+            args.load_checkpoint,
+            args.load_last_checkpoint,
+        )
+        run_params = os.path.join(log_path, env_name)
+        hyperparams, stats_path = get_saved_hyperparams(run_params, test_mode=True)
+        env_kwargs = _env_kwargs(run_params, hyperparams, args.env_kwargs)
     env = create_test_env(
         env_name.gym_id,
         n_envs=1,
@@ -161,7 +181,7 @@ def main(argv: list[str] | None = None) -> None:
     register_with_zoo()
     parser = _parser()
     args, unknown = parser.parse_known_args(argv)
-    report_mode = args.report or args.json is not None
+    report_mode = args.report or args.json is not None or args.model is not None
     try:
         if args.algo in ALGORITHMS:
             get_algorithm(args.algo)
