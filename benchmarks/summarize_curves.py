@@ -22,9 +22,9 @@ def main() -> None:
     }
     print(
         f"| seed | batches | primitive steps | final success | mean of the last {args.last} | best success "
-        f"| first >= {args.threshold:.0%} at steps | wall time (s) |"
+        f"| drop best -> final | first >= {args.threshold:.0%} at steps | wall time (s) | peak memory (MB) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for seed, rows in curves.items():
         if not rows:
             continue
@@ -34,7 +34,8 @@ def main() -> None:
         first = "never" if crossing is None else f"{crossing:,}"
         print(
             f"| {seed.removeprefix('seed')} | {len(rows)} | {rows[-1]['timesteps']:,} | {rows[-1]['success_rate']:.2f} "
-            f"| {sum(tail) / len(tail):.2f} | {best:.2f} | {first} | {rows[-1]['wall_time_s']:.0f} |"
+            f"| {sum(tail) / len(tail):.2f} | {best:.2f} | {best - rows[-1]['success_rate']:.2f} | {first} "
+            f"| {rows[-1]['wall_time_s']:.0f} | {max(row.get('peak_rss_mb', 0) for row in rows):.0f} |"
         )
     print()
     print("success rate per batch (deterministic test episodes):")
