@@ -2,8 +2,9 @@
 
 Either reads existing runs (``--runs LABEL=PATH ...``) or trains them first (``--train``): for every
 ``--algo`` (``hrlmg``, ``hac``) and seed, batches of ``--batch-episodes`` training episodes, each
-followed by ``--test-episodes`` deterministic test episodes, with ``learning_curve.py`` itself
-(checkpointed after every batch): ``OUT/<algo>/curve_seed<k>.jsonl``.
+followed by ``--test-episodes`` deterministic test episodes, in the package's batch protocol
+(``sb3_hrlmg.protocol.train_cell``, as ``learning_curve.py``; checkpointed after every batch):
+``OUT/<algo>/curve_seed<k>.jsonl``. Grids on Ray: ``python -m sb3_hrlmg.reproduce`` (docs/reproduce.md).
 
 A ``--runs`` path is read by what it holds (``--format`` forces one for all), see
 :func:`sb3_hrlmg.evaluation.read_curves`; every seed or run under it is one curve of its label:
@@ -38,40 +39,33 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import learning_curve
-
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg.evaluation import CURVE_FORMATS, read_curves
 from sb3_hrlmg.plotting import aggregate_curves, plot_learning_curves
+from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, train_cell
 
-ALGOS = learning_curve.ALGORITHMS
+ALGOS = ALGORITHMS
 Curves = dict[str, list[dict[str, Any]]]
 
 
 # ------------------------------------------------------------------- training
 def train_curve(args: argparse.Namespace, algo: str, seed: int, folder: Path, hyperparams: dict[str, Any]) -> Path:
-    """Train one seed with ``learning_curve.py``'s protocol (checkpointed, resumable); returns the curve file."""
-    curve_args = learning_curve.parse_args(
-        [
-            "--algo", algo,
-            "--env", args.env,
-            "--n-goals", str(args.n_goals),
-            "--env-kwargs", args.env_kwargs,
-            "--batch-episodes", str(args.batch_episodes),
-            "--test-episodes", str(args.test_episodes),
-            "--max-batches", str(args.max_batches),
-            "--max-steps", str(args.max_steps),
-            "--out", str(folder),
-        ]
-    )  # fmt: skip
-    return learning_curve.run_seed(curve_args, seed, hyperparams)
+    """Train one seed in the package's batch protocol (``sb3_hrlmg.protocol.train_cell``: checkpointed,
+    resumable, as ``learning_curve.py``); returns the curve file."""
+    protocol = BatchProtocol(
+        batch_episodes=args.batch_episodes,
+        test_episodes=args.test_episodes,
+        max_batches=args.max_batches,
+        max_steps=args.max_steps,
+    )
+    env_kwargs = {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}
+    run_args = {**vars(args), "algo": algo, "out": str(folder)}
+    return train_cell(algo, args.env, env_kwargs, hyperparams, seed, protocol, folder, run_args=run_args)
 
 
 # ------------------------------------------------------------------- tables

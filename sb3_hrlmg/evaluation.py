@@ -61,6 +61,8 @@ class EpisodeRecord:
     :param chosen_goals: ``(step, goal index)`` whenever the hierarchy's end goal changed (HRL-MG's
         selector, HAC's listed order); empty for models without a goal hierarchy.
     :param reward: the sum of the environment's rewards.
+    :param fell_over: whether ``info["fell_over"]`` was true at any step (the Ant); ``None`` where the
+        environment does not report it.
     :param frames: the ``rgb_array`` frames (one after the reset and one after every action) when
         rendering, else empty.
     """
@@ -75,6 +77,7 @@ class EpisodeRecord:
     subgoals: list[tuple[int, int, np.ndarray]] = field(default_factory=list)
     chosen_goals: list[tuple[int, int]] = field(default_factory=list)
     reward: float = 0.0
+    fell_over: bool | None = None
     frames: list[np.ndarray] = field(default_factory=list, repr=False)
 
     @property
@@ -85,8 +88,15 @@ class EpisodeRecord:
             mask[index] = True
         return mask
 
+    @property
+    def path_length(self) -> float:
+        """The (x, y) distance travelled: the summed lengths of the path's steps."""
+        path = np.asarray(self.path, dtype=np.float64)
+        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready copy (without the frames)."""
+        """A JSON-ready copy (without the frames; ``fell_over`` where the environment reports it)."""
+        extra = {} if self.fell_over is None else {"fell_over": bool(self.fell_over)}
         return {
             "success": bool(self.success),
             "goals_reached": int(self.goals_reached),
@@ -101,6 +111,7 @@ class EpisodeRecord:
                 for t, level, sg in self.subgoals
             ],
             "path": np.round(np.asarray(self.path, dtype=float), 4).tolist(),
+            **extra,
         }
 
 
@@ -143,6 +154,7 @@ class EpisodeRecorder:
         self._frames: list[np.ndarray] = []
         self._info: dict[str, Any] = {}
         self._reward = 0.0
+        self._fell_over: bool | None = None
 
     @property
     def steps(self) -> int:
@@ -162,6 +174,8 @@ class EpisodeRecorder:
         self._path.append(_achieved_xy(obs, self.unwrapped))
         self._reward += float(reward)
         self._note_reached(info, self.steps)
+        if "fell_over" in info:
+            self._fell_over = bool(self._fell_over) or bool(info["fell_over"])
         self._info = info
 
     def add_subgoal(self, level: int, subgoal: np.ndarray) -> None:
@@ -203,6 +217,7 @@ class EpisodeRecorder:
             subgoals=list(self._subgoals),
             chosen_goals=list(self._chosen),
             reward=self._reward,
+            fell_over=self._fell_over,
             frames=list(self._frames),
         )
 
@@ -326,6 +341,85 @@ def summarize(records: Sequence[EpisodeRecord]) -> dict[str, Any]:
     for key, attribute in METRICS.items():
         summary[key] = _mean_std([float(getattr(record, attribute)) for record in records])
     return summary
+
+
+def nearest_first_order(start: np.ndarray, goals: np.ndarray) -> list[int]:
+    """The goals' nearest-first order: from ``start``, the nearest goal, then the nearest of the rest
+    from there, and so on (Euclidean in (x, y); ties to the lower index).
+
+    :param start: the start (x, y).
+    :param goals: the goals, ``(n_goals, goal_dim)`` (their first two entries are the (x, y)).
+    """
+    points = np.asarray(goals, dtype=np.float64)[:, :2]
+    here = np.asarray(start, dtype=np.float64)[:2]
+    left = list(range(len(points)))
+    order: list[int] = []
+    while left:
+        distances = [float(np.linalg.norm(points[index] - here)) for index in left]
+        chosen = left.pop(int(np.argmin(distances)))
+        order.append(chosen)
+        here = points[chosen]
+    return order
+
+
+def follows_nearest_order(record: EpisodeRecord) -> bool:
+    """Whether the goals were reached in the nearest-first order from the start
+    (:func:`nearest_first_order`; the goals reached, in order, are its first ones)."""
+    reached = [index for index, _ in record.reach_order]
+    return reached == nearest_first_order(record.start, record.goals)[: len(reached)]
+
+
+def nearest_choices(record: EpisodeRecord) -> list[bool]:
+    """For every end goal the hierarchy chose (:attr:`EpisodeRecord.chosen_goals`): whether it was the
+    unreached goal nearest to the position where it was chosen (the ``nearest`` selector's rule, in (x, y))."""
+    points = np.asarray(record.goals, dtype=np.float64)[:, :2]
+    agreements = []
+    for step, index in record.chosen_goals:
+        reached = {goal for goal, when in record.reach_order if when <= step}
+        unreached = [goal for goal in range(len(points)) if goal not in reached]
+        if not unreached:
+            continue
+        here = np.asarray(record.path[min(step, len(record.path) - 1)], dtype=np.float64)
+        nearest = min(unreached, key=lambda goal: float(np.linalg.norm(points[goal] - here)))
+        agreements.append(int(index) == nearest)
+    return agreements
+
+
+def episode_metrics(records: Sequence[EpisodeRecord]) -> dict[str, float]:
+    """The means over episodes that a curve row and an experiment table report.
+
+    * ``success_rate``, ``goals_reached`` (mean count), ``goals_fraction`` (goals reached / n goals, the
+      "progress" of multi-object navigation benchmarks), ``ep_len`` (primitive actions) and
+      ``path_length`` (the (x, y) distance travelled, :attr:`EpisodeRecord.path_length`);
+    * ``fell_over_rate``: the share of episodes in which ``info["fell_over"]`` was true at some step
+      (only where the environment reports it: the Ant);
+    * ``nearest_order_rate``: the share of episodes whose goals were reached in the nearest-first order
+      (:func:`follows_nearest_order`; only with 2 goals or more);
+    * ``nearest_choice_rate``: the share of the hierarchy's end-goal choices that picked the nearest
+      unreached goal (:func:`nearest_choices`; only for models that choose goals: HRL-MG, HAC).
+
+    :return: the metrics (empty without records).
+    """
+    if not records:
+        return {}
+    metrics = {
+        "success_rate": float(np.mean([record.success for record in records])),
+        "goals_reached": float(np.mean([record.goals_reached for record in records])),
+        "goals_fraction": float(
+            np.mean([record.goals_reached / len(record.goals) if len(record.goals) else 0.0 for record in records])
+        ),
+        "ep_len": float(np.mean([record.length for record in records])),
+        "path_length": round(float(np.mean([record.path_length for record in records])), 4),
+    }
+    fell = [record.fell_over for record in records if record.fell_over is not None]
+    if fell:
+        metrics["fell_over_rate"] = float(np.mean(fell))
+    if any(len(record.goals) > 1 for record in records):
+        metrics["nearest_order_rate"] = float(np.mean([follows_nearest_order(record) for record in records]))
+    choices = [agreement for record in records for agreement in nearest_choices(record)]
+    if choices:
+        metrics["nearest_choice_rate"] = float(np.mean(choices))
+    return metrics
 
 
 def summarize_over_seeds(summaries: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -704,9 +798,13 @@ __all__ = [
     "EpisodeRecord",
     "EpisodeRecorder",
     "curve_format",
+    "episode_metrics",
     "evaluation_report",
+    "follows_nearest_order",
     "format_report",
     "format_summary",
+    "nearest_choices",
+    "nearest_first_order",
     "read_curves",
     "read_learning_curves",
     "read_tensorboard_curves",

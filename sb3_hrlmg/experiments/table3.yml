@@ -1,0 +1,76 @@
+# The paper's Table 3: HRL-MG with more goals, on the Ant reacher and the Ant four rooms.
+#
+# Every group is trained from scratch in the paper's protocol (20 batches of 100 training episodes);
+# 20 deterministic test episodes per batch (50 at 10 goals would cost half the training's steps again).
+# The `_nearest` / `_listed` groups replace the learned selector by a fixed rule (what the learned
+# selector adds when the order matters); the `_from_n2` groups start from the actuator of the same
+# seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector.
+# Paper numbers: Table 3 as the project's issue 10 quotes it (reacher: all above 80%; four rooms:
+# around 60%, the hardest 37%); the table shows them as text beside ours.
+description: >-
+  Table 3: HRL-MG on AntMultiGoal-v0 with 2, 5 and 10 goals and AntFourRoomsMultiGoal-v0 with 2, 5 and
+  8 goals, 2 seeds each, 20 batches of 100 training episodes; heuristic-selector rows (nearest, listed)
+  for 5 and 10 goals; actuator-transfer rows for the largest goal counts.
+defaults:
+  algo: hrlmg
+  seeds: [0, 1]
+  protocol: {batch_episodes: 100, test_episodes: 20, max_batches: 20}
+groups:
+  ant_reacher_n2:
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 2}
+    paper: {success_rate: 0.8, text: "> 80%"}
+  ant_reacher_n5:
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    paper: {success_rate: 0.8, text: "> 80%"}
+  ant_reacher_n10:
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    paper: {success_rate: 0.8, text: "> 80%"}
+  ant_fourrooms_n2:
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 2}
+    paper: {success_rate: 0.6, text: "about 60%"}
+  ant_fourrooms_n5:
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    paper: {success_rate: 0.6, text: "about 60%"}
+  ant_fourrooms_n8:
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 8}
+    paper: {success_rate: 0.37, text: "37% (the hardest cell)"}
+  ant_reacher_n5_nearest:
+    label: HRL-MG, nearest selector
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: nearest}
+  ant_reacher_n5_listed:
+    label: HRL-MG, listed order
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: listed}
+  ant_reacher_n10_nearest:
+    label: HRL-MG, nearest selector
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: nearest}
+  ant_reacher_n10_listed:
+    label: HRL-MG, listed order
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: listed}
+  ant_reacher_n10_from_n2:
+    label: HRL-MG, actuator from 2 goals
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 10}
+    paper: {success_rate: 0.8, text: "> 80% (from scratch)"}
+  ant_fourrooms_n8_from_n2:
+    label: HRL-MG, actuator from 2 goals
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 8}
+    actuator_from: ant_fourrooms_n2
+    protocol: {max_batches: 10}
+    paper: {success_rate: 0.37, text: "37% (from scratch)"}

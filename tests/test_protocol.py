@@ -1,0 +1,92 @@
+"""The batch protocol of sb3_hrlmg.protocol: the planned budget (schedules that decay over the run) and
+the test metrics beyond success."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_hrlmg.evaluation import EpisodeRecord, episode_metrics, follows_nearest_order, nearest_first_order
+from sb3_hrlmg.protocol import BatchProtocol, checkpoint_dir, is_finished, train_cell
+
+POINT = {"max_episode_steps": 30}
+HYPER = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 5000}
+
+
+def read_rows(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / "curve_seed0.jsonl").read_text().splitlines()]
+
+
+def test_planned_budget_makes_the_selector_epsilon_decay(tmp_path: Path) -> None:
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=3)
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path)
+    rows = read_rows(tmp_path)
+    assert [row["planned_timesteps"] for row in rows] == [3 * 2 * 30] * 3
+    rates = [row["selector_exploration_rate"] for row in rows]
+    assert rates == sorted(rates, reverse=True) and rates[-1] < 0.9, rates  # decays (final 0.05 by 30%)
+    assert rows[-1]["progress_remaining"] < rows[0]["progress_remaining"] < 1.0
+    for key in ("success_rate", "goals_reached", "goals_fraction", "ep_len", "path_length", "nearest_order_rate"):
+        assert key in rows[-1], key
+    assert "nearest_choice_rate" in rows[-1]
+    state = json.loads((checkpoint_dir(tmp_path, 0) / "state.json").read_text())
+    assert state["planned_timesteps"] == 180 and state["protocol"]["max_batches"] == 3
+    assert is_finished(tmp_path, 0, protocol) and not is_finished(tmp_path, 0, BatchProtocol(2, 2, 4))
+
+
+def test_a_run_started_before_the_planned_budget_keeps_the_old_behaviour(tmp_path: Path) -> None:
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, BatchProtocol(2, 1, 1), tmp_path)
+    # make the checkpoint look like one written before planned_timesteps existed
+    state_file = checkpoint_dir(tmp_path, 0) / "state.json"
+    state = json.loads(state_file.read_text())
+    for row in state["rows"]:
+        del row["planned_timesteps"]
+    state_file.write_text(json.dumps(state))
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, {}, 0, BatchProtocol(2, 1, 2), tmp_path, resume=True)
+    rows = read_rows(tmp_path)
+    assert [row["batch"] for row in rows] == [1, 2]
+    assert rows[1]["planned_timesteps"] is None
+    assert rows[1]["selector_exploration_rate"] > 0.99  # learn(10**12): the schedule stays at its start
+
+
+def test_a_step_budget_cuts_the_last_batch(tmp_path: Path) -> None:
+    protocol = BatchProtocol(batch_episodes=100, test_episodes=1, max_batches=5, max_steps=45)
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path)
+    rows = read_rows(tmp_path)
+    assert len(rows) == 1 and rows[0]["timesteps"] == 45 and rows[0]["planned_timesteps"] == 45
+    assert rows[0]["train_episodes"] <= 2  # counted, not batch x batch_episodes
+    assert is_finished(tmp_path, 0, protocol)
+
+
+def test_bad_protocol_fields_are_named() -> None:
+    with pytest.raises(ValueError, match="batch_episodes must be an integer >= 1"):
+        BatchProtocol(batch_episodes=0)
+    with pytest.raises(ValueError, match=r"unknown field\(s\) \['episodes'\]"):
+        BatchProtocol.from_mapping({"episodes": 3})
+
+
+def record(reach: list[tuple[int, int]], chosen: list[tuple[int, int]], fell: bool | None = None) -> EpisodeRecord:
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 3.0]])
+    goals = np.array([[1.0, 0.0], [2.0, 3.0]])
+    return EpisodeRecord(
+        success=len(reach) == 2, goals_reached=len(reach), length=3, path=path, reach_order=reach,
+        goals=goals, start=path[0], chosen_goals=chosen, fell_over=fell,
+    )  # fmt: skip
+
+
+def test_episode_metrics_beyond_success() -> None:
+    assert nearest_first_order(np.zeros(2), np.array([[5.0, 0.0], [1.0, 0.0], [3.0, 0.0]])) == [1, 2, 0]
+    nearest = record([(0, 1), (1, 3)], [(0, 0), (1, 1)], fell=False)
+    far_first = record([(1, 3)], [(0, 1)], fell=True)
+    assert follows_nearest_order(nearest) and not follows_nearest_order(far_first)
+    assert nearest.path_length == pytest.approx(5.0)
+    metrics = episode_metrics([nearest, far_first])
+    assert metrics["success_rate"] == 0.5 and metrics["goals_reached"] == 1.5
+    assert metrics["goals_fraction"] == 0.75 and metrics["ep_len"] == 3
+    assert metrics["fell_over_rate"] == 0.5 and metrics["nearest_order_rate"] == 0.5
+    # choices: goal 0 at the start (nearest), goal 1 once goal 0 is reached (the only one left); the
+    # second episode's goal 1 at the start (goal 0 is nearer)
+    assert metrics["nearest_choice_rate"] == pytest.approx(2 / 3)
+    assert "fell_over_rate" not in episode_metrics([record([], [])])

@@ -1,0 +1,154 @@
+"""python -m sb3_hrlmg.reproduce: the experiment grids, their ordering and checks, --dry-run, and the
+smoke experiment end to end (a stopped cell resumed, the table written) on Ray's local instance and on
+the process-pool backend."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import sb3_hrlmg
+from sb3_hrlmg import reproduce
+from sb3_hrlmg.protocol import ALGORITHMS
+from sb3_hrlmg.reproduce import load_experiment, main, parse_experiment
+
+
+def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -> None:
+    names = reproduce.experiment_names()
+    assert {"table3", "fig5", "fig4", "smoke"} <= set(names)
+    for name in names:
+        experiment = load_experiment(name)
+        assert experiment.groups and experiment.cells()
+        for group in experiment.groups:
+            assert group.algo in ALGORITHMS and group.env_id in sb3_hrlmg.ENV_ENTRY_POINTS
+            gym.spec(group.env_id)
+
+
+def test_the_paper_grids_hold_the_papers_cells() -> None:
+    table3 = load_experiment("table3")
+    goals = {(g.env_id, g.env_kwargs["n_goals"]) for g in table3.groups if not g.hyperparams and not g.actuator_from}
+    assert goals == {("AntMultiGoal-v0", n) for n in (2, 5, 10)} | {("AntFourRoomsMultiGoal-v0", n) for n in (2, 5, 8)}
+    assert all(len(g.seeds) >= 2 for g in table3.groups)
+    rules = {(g.env_kwargs["n_goals"], g.hyperparams.get("selector")) for g in table3.groups if g.hyperparams}
+    assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
+    fig5 = load_experiment("fig5")
+    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg"]
+    assert all(len(g.seeds) >= 3 and g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
+    fig4 = load_experiment("fig4")
+    assert {g.env_kwargs["m"] for g in fig4.groups} == {0, 5, 10, 15, 19}
+    assert {g.algo for g in fig4.groups} == {"hrlmg", "qlearning"}
+    for group in fig4.groups:
+        assert len(group.seeds) == 4 and group.protocol.test_episodes == 20
+        # benchmarks/maze_sweep.py's budget: 80,000 steps per 49 free cells (10x for qlearning_10x)
+        free = len(gym.make("Maze2DMultiGoal-v0", **group.env_kwargs).unwrapped.free_cells())
+        base = 800_000 if "10x" in group.name else 80_000
+        assert group.protocol.max_steps == int(base * free / 49), group.name
+
+
+GRID = {
+    "defaults": {"algo": "hrlmg", "env": "PointMultiGoal-v0", "seeds": [0, 1]},
+    "groups": {"big": {"env_kwargs": {"n_goals": 5}, "actuator_from": "small"}, "small": {}},
+}
+
+
+def test_actuator_from_cells_run_after_their_source() -> None:
+    experiment = parse_experiment("grid", GRID)
+    names = [cell.name for cell in experiment.cells()]
+    assert names.index("small_s0") < names.index("big_s0") and names.index("small_s1") < names.index("big_s1")
+    assert {cell.actuator_from for cell in experiment.cells() if cell.group == "big"} == {"small_s0", "small_s1"}
+    assert [cell.name for cell in experiment.select(["big_s1"])] == ["small_s1", "big_s1"]  # the source comes along
+    with pytest.raises(ValueError, match="cycle"):
+        parse_experiment("loop", {**GRID, "groups": {"a": {"actuator_from": "b"}, "b": {"actuator_from": "a"}}})
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"groups": {"g": {"algo": "ppo"}}}, r"group g: field algo is 'ppo'; choose one of"),
+        ({"groups": {"g": {"env": "Nope-v0"}}}, r"group g: field env is 'Nope-v0', not a registered"),
+        ({"groups": {"g": {"n_goal": 3}}}, r"group g: unknown field\(s\) \['n_goal'\]"),
+        ({"groups": {"g": {"protocol": {"batches": 3}}}}, r"field protocol: .*unknown field\(s\) \['batches'\]"),
+        ({"groups": {"g": {"seeds": []}}}, r"group g: field seeds must be a non-empty list"),
+        ({"groups": {"g": {"actuator_from": "h"}}}, r"group g: field actuator_from is 'h'; name another group"),
+        ({"groups": {"g": {"algo": "hac", "actuator_from": "h"}, "h": {}}}, r"actuator_from needs algo hrlmg"),
+    ],
+)
+def test_bad_grid_fields_are_named(change: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parse_experiment("bad", {**GRID, **change})
+
+
+def test_an_unknown_experiment_lists_the_known_ones() -> None:
+    with pytest.raises(ValueError, match=r"unknown experiment 'table4': choose one of \[.*'table3'"):
+        load_experiment("table4")
+    with pytest.raises(SystemExit, match="unknown experiment"):
+        main(["table4", "--dry-run"])
+
+
+def test_dry_run_lists_the_cells_and_their_cost(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["smoke", "--dry-run", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "point_n2_s0" in text and "point_n2_nearest_s0" in text
+    assert "| 2 x 2 (2) | 30 | 120 | 120 |" in text  # batches x episodes (tests), step limit, steps
+    assert "To run: 2 of 2 cells" in text
+    assert not (tmp_path / "smoke").exists() or not any((tmp_path / "smoke").iterdir())
+    assert main(["table3", "--dry-run", "--out", str(tmp_path), "--only", "ant_reacher_n10_from_n2"]) == 0
+    text = capsys.readouterr().out
+    assert "ant_reacher_n2_s0" in text and "| ant_reacher_n2_s0 |" in text.split("ant_reacher_n10_from_n2_s0")[0]
+
+
+def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """The smoke grid: one cell stopped after its first batch, then the whole grid, then again."""
+    common = ["smoke", "--out", str(out), "--backend", backend, "--max-parallel", "2"]
+    assert main([*common, "--only", "point_n2", "--max-batches", "1"]) == 0
+    root = out / "smoke"
+    first = [json.loads(line) for line in (root / "point_n2_s0" / "curve_seed0.jsonl").read_text().splitlines()]
+    assert [row["batch"] for row in first] == [1]
+    assert main(common) == 0  # resumes point_n2_s0, runs point_n2_nearest_s0
+    for cell in ("point_n2_s0", "point_n2_nearest_s0"):
+        rows = [json.loads(line) for line in (root / cell / "curve_seed0.jsonl").read_text().splitlines()]
+        assert [row["batch"] for row in rows] == [1, 2], cell
+        assert rows[1]["timesteps"] > rows[0]["timesteps"]
+    resumed = [json.loads(line) for line in (root / "point_n2_s0" / "curve_seed0.jsonl").read_text().splitlines()]
+    assert resumed[0] == first[0]
+    table = json.loads((root / "table.json").read_text())
+    assert [group["group"] for group in table["groups"]] == ["point_n2", "point_n2_nearest"]
+    assert all(group["finished"] == 1 and "success_rate" in group["metrics"] for group in table["groups"])
+    assert "| point_n2_nearest | HRL-MG, nearest selector |" in (root / "table.md").read_text()
+    capsys.readouterr()
+    assert main([*common, "--quiet"]) == 0  # everything finished: nothing runs
+    assert capsys.readouterr().out.startswith("table:")
+
+
+def test_smoke_experiment_end_to_end_on_processes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run_smoke(tmp_path, "processes", capsys)
+
+
+@pytest.fixture()
+def local_ray() -> Iterator[None]:
+    ray = pytest.importorskip("ray")
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths are limited to 107 characters
+    try:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="warning", _temp_dir=temp)
+    except Exception as error:  # Ray's raylet gives up after 30 s when the machine is very busy
+        shutil.rmtree(temp, ignore_errors=True)
+        pytest.skip(f"Ray's local instance did not start: {error}")
+    try:
+        yield
+    finally:
+        ray.shutdown()
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+# took 18 min (62 s of CPU) on a 2-core machine busy with other training runs, at nice 10; not timed idle
+@pytest.mark.timeout(1800)
+def test_smoke_experiment_end_to_end_on_ray(
+    local_ray: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run_smoke(tmp_path, "ray", capsys)
