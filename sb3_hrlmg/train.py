@@ -27,6 +27,7 @@ from typing import Any
 import yaml
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg.defaults import environment_defaults
 from sb3_hrlmg.zoo import ALGORITHMS, AlgorithmNotAvailableError, default_config, get_algorithm, register_with_zoo
 
 #: the algorithm used when ``--algo`` is not given (the zoo's own default, ppo, has no config here)
@@ -112,10 +113,16 @@ def _check_learning_starts(
         starts, source = entry["learning_starts"], str(config)
     else:
         # the class itself: the zoo adapter's signature is (*args, **kwargs)
-        default = inspect.signature(ALGORITHMS[algo].load()).parameters.get("learning_starts")
-        if default is None or not isinstance(default.default, int | float):
+        algorithm_class = ALGORITHMS[algo].load()
+        default = inspect.signature(algorithm_class).parameters.get("learning_starts")
+        if default is None:
             return  # the algorithm has no learning_starts (Q-learning learns from the first step)
-        starts, source = default.default, f"the default of {algo}"
+        starts = default.default
+        if starts is None:  # resolved per environment (sb3_hrlmg.defaults)
+            starts = environment_defaults(algorithm_class.__name__, env_id).get("learning_starts")
+        if not isinstance(starts, int | float):
+            return
+        source = f"the default of {algo}"
     if budget <= 0 or budget > int(starts):
         return
     budget_source = "-n" if n_timesteps > 0 else f"n_timesteps of {config}"
