@@ -14,7 +14,8 @@ import io
 import math
 import pathlib
 from collections import deque
-from typing import Any, TypeVar
+from dataclasses import dataclass
+from typing import Any, NamedTuple, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -26,15 +27,55 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import safe_mean
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_vec_wrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sb3_hrlmg.common.hierarchy import GoalHierarchy, StepResult
+from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd, StepResult, TrainingRows
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
+
+
+class VecStep(NamedTuple):
+    """What one step of every environment returned to the step-wise training path.
+
+    :param obs: the batched observations to act on next (after automatic resets).
+    :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an
+        episode end).
+    :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
+    :param dones: ``(n_envs,)`` bool: the episode ended (terminated or truncated).
+    :param terminated: ``(n_envs,)`` bool: the episode terminated (every goal reached).
+    :param final_obs: per row, the observation the step reached (the terminal one at an episode end).
+    :param keep_training: False when a callback or the step budget stops training.
+    """
+
+    obs: dict[str, np.ndarray]
+    next_states: np.ndarray
+    newly_reached: np.ndarray
+    dones: np.ndarray
+    terminated: np.ndarray
+    final_obs: list[dict[str, np.ndarray]]
+    keep_training: bool
+
+
+@dataclass
+class _Collection:
+    """The step-wise training path's state between steps of one ``learn`` call.
+
+    :param rows: the hierarchy's per-environment state.
+    :param option_obs: per row, the observation the current pursuit (option) began from.
+    :param attempts: ``(n_envs,)``: subgoals proposed to the bottom level in the row's episode.
+    :param hits: ``(n_envs,)``: how many of them it reached.
+    """
+
+    rows: TrainingRows
+    option_obs: list[dict[str, np.ndarray]]
+    attempts: np.ndarray
+    hits: np.ndarray
+
 
 #: the multi-goal observation layout every environment of the package uses
 REQUIRED_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
@@ -111,6 +152,12 @@ class HierarchicalAlgorithm(BaseAlgorithm):
     def _read_environment(self) -> None:
         assert self.env is not None
         name = type(self).__name__
+        if unwrap_vec_wrapper(self.env, VecNormalize) is not None:
+            raise ValueError(
+                f"{name} does not support VecNormalize: every level's goal test, the hindsight relabelling "
+                "and the dynamic goal test compare raw states with raw goals (positions within a threshold), "
+                "which normalised observations would break; pass the environment without VecNormalize"
+            )
         if not isinstance(self.observation_space, spaces.Dict) or any(
             key not in self.observation_space.spaces for key in REQUIRED_KEYS
         ):
@@ -261,8 +308,13 @@ class HierarchicalAlgorithm(BaseAlgorithm):
     ) -> SelfHierarchicalAlgorithm:
         """Train for ``total_timesteps`` primitive environment steps.
 
-        The learners are updated after every episode; an episode cut by the budget or by a callback
-        goes on at the next ``learn(..., reset_num_timesteps=False)``.
+        All environments of the VecEnv advance together, one primitive action per step. Update
+        schedule: after every finished episode (of any environment) each learner runs its
+        ``gradient_steps`` updates, so ``n`` episodes finishing on one step give ``n`` training
+        phases, as ``n`` episodes of one environment would. When the budget or a callback stops
+        training, every environment's pursuit ends there (its transitions stored) and the learners
+        train once more (counted as an episode, as for one environment); the episodes go on at the
+        next ``learn(..., reset_num_timesteps=False)``.
 
         :param total_timesteps: primitive steps to train for; ``None``: the paper's protocol of 2,000
             training episodes counted at the episode step limit
@@ -285,18 +337,147 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             th.set_num_threads(self.torch_num_threads)
         callback.on_training_start(locals(), globals())
         try:
-            while self.num_timesteps < total_timesteps:
-                keep_training = self._collect_episode(callback)
-                self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-                self._train_learners()
-                if log_interval and self._episode_num % log_interval == 0:
-                    self._dump_logs()
-                if not keep_training:
-                    break
+            if self._recursive_reference:
+                self._learn_recursive(total_timesteps, callback, log_interval)
+            else:
+                self._learn_steps(total_timesteps, callback, log_interval)
         finally:
             th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
+
+    #: run the recursive reference loop (:meth:`GoalHierarchy.pursue`) instead of the step-wise path;
+    #: one environment only, kept for the equality test of the two
+    _recursive_reference: bool = False
+
+    def _after_collection(self, log_interval: int | None) -> None:
+        """Train the learners after a collected episode (``_episode_num`` counts it already)."""
+        self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
+        self._train_learners()
+        if log_interval and self._episode_num % log_interval == 0:
+            self._dump_logs()
+
+    def _learn_recursive(self, total_timesteps: int, callback: BaseCallback, log_interval: int | None) -> None:
+        """The recursive reference loop: whole episodes through ``_collect_episode``."""
+        while self.num_timesteps < total_timesteps:
+            keep_training = self._collect_episode(callback)
+            self._after_collection(log_interval)
+            if not keep_training:
+                break
+
+    def _learn_steps(self, total_timesteps: int, callback: BaseCallback, log_interval: int | None) -> None:
+        """The step-wise path: all environments advance one primitive action per iteration."""
+        assert self.env is not None and self._last_obs is not None and isinstance(self._last_obs, dict)
+        n_envs = self.env.num_envs
+        state_dim = int(self._last_obs["observation"].shape[-1])
+        n_goals = int(self._last_obs["reached"].shape[-1])
+        collection = _Collection(
+            rows=self.actuator.training_rows(n_envs, state_dim, n_goals),
+            option_obs=[{} for _ in range(n_envs)],
+            attempts=np.zeros(n_envs, dtype=np.int64),
+            hits=np.zeros(n_envs, dtype=np.int64),
+        )
+        while self.num_timesteps < total_timesteps:
+            finished, keep_training = self._collect_step(collection, callback)
+            # one training phase per finished episode; a collection cut short counts as one
+            for _ in range(max(finished, int(not keep_training))):
+                self._episode_num += 1
+                self._after_collection(log_interval)
+            if not keep_training:
+                break
+
+    def _collect_step(self, collection: _Collection, callback: BaseCallback) -> tuple[int, bool]:
+        """Advance every environment by one primitive action; return the finished episodes and whether to go on."""
+        assert isinstance(self._last_obs, dict)
+        obs = self._last_obs
+        rows = collection.rows
+        for row in rows.idle_rows():
+            row_obs = {key: np.array(value[row]) for key, value in obs.items()}
+            goal_index = self._choose_end_goal(row_obs, deterministic=False)
+            collection.option_obs[row] = row_obs
+            self.actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index].copy(), goal_index)
+        actions = self.actuator.training_actions(rows, obs["observation"], self._rng)
+        step = self._vec_step(actions, callback)
+        ends = self.actuator.observe(
+            rows,
+            step.next_states,
+            step.newly_reached,
+            step.dones,
+            step.keep_training,
+            obs["desired_goals"],
+            stop_on_new_goal=self._stop_on_new_goal,
+            relabel_on_new_goal=self._stop_on_new_goal,
+        )
+        for end in ends:
+            collection.attempts[end.row] += end.child_attempts[0]
+            collection.hits[end.row] += end.child_hits[0]
+            final_obs = step.final_obs[end.row]
+            self._on_option_end(collection.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
+        # episode statistics of the rows whose episode ended (or all, when the collection is cut)
+        for row in np.flatnonzero(step.dones | (not step.keep_training)):
+            if collection.attempts[row]:
+                self._recent_subgoal_hits.append(collection.hits[row] / collection.attempts[row])
+            collection.attempts[row] = collection.hits[row] = 0
+        self._last_obs = step.obs
+        return int(step.dones.sum()), step.keep_training
+
+    def _on_option_end(
+        self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
+    ) -> None:
+        """Hook of the step-wise path: a pursuit (option) ended on row ``end.row``.
+
+        :param option_obs: the observation it began from.
+        :param final_obs: the observation it ended on (the terminal one at an episode end).
+        :param end: what the pursuit did.
+        :param terminated: the episode terminated on its last step.
+        """
+
+    def _vec_step(self, actions: np.ndarray, callback: BaseCallback) -> VecStep:
+        """Step every environment with ``actions`` ``(n_envs, ...)``, with SB3's auto-reset and callbacks.
+
+        A ``DummyVecEnv``'s environments are stepped directly, as :meth:`_primitive_step` does (its
+        per-step deep copy of the infos would cost more than the point's physics); other VecEnvs
+        (``SubprocVecEnv``) through ``step``.
+        """
+        assert self.env is not None
+        n_envs = self.env.num_envs
+        if isinstance(self.env, DummyVecEnv):
+            results = [self._step_one(env, action) for env, action in zip(self.env.envs, actions, strict=True)]
+            new_obs = {key: np.stack([result[0][key] for result in results]) for key in results[0][0]}
+            rewards = np.array([result[1] for result in results], dtype=np.float32)
+            dones = np.array([result[2] for result in results], dtype=bool)
+            infos = [result[3] for result in results]
+        else:
+            vec_return: VecEnvStepReturn = self.env.step(actions)
+            new_obs, rewards, dones, infos = vec_return  # type: ignore[assignment]
+            dones = np.asarray(dones, dtype=bool)
+        assert isinstance(new_obs, dict)
+        self.num_timesteps += n_envs
+        final_obs = [
+            infos[row]["terminal_observation"] if dones[row] else {key: value[row] for key, value in new_obs.items()}
+            for row in range(n_envs)
+        ]
+        next_states = np.stack([np.asarray(row_obs["observation"]) for row_obs in final_obs])
+        newly_reached = np.stack([np.asarray(info["newly_reached"], dtype=bool) for info in infos])
+        terminated = dones & ~np.array([bool(info.get("TimeLimit.truncated", False)) for info in infos])
+        if dones.any():
+            self._update_info_buffer(infos, dones)
+            for row in np.flatnonzero(dones):
+                self._recent_goals_reached.append(int(infos[row]["goals_reached"]))
+        callback.update_locals(locals())
+        keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
+        return VecStep(new_obs, next_states, newly_reached, dones, terminated, final_obs, keep_training)
+
+    @staticmethod
+    def _step_one(env: gym.Env, action: Any) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:
+        """One environment's step with a VecEnv's auto-reset: ``(obs, reward, done, info)``."""
+        obs, reward, terminated, truncated, info = env.step(action)
+        done = bool(terminated or truncated)
+        if done:
+            info["terminal_observation"] = obs
+            info["TimeLimit.truncated"] = bool(truncated and not terminated)
+            obs, _ = env.reset()
+        return obs, float(reward), done, info
 
     @property
     def _single_env(self) -> gym.Env:

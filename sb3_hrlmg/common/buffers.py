@@ -51,6 +51,29 @@ class OptionOutcome(NamedTuple):
     mission_done: bool
 
 
+class StagedTransition(NamedTuple):
+    """A transition of an open sequence, held until :meth:`GoalSequenceBuffer.end_sequence`.
+
+    :param state: the state it acted in, ``(state_dim,)``.
+    :param goal: its desired goal, ``(goal_dim,)``.
+    :param action: its action in the buffer's units, ``(action_dim,)``.
+    :param next_state: the state it reached.
+    :param next_achieved: the goal ``next_state`` achieves, in the buffer's dtype.
+    :param reward: its reward.
+    :param done: no bootstrap from ``next_state``.
+    :param relabel: whether hindsight may rewrite its goal and reward (False: a subgoal-test penalty).
+    """
+
+    state: np.ndarray
+    goal: np.ndarray
+    action: np.ndarray
+    next_state: np.ndarray
+    next_achieved: np.ndarray
+    reward: float
+    done: bool
+    relabel: bool
+
+
 class GoalSequenceBuffer(DictReplayBuffer):
     """Hindsight replay buffer of one goal-conditioned level.
 
@@ -59,11 +82,22 @@ class GoalSequenceBuffer(DictReplayBuffer):
     are drawn from and what rewards are recomputed with (``goal_test.reward``: 0 if reached, else
     -1; a reached goal ends the bootstrap, ``done = 1``).
 
-    Transitions form sequences (:meth:`end_sequence` closes one). Index arithmetic, with the ring
-    buffer of size 10 and a sequence stored at positions 8, 9, 0, 1: ``seq_end`` is 1 for all four,
-    and the number of later transitions of position 9 is ``(1 - 9) % 10 = 2`` (positions 0 and 1).
-    A sequence that is still open has ``seq_end`` equal to each transition's own position, so it only
-    relabels with its own achieved goal until it is closed.
+    Transitions form sequences (one attempt of one environment). Several environments (rows)
+    write at once, each with its own open sequence: :meth:`add_transition` holds a transition in
+    the open sequence of its ``row`` (a small per-row staging list, not yet in the ring), and
+    :meth:`end_sequence` (``row``) closes that sequence by writing it into the ring *contiguously*.
+    Every sequence in the ring is therefore closed and contiguous whatever the interleaving of the
+    rows, and the ring arithmetic below needs no per-row pointer. Worked example, ring of size 10,
+    ``pos = 8``: row 0 stages A1, A2 and row 1 stages B1 (in the order A1, B1, A2); row 1 closes
+    first: B1 goes to position 8 (``seq_end[8] = 8``); then row 0 closes: A1, A2 go to positions
+    9, 0 (``seq_end = 0`` for both), ``pos = 1`` and the ring is full. The later transitions of
+    position 9 number ``(seq_end - pos) % size = (0 - 9) % 10 = 1`` (position 0), exactly as for
+    one environment; B1 at 8 has ``(8 - 8) % 10 = 0``.
+
+    An open transition is not sampled before its sequence closes (the old single-environment buffer
+    sampled it relabelled with its own achieved goal only; training there happens when every
+    sequence is closed, so with one environment both store and sample the same). :meth:`size`
+    counts the ring only.
 
     Transitions stored with ``relabel=False`` (subgoal-test penalties) keep their goal, reward and
     ``done`` when sampled.
@@ -73,7 +107,8 @@ class GoalSequenceBuffer(DictReplayBuffer):
     :param action_space: the level's action space.
     :param goal_test: the goal test of the level's goal space.
     :param device: torch device of sampled tensors.
-    :param n_envs: must be 1 (the hierarchy runs one environment).
+    :param n_envs: must be 1: SB3's environment axis of the arrays; the hierarchy's environments
+        are rows of the open sequences (``row`` arguments), not this axis.
     :param her_ratio: share of sampled transitions that get a hindsight goal, in [0, 1]
         (SB3's ``n_sampled_goal=k`` corresponds to ``k / (k + 1)``).
     :param goal_selection_strategy: "future" or "final".
@@ -110,8 +145,19 @@ class GoalSequenceBuffer(DictReplayBuffer):
         self.next_achieved = np.zeros((self.buffer_size, goal_dim), dtype=np.float32)
         self.seq_end = np.zeros(self.buffer_size, dtype=np.int64)
         self.relabel_allowed = np.zeros(self.buffer_size, dtype=bool)
-        self._seq_start = 0
-        self._seq_len = 0
+        #: the open sequence of every row (environment), oldest transition first
+        self._open: dict[int, list[StagedTransition]] = {}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # a buffer pickled before rows existed kept its one open sequence in the ring
+        # (positions _seq_start.. of length _seq_len): close it there with the old arithmetic
+        seq_start, seq_len = state.pop("_seq_start", None), state.pop("_seq_len", 0)
+        self.__dict__.update(state)
+        if "_open" not in state:
+            self._open = {}
+            if seq_start is not None and seq_len > 0:
+                indices = (seq_start + np.arange(seq_len)) % self.buffer_size
+                self.seq_end[indices] = indices[-1]
 
     def add_transition(
         self,
@@ -123,55 +169,79 @@ class GoalSequenceBuffer(DictReplayBuffer):
         reward: float,
         done: bool,
         relabel: bool = True,
+        row: int = 0,
     ) -> None:
-        """Store one transition of the open sequence; ``action`` is in the policy's scaled units."""
-        pos = self.pos
-        self.observations["observation"][pos, 0] = state
-        self.observations["desired_goal"][pos, 0] = goal
-        self.next_observations["observation"][pos, 0] = next_state
-        self.next_observations["desired_goal"][pos, 0] = goal
-        self.actions[pos, 0] = action
-        self.rewards[pos, 0] = reward
-        self.dones[pos, 0] = float(done)
-        self.next_achieved[pos] = next_achieved
-        self.seq_end[pos] = pos
-        self.relabel_allowed[pos] = relabel
-        self._seq_len += 1
-        self.pos = (pos + 1) % self.buffer_size
-        if self.pos == 0:
-            self.full = True
+        """Add one transition to the open sequence of ``row``; ``action`` is in the policy's scaled units."""
+        # next_achieved in the ring's dtype now: relabel_open_sequence tests goals against it, as
+        # it did when open transitions were written into the ring at once
+        transition = StagedTransition(
+            np.array(state),
+            np.array(goal),
+            np.array(action),
+            np.array(next_state),
+            np.asarray(next_achieved, dtype=self.next_achieved.dtype).copy(),
+            float(reward),
+            bool(done),
+            bool(relabel),
+        )
+        self._open.setdefault(row, []).append(transition)
 
     def add(self, *args: Any, **kwargs: Any) -> None:  # type: ignore[override]
         raise TypeError("GoalSequenceBuffer is filled by the hierarchy: use add_transition() and end_sequence()")
 
-    def _open_sequence_indices(self) -> np.ndarray:
-        return (self._seq_start + np.arange(self._seq_len)) % self.buffer_size
+    def open_size(self, row: int | None = None) -> int:
+        """Transitions held in the open sequence of ``row`` (``None``: of every row)."""
+        if row is None:
+            return sum(len(sequence) for sequence in self._open.values())
+        return len(self._open.get(row, ()))
 
-    def end_sequence(self) -> None:
-        """Close the open sequence: its transitions may now be relabelled with later goals."""
-        if self._seq_len > 0:
-            indices = self._open_sequence_indices()
-            self.seq_end[indices] = indices[-1]
-        self._seq_start = self.pos
-        self._seq_len = 0
+    def end_sequence(self, row: int | None = None) -> None:
+        """Close the open sequence of ``row`` (``None``: of every row, in row order).
 
-    def relabel_open_sequence(self, goal: np.ndarray) -> int:
-        """Rewrite the desired goal of every transition of the open sequence; return how many.
+        Its transitions are written to the ring contiguously and may now be sampled and relabelled
+        with later goals of the sequence.
+        """
+        rows = sorted(self._open) if row is None else [row]
+        for key in rows:
+            sequence = self._open.pop(key, [])
+            if sequence:
+                self._write_sequence(sequence)
+
+    def _write_sequence(self, sequence: list[StagedTransition]) -> None:
+        sequence = sequence[-self.buffer_size :]  # a sequence longer than the ring keeps its end
+        n = len(sequence)
+        indices = (self.pos + np.arange(n)) % self.buffer_size  # (n,)
+        self.observations["observation"][indices, 0] = np.stack([t.state for t in sequence])
+        self.observations["desired_goal"][indices, 0] = np.stack([t.goal for t in sequence])
+        self.next_observations["observation"][indices, 0] = np.stack([t.next_state for t in sequence])
+        self.next_observations["desired_goal"][indices, 0] = np.stack([t.goal for t in sequence])
+        self.actions[indices, 0] = np.stack([t.action for t in sequence]).reshape(n, *self.actions.shape[2:])
+        self.rewards[indices, 0] = [t.reward for t in sequence]
+        self.dones[indices, 0] = [float(t.done) for t in sequence]
+        self.next_achieved[indices] = np.stack([t.next_achieved for t in sequence])
+        self.seq_end[indices] = indices[-1]
+        self.relabel_allowed[indices] = [t.relabel for t in sequence]
+        if self.pos + n >= self.buffer_size:
+            self.full = True
+        self.pos = int((self.pos + n) % self.buffer_size)
+
+    def relabel_open_sequence(self, goal: np.ndarray, row: int = 0) -> int:
+        """Rewrite the desired goal of every transition of the open sequence of ``row``; return how many.
 
         Rewards and ``done`` of relabel-able transitions are recomputed with the goal test; penalty
         transitions (``relabel=False``) keep their reward. This is the dynamic goal test's relabelling
         of an option's upper-level transitions.
         """
-        if self._seq_len == 0:
+        sequence = self._open.get(row, [])
+        if not sequence:
             return 0
-        indices = self._open_sequence_indices()
-        self.observations["desired_goal"][indices, 0] = goal
-        self.next_observations["desired_goal"][indices, 0] = goal
-        allowed = indices[self.relabel_allowed[indices]]
-        hit = self.goal_test(self.next_achieved[allowed], goal)
-        self.rewards[allowed, 0] = hit.astype(np.float32) - 1.0
-        self.dones[allowed, 0] = hit.astype(np.float32)
-        return int(indices.size)
+        goal = np.array(goal)
+        hits = self.goal_test(np.stack([t.next_achieved for t in sequence]), goal)  # (n,)
+        self._open[row] = [
+            t._replace(goal=goal, reward=float(hit) - 1.0, done=bool(hit)) if t.relabel else t._replace(goal=goal)
+            for t, hit in zip(sequence, hits, strict=True)
+        ]
+        return len(sequence)
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
         upper = self.buffer_size if self.full else self.pos

@@ -78,6 +78,74 @@ class PursuitResult:
     child_hits: list[int] = field(default_factory=list)
 
 
+class PursuitEnd(NamedTuple):
+    """A pursuit (one option) that ended on one row of the step-wise training path.
+
+    :param row: the environment row.
+    :param end_goal_index: the end goal it pursued.
+    :param newly_reached: end goals reached during the pursuit, ``(n_goals,)`` bool.
+    :param first_reached: the first end goal reached during the pursuit (-1 if none).
+    :param relabelled_transitions: top-level transitions rewritten by the dynamic goal test.
+    :param child_attempts: subgoals proposed by each level ``i >= 1`` (index ``i - 1``).
+    :param child_hits: how many of them the level below reached.
+    """
+
+    row: int
+    end_goal_index: int
+    newly_reached: np.ndarray
+    first_reached: int
+    relabelled_transitions: int
+    child_attempts: tuple[int, ...]
+    child_hits: tuple[int, ...]
+
+
+@dataclass
+class TrainingRows:
+    """The per-environment state of every level on the step-wise training path, one row per env.
+
+    Level ``i`` of row ``r`` is *active* while it pursues a goal (``goals[i][r]``). Every active level
+    ``i >= 1`` whose child ``i - 1`` is active awaits the end of that child's attempt to store its
+    own transition: the pending transition is ``(proposal_state[i, r], goals[i][r],
+    proposal_action[i][r])``, with the proposed subgoal in ``goals[i - 1][r]``; the active levels of a
+    row are always a top-down stack ``active[top:j-1:-1, r]``. Level 0's pending transition is the
+    primitive action just taken.
+
+    :param goals: per level (bottom first), the current goal of every row, ``(n_envs, goal_dim_i)``.
+    :param active: ``(n_levels, n_envs)`` bool: the level pursues ``goals[i]``.
+    :param taken: ``(n_levels, n_envs)``: actions taken under the current goal (its limit minus the
+        actions left).
+    :param testing: ``(n_levels, n_envs)`` bool: the level acts without exploration (its goal, or a
+        goal above it, is under a subgoal test).
+    :param proposal_state: ``(n_levels, n_envs, state_dim)``: the state the level last acted in.
+    :param proposal_action: per level, the buffer action it last took, ``(n_envs, buffer_action_dim_i)``.
+    :param end_goal_index: ``(n_envs,)``: the end goal each row pursues (-1: none yet).
+    :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached during the current pursuit.
+    :param first_reached: ``(n_envs,)``: the first end goal reached during it (-1: none).
+    :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
+    :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached.
+    """
+
+    goals: list[np.ndarray]
+    active: np.ndarray
+    taken: np.ndarray
+    testing: np.ndarray
+    proposal_state: np.ndarray
+    proposal_action: list[np.ndarray]
+    end_goal_index: np.ndarray
+    newly_reached: np.ndarray
+    first_reached: np.ndarray
+    child_attempts: np.ndarray
+    child_hits: np.ndarray
+
+    @property
+    def n_envs(self) -> int:
+        return int(self.active.shape[1])
+
+    def idle_rows(self) -> np.ndarray:
+        """The rows without a pursuit (they need an end goal before the next step), ``(k,)``."""
+        return np.flatnonzero(~self.active[-1])
+
+
 class GoalHierarchy:
     """A stack of goal levels pursuing end goals (see the module docstring for the rules).
 
@@ -280,6 +348,226 @@ class GoalHierarchy:
 
     def _higher_goal_reached(self, index: int, state: np.ndarray, goal_stack: list[np.ndarray]) -> bool:
         return any(self.reached(j, state, goal_stack[j]) for j in range(index + 1, self.n_levels))
+
+    # ------------------------------------------------- step-wise training
+    def training_rows(self, n_envs: int, state_dim: int, n_goals: int) -> TrainingRows:
+        """A fresh training state for ``n_envs`` environments: no pursuit begun."""
+        return TrainingRows(
+            goals=[np.zeros((n_envs, test.goal_dim)) for test in self.tests],
+            active=np.zeros((self.n_levels, n_envs), dtype=bool),
+            taken=np.zeros((self.n_levels, n_envs), dtype=np.int64),
+            testing=np.zeros((self.n_levels, n_envs), dtype=bool),
+            proposal_state=np.zeros((self.n_levels, n_envs, state_dim)),
+            proposal_action=[np.zeros((n_envs, int(np.prod(level.buffer.actions.shape[2:])))) for level in self.levels],
+            end_goal_index=np.full(n_envs, -1, dtype=np.int64),
+            newly_reached=np.zeros((n_envs, n_goals), dtype=bool),
+            first_reached=np.full(n_envs, -1, dtype=np.int64),
+            child_attempts=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
+            child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
+        )
+
+    def begin(self, rows: TrainingRows, row: int, end_goal: np.ndarray, end_goal_index: int) -> None:
+        """Begin the pursuit of ``end_goal`` (index ``end_goal_index``) on ``row`` (as :meth:`pursue` does)."""
+        top = self.n_levels - 1
+        rows.goals[top][row] = end_goal
+        rows.active[:, row] = False
+        rows.active[top, row] = True
+        rows.taken[:, row] = 0
+        rows.testing[:, row] = False
+        rows.end_goal_index[row] = end_goal_index
+        rows.newly_reached[row] = False
+        rows.first_reached[row] = -1
+        rows.child_attempts[:, row] = 0
+        rows.child_hits[:, row] = 0
+
+    def training_actions(self, rows: TrainingRows, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The primitive actions of every row (all must pursue a goal), ``states`` ``(n_envs, state_dim)``.
+
+        From the top level down, every level whose child has no goal proposes one (and draws whether
+        it is tested); then the bottom level acts. The random draws follow :meth:`_run_level`'s order
+        within a row (a level's action, its subgoal-test draw, the level below's action, ...), so one
+        row consumes ``rng`` exactly as :meth:`pursue`. Returns ``(n_envs, action_dim)`` (``(n_envs,)``
+        for discrete primitive actions).
+        """
+        if not rows.active[-1].all():
+            raise ValueError(f"rows {rows.idle_rows().tolist()} pursue no goal: call begin() first")
+        for index in range(self.n_levels - 1, 0, -1):
+            proposing = np.flatnonzero(rows.active[index] & ~rows.active[index - 1])  # (m,)
+            if proposing.size == 0:
+                continue
+            level = self.levels[index]
+            at = states[proposing]  # (m, state_dim)
+            allowed = None
+            if self.reachable_subgoals and level.subgoal_cells is not None:
+                allowed = np.stack([self.reachable_cells(index, state) for state in at])  # type: ignore[misc]
+            subgoals, buffer_actions = level.act_rows(
+                at,
+                rows.goals[index][proposing],
+                ~rows.testing[index, proposing],
+                rng,
+                achieved_subgoals=self.projections[index - 1](at),
+                allowed=allowed,
+            )
+            testing = rows.testing[index, proposing].copy()  # (m,): a tested level tests all below it
+            if self.subgoal_testing:
+                for k in np.flatnonzero(~testing):
+                    testing[k] = rng.random() < self.subgoal_test_rate
+            rows.taken[index, proposing] += 1
+            rows.proposal_state[index, proposing] = at
+            rows.proposal_action[index][proposing] = buffer_actions.reshape(proposing.size, -1)
+            rows.goals[index - 1][proposing] = subgoals
+            rows.active[index - 1, proposing] = True
+            rows.taken[index - 1, proposing] = 0
+            rows.testing[index - 1, proposing] = testing
+        actions, buffer_actions = self.levels[0].act_rows(states, rows.goals[0], ~rows.testing[0], rng)
+        rows.taken[0] += 1
+        rows.proposal_state[0] = states
+        rows.proposal_action[0] = buffer_actions.reshape(rows.n_envs, -1).astype(np.float64)
+        return actions
+
+    def observe(
+        self,
+        rows: TrainingRows,
+        next_states: np.ndarray,
+        newly_reached: np.ndarray,
+        episode_done: np.ndarray,
+        keep_training: bool,
+        desired_goals: np.ndarray,
+        stop_on_new_goal: bool,
+        relabel_on_new_goal: bool,
+    ) -> list[PursuitEnd]:
+        """Store what the step of every row produced and end the attempts it ended; return the ended pursuits.
+
+        :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an
+            episode end).
+        :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
+        :param episode_done: ``(n_envs,)`` bool: the episode ended.
+        :param keep_training: False ends every pursuit (the budget or a callback stopped training).
+        :param desired_goals: ``(n_envs, n_goals, goal_dim)``: the episodes' end goals (the dynamic
+            goal test relabels to one of them).
+        :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
+        :param relabel_on_new_goal: then relabel its top-level transitions to the first goal reached.
+
+        The bottom level stores its transition on every row; where a level's attempt ends (its goal
+        or a goal above reached, its actions used up, the pursuit stopped) its sequence is closed and
+        the level above stores its transition with the hindsight action, and the penalty transition
+        when the attempt was a missed subgoal test, as :meth:`_run_level` does after a child returns.
+        """
+        top = self.n_levels - 1
+        n_envs = rows.n_envs
+        all_rows = np.arange(n_envs)
+        any_new = newly_reached.any(axis=1)  # (n_envs,)
+        first = np.argmax(newly_reached, axis=1)
+        rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
+        rows.newly_reached |= newly_reached
+        stop_all = (
+            np.asarray(episode_done, dtype=bool)
+            | (not keep_training)
+            | rows.newly_reached[all_rows, rows.end_goal_index]
+            | (stop_on_new_goal & any_new)
+        )  # (n_envs,)
+        # goal tests of every level on the reached states, (n_levels, n_envs)
+        reached = np.stack(
+            [self.tests[i](self.projections[i](next_states), rows.goals[i]) for i in range(self.n_levels)]
+        )
+        higher = np.zeros_like(reached)  # a goal of any level above i reached
+        for i in range(top - 1, -1, -1):
+            higher[i] = higher[i + 1] | reached[i + 1]
+        achieved = [projection(next_states) for projection in self.projections]  # per level (n_envs, goal_dim_i)
+
+        bottom = self.levels[0]
+        for row in range(n_envs):
+            bottom.store(
+                rows.proposal_state[0, row],
+                rows.goals[0][row],
+                rows.proposal_action[0][row],
+                next_states[row],
+                achieved[0][row],
+                bool(reached[0, row]),
+                row=row,
+            )
+        ended = self._attempt_over(0, rows, stop_all, reached, higher)  # (n_envs,) bool
+        ends: list[PursuitEnd] = []
+        for index in range(self.n_levels):
+            level = self.levels[index]
+            if index > 0:
+                child_ended = np.flatnonzero(ended)
+                self._store_after_child(index, rows, child_ended, next_states, reached, achieved)
+                ended = np.zeros(n_envs, dtype=bool)
+                ended[child_ended] = self._attempt_over(index, rows, stop_all, reached, higher)[child_ended]
+            for row in map(int, np.flatnonzero(ended)):
+                rows.active[index, row] = False
+                if index < top:
+                    level.buffer.end_sequence(row=row)
+                    continue
+                goal_index = int(rows.end_goal_index[row])
+                first_reached = int(rows.first_reached[row])
+                relabelled = 0
+                if relabel_on_new_goal and not rows.newly_reached[row, goal_index] and first_reached >= 0:
+                    # the dynamic goal test: this pursuit's top-level transitions become transitions
+                    # towards the goal actually reached, with rewards recomputed by the goal test
+                    relabelled = level.buffer.relabel_open_sequence(desired_goals[row, first_reached], row=row)
+                level.buffer.end_sequence(row=row)
+                ends.append(
+                    PursuitEnd(
+                        int(row),
+                        goal_index,
+                        rows.newly_reached[row].copy(),
+                        first_reached,
+                        relabelled,
+                        tuple(int(n) for n in rows.child_attempts[:, row]),
+                        tuple(int(n) for n in rows.child_hits[:, row]),
+                    )
+                )
+        return ends
+
+    def _attempt_over(
+        self, index: int, rows: TrainingRows, stop_all: np.ndarray, reached: np.ndarray, higher: np.ndarray
+    ) -> np.ndarray:
+        """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
+
+        Its goal or a goal above reached, its actions used up, or the whole pursuit stopped.
+        """
+        limit = self.limits[index]
+        over = stop_all | reached[index] | higher[index]
+        if limit is not None:
+            over = over | (rows.taken[index] >= limit)
+        return over
+
+    def _store_after_child(
+        self,
+        index: int,
+        rows: TrainingRows,
+        child_ended: np.ndarray,
+        next_states: np.ndarray,
+        reached: np.ndarray,
+        achieved: list[np.ndarray],
+    ) -> None:
+        """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``."""
+        level = self.levels[index]
+        # the child's goal is still the subgoal level `index` proposed
+        child_hit = reached[index - 1, child_ended]  # (m,)
+        rows.child_attempts[index - 1, child_ended] += 1
+        rows.child_hits[index - 1, child_ended] += child_hit
+        for row, hit in zip(child_ended, child_hit, strict=True):
+            buffer_action = rows.proposal_action[index][row]
+            stored_action = buffer_action
+            if self.hindsight_action and not hit:
+                stored_action = level.subgoal_action(achieved[index - 1][row])
+            state, goal = rows.proposal_state[index, row], rows.goals[index][row]
+            goal_reached = bool(reached[index, row])
+            level.store(state, goal, stored_action, next_states[row], achieved[index][row], goal_reached, row=int(row))
+            if rows.testing[index - 1, row] and not hit:
+                level.store(
+                    state,
+                    goal,
+                    buffer_action,
+                    next_states[row],
+                    achieved[index][row],
+                    False,
+                    penalty=self.subgoal_penalty,
+                    row=int(row),
+                )
 
     # ----------------------------------------------------------- prediction
     def state_size(self) -> int:

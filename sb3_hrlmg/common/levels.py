@@ -287,32 +287,74 @@ class GoalLevel:
         before the level below acts, and a deterministic policy proposing it again would never move.
         A discrete level's greedy choice is restricted to the ``allowed`` actions ``(n_actions,)`` bool
         when any of them is left (the random exploratory choice is not).
+
+        One row of :meth:`act_rows` (same network call, same random draws).
         """
-        output = self._network(self._policy_input(state, goal))
+        actions, buffer_actions = self.act_rows(
+            np.asarray(state)[None],
+            np.asarray(goal)[None],
+            np.array([explore]),
+            rng,
+            None if achieved_subgoal is None else np.asarray(achieved_subgoal)[None],
+            None if allowed is None else np.asarray(allowed)[None],
+        )
+        if self.discrete and self.subgoal_cells is None:
+            return int(actions[0]), buffer_actions[0]
+        return actions[0], buffer_actions[0]
+
+    def act_rows(
+        self,
+        states: np.ndarray,
+        goals: np.ndarray,
+        explore: np.ndarray,
+        rng: np.random.Generator,
+        achieved_subgoals: np.ndarray | None = None,
+        allowed: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`act` for ``m`` rows at once (one network call): ``states`` ``(m, state_dim)``, ``goals``
+        ``(m, goal_dim)``, ``explore`` ``(m,)`` bool, ``achieved_subgoals`` ``(m, subgoal_dim)``,
+        ``allowed`` ``(m, n_actions)`` bool.
+
+        Returns the actions in environment units ``(m, action_dim)`` (``(m,)`` indices for a discrete
+        level without subgoal cells) and in the buffer's units ``(m, buffer_action_dim)``. The random
+        draws are taken row by row in row order, each row's as :meth:`act` takes them (first whether
+        to act at random, then the random action or the noise), so one row consumes the generator
+        exactly as one :meth:`act` call.
+        """
+        outputs = self._network(self._policy_input(states, goals))  # (m, n_outputs)
+        m = outputs.shape[0]
         if self.discrete:
-            excluded = -1
-            if self.subgoal_cells is not None and achieved_subgoal is not None:
-                excluded = int(self.subgoal_action(achieved_subgoal)[0])
-                output = output.copy()
-                output[excluded] = -np.inf
-            if explore and rng.random() < self.config.random_action_prob:
-                index = int(rng.integers(output.shape[0] - (excluded >= 0)))
-                index += int(0 <= excluded <= index)  # skip the excluded cell
-            else:
-                if allowed is not None:
-                    restricted = np.where(allowed, output, -np.inf)
-                    if np.isfinite(restricted).any():
-                        output = restricted
-                index = int(np.argmax(output))
+            excluded = np.full(m, -1, dtype=np.int64)
+            if self.subgoal_cells is not None and achieved_subgoals is not None:
+                excluded = self.subgoal_actions(achieved_subgoals)
+                outputs = outputs.copy()
+                outputs[np.arange(m), excluded] = -np.inf
+            indices = np.empty(m, dtype=np.int64)
+            for row in range(m):
+                output = outputs[row]
+                skip = int(excluded[row])
+                if explore[row] and rng.random() < self.config.random_action_prob:
+                    index = int(rng.integers(output.shape[0] - (skip >= 0)))
+                    index += int(0 <= skip <= index)  # skip the excluded cell
+                else:
+                    if allowed is not None:
+                        restricted = np.where(allowed[row], output, -np.inf)
+                        if np.isfinite(restricted).any():
+                            output = restricted
+                    index = int(np.argmax(output))
+                indices[row] = index
             if self.subgoal_cells is not None:
-                return self.subgoal_cells[index].copy(), np.array([index])
-            return index, np.array([index])
-        scaled = output
-        if explore:
+                return self.subgoal_cells[indices].copy(), indices[:, None]
+            return indices, indices[:, None]
+        scaled = outputs.copy()
+        for row in range(m):
+            if not explore[row]:
+                continue
             if rng.random() < self.config.random_action_prob:
-                scaled = rng.uniform(-1.0, 1.0, size=output.shape)
+                scaled[row] = rng.uniform(-1.0, 1.0, size=outputs.shape[1:])
             elif self.config.noise_std > 0:
-                scaled = np.clip(output + rng.normal(0.0, self.config.noise_std, size=output.shape), -1.0, 1.0)
+                noise = rng.normal(0.0, self.config.noise_std, size=outputs.shape[1:])
+                scaled[row] = np.clip(outputs[row] + noise, -1.0, 1.0)
         return self.unscale(scaled), scaled
 
     def unscale(self, scaled: np.ndarray) -> np.ndarray:
@@ -331,8 +373,13 @@ class GoalLevel:
         """
         if self.subgoal_cells is None:
             return self.scale(subgoal)
-        distances = np.sum((self.subgoal_cells - np.asarray(subgoal, dtype=np.float64)) ** 2, axis=1)  # (n_cells,)
-        return np.array([int(np.argmin(distances))])
+        return self.subgoal_actions(np.asarray(subgoal)[None])[:1]
+
+    def subgoal_actions(self, subgoals: np.ndarray) -> np.ndarray:
+        """The indices of the cells nearest to ``subgoals`` ``(m, subgoal_dim)``, shape ``(m,)``."""
+        assert self.subgoal_cells is not None
+        offsets = self.subgoal_cells[None] - np.asarray(subgoals, dtype=np.float64)[:, None]  # (m, n_cells, dim)
+        return np.argmin(np.sum(offsets**2, axis=2), axis=1)
 
     # ---------------------------------------------------------------- learning
     def store(
@@ -344,19 +391,20 @@ class GoalLevel:
         next_achieved: np.ndarray,
         reached: bool,
         penalty: float | None = None,
+        row: int = 0,
     ) -> None:
-        """Store a transition of the open sequence.
+        """Store a transition of the open sequence of ``row`` (an environment).
 
         Reward 0 and no bootstrap when ``reached``, else -1; a ``penalty`` transition (failed subgoal
         test) stores that reward with no bootstrap and is never relabelled.
         """
         if penalty is not None:
             self.buffer.add_transition(
-                state, goal, buffer_action, next_state, next_achieved, penalty, True, relabel=False
+                state, goal, buffer_action, next_state, next_achieved, penalty, True, relabel=False, row=row
             )
         else:
             self.buffer.add_transition(
-                state, goal, buffer_action, next_state, next_achieved, 0.0 if reached else -1.0, reached
+                state, goal, buffer_action, next_state, next_achieved, 0.0 if reached else -1.0, reached, row=row
             )
 
     def train(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> bool:

@@ -138,7 +138,7 @@ class HAC(HierarchicalAlgorithm):
             tensorboard_log=tensorboard_log,
             verbose=verbose,
             device=device,
-            support_multi_env=False,
+            support_multi_env=True,
             seed=seed,
             supported_action_spaces=(spaces.Box, spaces.Discrete),
         )

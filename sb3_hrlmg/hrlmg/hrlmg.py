@@ -15,7 +15,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
-from sb3_hrlmg.common.hierarchy import GoalHierarchy
+from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd
 from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
@@ -211,7 +211,7 @@ class HRLMG(HierarchicalAlgorithm):
             tensorboard_log=tensorboard_log,
             verbose=verbose,
             device=device,
-            support_multi_env=False,
+            support_multi_env=True,
             seed=seed,
             supported_action_spaces=(spaces.Box, spaces.Discrete),
         )
@@ -428,17 +428,33 @@ class HRLMG(HierarchicalAlgorithm):
         stats.relabelled_upper_transitions += result.relabelled_transitions
         outcome = OptionOutcome(chosen, result.newly_reached, result.first_reached, bool(step.terminated))
         final_obs = step.info["terminal_observation"] if step.episode_done else result.obs
+        relabelled = self._store_option(selector_obs, final_obs, outcome)
+        stats.options += 1
+        stats.relabelled_options += int(relabelled)
+        return result.obs, step.episode_done, step.keep_training
+
+    def _store_option(
+        self, selector_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], outcome: OptionOutcome
+    ) -> bool:
+        """Store the selector's transition of an option and step its schedules; return whether it was relabelled."""
         next_selector_obs = {key: np.array(value) for key, value in final_obs.items()}
         selector_buffer: OptionReplayBuffer = self.selector.replay_buffer  # type: ignore[assignment]
         _, relabelled = selector_buffer.add_option(
-            selector_obs, next_selector_obs, outcome, step.terminated, self.dynamic_goal_test
+            selector_obs, next_selector_obs, outcome, outcome.mission_done, self.dynamic_goal_test
         )
-        stats.options += 1
-        stats.relabelled_options += int(relabelled)
         self.selector.num_timesteps += 1
         self.selector._current_progress_remaining = self._current_progress_remaining
         self.selector._on_step()
-        return result.obs, step.episode_done, step.keep_training
+        return relabelled
+
+    def _on_option_end(
+        self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
+    ) -> None:
+        outcome = OptionOutcome(end.end_goal_index, end.newly_reached, end.first_reached, terminated)
+        relabelled = self._store_option(option_obs, final_obs, outcome)
+        self._total_options += 1
+        self._relabelled_options += int(relabelled)
+        self._relabelled_upper_transitions += end.relabelled_transitions
 
     def _train_learners(self) -> None:
         assert self.learning_starts is not None, "resolved from the environment in _read_environment"

@@ -1,0 +1,266 @@
+"""The step-wise training path: equality with the recursive loop, and training on VecEnvs."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.common.buffers import GoalSequenceBuffer
+from sb3_hrlmg.common.hierarchy import PursuitEnd
+
+TINY = dict(buffer_size=20_000, batch_size=64, gradient_steps=2, net_arch=(32, 32))
+SELECTOR = dict(selector_batch_size=16, selector_learning_starts=5, selector_gradient_steps=2, selector_net_arch=(16,))
+
+#: (algorithm, environment, steps, learning_starts): a few thousand steps, the Ant short
+EQUALITY_RUNS = [
+    pytest.param(HRLMG, "PointMultiGoal-v0", 3_000, 300, id="hrlmg-point"),
+    pytest.param(HAC, "PointMultiGoal-v0", 3_000, 300, id="hac-point"),
+    pytest.param(HRLMG, "Maze2DMultiGoal-v0", 3_000, 300, id="hrlmg-maze", marks=pytest.mark.slow),
+    pytest.param(HAC, "Maze2DMultiGoal-v0", 3_000, 300, id="hac-maze", marks=pytest.mark.slow),
+    pytest.param(HRLMG, "AntMultiGoal-v0", 1_500, 500, id="hrlmg-ant", marks=pytest.mark.slow),
+    pytest.param(HAC, "AntMultiGoal-v0", 1_500, 500, id="hac-ant", marks=pytest.mark.slow),
+]
+
+
+def _train(
+    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int, reference: bool
+) -> HierarchicalAlgorithm:
+    kwargs: dict[str, Any] = dict(TINY, learning_starts=learning_starts)
+    if algorithm is HRLMG:
+        kwargs.update(SELECTOR)
+    model = algorithm(gym.make(env_id), seed=3, **kwargs)  # type: ignore[arg-type]
+    model._recursive_reference = reference
+    model.learn(steps)
+    return model
+
+
+def _assert_same_buffer(a: GoalSequenceBuffer, b: GoalSequenceBuffer, name: str) -> None:
+    assert (a.pos, a.full) == (b.pos, b.full), name
+    for key in a.observations:
+        np.testing.assert_array_equal(a.observations[key], b.observations[key], err_msg=f"{name}.{key}")
+        np.testing.assert_array_equal(a.next_observations[key], b.next_observations[key], err_msg=f"{name}.{key}")
+    for attr in ("actions", "rewards", "dones", "next_achieved", "seq_end", "relabel_allowed"):
+        np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr), err_msg=f"{name}.{attr}")
+
+
+@pytest.mark.parametrize("algorithm, env_id, steps, learning_starts", EQUALITY_RUNS)
+def test_step_wise_path_reproduces_the_recursive_loop(
+    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int
+) -> None:
+    """With one environment and a fixed seed both paths learn exactly the same parameters.
+
+    The step-wise path takes the exploration draws of ``self._rng`` in the recursive loop's order
+    (per level: random-action draw, then the random action or the noise, then the subgoal-test
+    draw of the proposed subgoal; from the top level down), trains after the same episodes and
+    writes the same transitions at the same ring positions, so every network parameter and every
+    buffer entry is bit-for-bit equal. The recursive loop (``_recursive_reference``) is the reference.
+    """
+    reference = _train(algorithm, env_id, steps, learning_starts, reference=True)
+    stepwise = _train(algorithm, env_id, steps, learning_starts, reference=False)
+    assert stepwise.num_timesteps == reference.num_timesteps and stepwise._episode_num == reference._episode_num
+    assert all(level.model._n_updates > 0 for level in stepwise._goal_levels().values())
+    expected, actual = reference.policy.state_dict(), stepwise.policy.state_dict()
+    assert expected.keys() == actual.keys()
+    for key in expected:
+        assert th.equal(expected[key], actual[key]), key
+    for name, level in reference._goal_levels().items():
+        _assert_same_buffer(level.buffer, stepwise._goal_levels()[name].buffer, name)
+    if isinstance(reference, HRLMG):
+        assert isinstance(stepwise, HRLMG)
+        ref_selector, new_selector = reference.selector.replay_buffer, stepwise.selector.replay_buffer
+        assert ref_selector is not None and new_selector is not None
+        assert ref_selector.pos == new_selector.pos
+        np.testing.assert_array_equal(ref_selector.actions, new_selector.actions)
+        np.testing.assert_array_equal(ref_selector.rewards, new_selector.rewards)
+        for key in ref_selector.observations:  # type: ignore[union-attr]
+            np.testing.assert_array_equal(ref_selector.observations[key], new_selector.observations[key])  # type: ignore[index]
+        assert reference._relabelled_upper_transitions == stepwise._relabelled_upper_transitions
+
+
+# ------------------------------------------------------------------ VecEnvs
+def _two_point_envs(steps: tuple[int, int] = (60, 110)) -> DummyVecEnv:
+    """Two point environments with different episode lengths."""
+
+    def maker(max_steps: int) -> Callable[[], gym.Env]:
+        return lambda: Monitor(gym.make("PointMultiGoal-v0", max_episode_steps=max_steps))
+
+    return DummyVecEnv([maker(n) for n in steps])
+
+
+def _sequences(buffer: GoalSequenceBuffer) -> list[np.ndarray]:
+    """The ring positions of every stored sequence, in storage order (the ring not wrapped)."""
+    assert not buffer.full
+    ends = np.flatnonzero(buffer.seq_end[: buffer.pos] == np.arange(buffer.pos))
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    return [np.arange(start, end + 1) for start, end in zip(starts, ends, strict=True)]
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_vec_env_with_different_episode_lengths(algorithm: type[HierarchicalAlgorithm]) -> None:
+    kwargs: dict[str, Any] = dict(TINY, learning_starts=100, horizon=5)
+    if algorithm is HRLMG:
+        kwargs.update(SELECTOR, option_attempts=4)
+    model = algorithm(_two_point_envs(), seed=1, **kwargs)  # type: ignore[arg-type]
+    phases: list[int] = []
+    train = model._train_learners
+    model._train_learners = lambda: (phases.append(model.num_timesteps), train())[1]  # type: ignore[method-assign]
+    model.learn(660)
+    assert model.num_timesteps == 660  # 330 steps of each environment
+    # 330 steps: 5 episodes of 60 steps and 3 of 110; the cut counts as no extra episode
+    assert model._episode_num == 8
+    assert len(model.ep_info_buffer) == 8
+    assert sorted({info["l"] for info in model.ep_info_buffer}) == [60, 110]
+    bottom = model.actuator.levels[0].buffer
+    assert bottom.size() == 660 and bottom.open_size() == 0  # every sequence is closed at the cut
+    # one training phase per finished episode, after the step that finished it
+    assert phases == sorted([120 * k for k in range(1, 6)] + [220 * k for k in range(1, 4)])
+    assert all(level.model._n_updates % 2 == 0 and level.model._n_updates > 0 for level in model.actuator.levels)
+    # every bottom sequence is one attempt of one environment: consecutive states chain up
+    for positions in _sequences(bottom):
+        assert positions.size <= 5
+        states = bottom.observations["observation"][positions, 0]
+        next_states = bottom.next_observations["observation"][positions, 0]
+        np.testing.assert_array_equal(next_states[:-1], states[1:])
+
+
+def test_subgoal_tests_per_row_store_one_penalty_per_missed_test() -> None:
+    """Every proposal is tested (rate 1): each row's missed subgoals give one penalty transition each."""
+    model = HAC(_two_point_envs((40, 70)), seed=2, subgoal_test_rate=1.0, horizon=4, **TINY, learning_starts=10_000)  # type: ignore[arg-type]
+    ends: list[PursuitEnd] = []
+    model._on_option_end = lambda option_obs, final_obs, end, terminated: ends.append(end)  # type: ignore[method-assign]
+    model.learn(280)
+    assert {end.row for end in ends} == {0, 1}
+    attempts = sum(end.child_attempts[0] for end in ends)
+    misses = attempts - sum(end.child_hits[0] for end in ends)
+    top = model.level1.buffer
+    penalties = ~top.relabel_allowed[: top.size()]
+    assert misses > 0 and int(penalties.sum()) == misses
+    assert top.size() == attempts + misses
+    np.testing.assert_array_equal(top.rewards[: top.size(), 0][penalties], model.actuator.subgoal_penalty)
+    # a tested level tests the levels below it: no exploration noise at the bottom either
+    assert model.actuator.subgoal_test_rate == 1.0
+
+
+def _pinned_two_rows(dynamic_goal_test: bool) -> tuple[HRLMG, list[PursuitEnd]]:
+    """Both rows pursue goal 0 at (4, 0) from (0, 0), the bottom pushing +x; row 0 has goal 1 on the way."""
+    model = HRLMG(
+        _two_point_envs((150, 150)),  # type: ignore[arg-type]
+        seed=0,
+        dynamic_goal_test=dynamic_goal_test,
+        horizon=10,
+        option_attempts=10,
+        subgoal_testing=False,
+        selector="listed",
+        **TINY,
+        learning_starts=10_000,
+    )
+    _, callback = model._setup_learn(10_000)
+    goals = [np.array([[4.0, 0.0], [2.0, 0.0]]), np.array([[4.0, 0.0], [-4.0, 3.0]])]
+    model.env.set_options([{"start": np.zeros(2), "goals": g} for g in goals])
+    model._last_obs = model.env.reset()
+    model.bottom.act_rows = lambda states, goals, explore, rng, *rest: (  # type: ignore[method-assign]
+        np.tile([1.0, 0.0], (len(states), 1)),
+        np.tile([1.0, 0.0], (len(states), 1)),
+    )
+    ends: list[PursuitEnd] = []
+    original = model._on_option_end
+
+    def record(option_obs: Any, final_obs: Any, end: PursuitEnd, terminated: bool) -> None:
+        ends.append(end)
+        original(option_obs, final_obs, end, terminated)
+
+    model._on_option_end = record  # type: ignore[method-assign]
+    from sb3_hrlmg.common.base import _Collection
+
+    collection = _Collection(
+        model.actuator.training_rows(2, 2, 2), [{}, {}], np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+    )
+    while {end.row for end in ends} != {0, 1}:
+        model._collect_step(collection, callback)
+    return model, ends
+
+
+def test_dynamic_goal_test_relabels_per_row() -> None:
+    model, ends = _pinned_two_rows(dynamic_goal_test=True)
+    first = {end.row: end for end in reversed(ends)}
+    # row 0 reached goal 1 on the way: its option ended there and was relabelled; row 1 went on to goal 0
+    assert first[0].first_reached == 1 and first[0].relabelled_transitions > 0
+    assert first[1].first_reached == 0 and first[1].relabelled_transitions == 0
+    selector = model.selector.replay_buffer
+    assert selector is not None
+    stored = {int(selector.observations["desired_goals"][i, 0, 1, 0]): i for i in range(selector.size())}  # type: ignore[index]
+    row0, row1 = stored[2], stored[-4]  # told apart by goal 1's x coordinate
+    assert selector.actions[row0, 0, 0] == 1 and selector.rewards[row0, 0] == 0.0  # relabelled to goal 1
+    assert selector.actions[row1, 0, 0] == 0
+    upper = model.upper.buffer
+    n = upper.size()
+    goals = upper.observations["desired_goal"][:n, 0]
+    n0 = first[0].relabelled_transitions
+    # row 0's option closed first (goal 1 lies before goal 0): its transitions come first, towards goal 1
+    np.testing.assert_array_equal(goals[:n0], np.tile([2.0, 0.0], (n0, 1)))
+    np.testing.assert_array_equal(goals[n0:], np.tile([4.0, 0.0], (n - n0, 1)))
+    assert upper.rewards[n0 - 1, 0] == 0.0 and upper.dones[n0 - 1, 0] == 1.0
+
+
+def test_without_dynamic_goal_test_rows_keep_their_goal() -> None:
+    model, ends = _pinned_two_rows(dynamic_goal_test=False)
+    assert all(end.relabelled_transitions == 0 for end in ends)
+    upper = model.upper.buffer
+    np.testing.assert_array_equal(upper.observations["desired_goal"][: upper.size(), 0, 0], 4.0)
+
+
+def test_save_load_and_resume_with_two_envs(tmp_path: Any) -> None:
+    model = HRLMG(_two_point_envs(), seed=4, **TINY, **SELECTOR, learning_starts=100, horizon=5)  # type: ignore[arg-type]
+    model.learn(400)
+    model.save(tmp_path / "model")
+    model.save_replay_buffer(tmp_path / "buffers")
+    loaded = HRLMG.load(tmp_path / "model", env=_two_point_envs())
+    loaded.load_replay_buffer(tmp_path / "buffers")
+    for key, tensor in model.policy.state_dict().items():
+        assert th.equal(tensor, loaded.policy.state_dict()[key]), key
+    obs = loaded.env.reset()
+    actions_a, _ = model.predict(obs, deterministic=True)
+    actions_b, state = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(actions_a, actions_b)
+    assert actions_b.shape == (2, 2) and state.shape[0] == 2
+    sizes = [buffer.size() for buffer in loaded.replay_buffer]
+    updates = loaded.bottom.model._n_updates
+    loaded.learn(300, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 700
+    assert loaded.bottom.model._n_updates > updates
+    assert all(buffer.size() > size for buffer, size in zip(loaded.replay_buffer, sizes, strict=True))
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_subproc_vec_env_smoke(algorithm: type[HierarchicalAlgorithm]) -> None:
+    env = make_vec_env("PointMultiGoal-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs={"max_episode_steps": 80})
+    try:
+        kwargs: dict[str, Any] = dict(TINY, learning_starts=100)
+        if algorithm is HRLMG:
+            kwargs.update(SELECTOR)
+        model = algorithm(env, seed=0, **kwargs)  # type: ignore[arg-type]
+        model.learn(320)
+        assert model.num_timesteps == 320 and model._episode_num == 2
+        assert model.actuator.levels[0].buffer.size() == 320
+    finally:
+        env.close()
+
+
+def test_vec_normalize_is_refused_with_the_reason() -> None:
+    env = VecNormalize(make_vec_env("PointMultiGoal-v0", n_envs=2))
+    with pytest.raises(ValueError, match="VecNormalize.*raw"):
+        HRLMG(env)
