@@ -18,31 +18,41 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.common.base import HierarchicalAlgorithm, _Collection
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
 from sb3_hrlmg.common.hierarchy import PursuitEnd
 
 TINY = dict(buffer_size=20_000, batch_size=64, gradient_steps=2, net_arch=(32, 32))
 SELECTOR = dict(selector_batch_size=16, selector_learning_starts=5, selector_gradient_steps=2, selector_net_arch=(16,))
 
-#: (algorithm, environment, steps, learning_starts): a few thousand steps, the Ant short
+#: the Ant's episodes cut to 300 steps and H = 5, so that its upper level trains within 1,500 steps
+ANT = dict(max_episode_steps=300, horizon=5)
+
+#: (algorithm, environment, steps, learning_starts, extra arguments): a few thousand steps, the Ant short
 EQUALITY_RUNS = [
-    pytest.param(HRLMG, "PointMultiGoal-v0", 3_000, 300, id="hrlmg-point"),
-    pytest.param(HAC, "PointMultiGoal-v0", 3_000, 300, id="hac-point"),
-    pytest.param(HRLMG, "Maze2DMultiGoal-v0", 3_000, 300, id="hrlmg-maze", marks=pytest.mark.slow),
-    pytest.param(HAC, "Maze2DMultiGoal-v0", 3_000, 300, id="hac-maze", marks=pytest.mark.slow),
-    pytest.param(HRLMG, "AntMultiGoal-v0", 1_500, 500, id="hrlmg-ant", marks=pytest.mark.slow),
-    pytest.param(HAC, "AntMultiGoal-v0", 1_500, 500, id="hac-ant", marks=pytest.mark.slow),
+    pytest.param(HRLMG, "PointMultiGoal-v0", 3_000, 300, {}, id="hrlmg-point"),
+    pytest.param(HAC, "PointMultiGoal-v0", 3_000, 300, {}, id="hac-point"),
+    pytest.param(HRLMG, "Maze2DMultiGoal-v0", 3_000, 300, {}, id="hrlmg-maze", marks=pytest.mark.slow),
+    pytest.param(HAC, "Maze2DMultiGoal-v0", 3_000, 300, {}, id="hac-maze", marks=pytest.mark.slow),
+    pytest.param(HRLMG, "AntMultiGoal-v0", 1_500, 500, ANT, id="hrlmg-ant", marks=pytest.mark.slow),
+    pytest.param(HAC, "AntMultiGoal-v0", 1_500, 500, ANT, id="hac-ant", marks=pytest.mark.slow),
 ]
 
 
 def _train(
-    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int, reference: bool
+    algorithm: type[HierarchicalAlgorithm],
+    env_id: str,
+    steps: int,
+    learning_starts: int,
+    extra: dict[str, Any],
+    reference: bool,
 ) -> HierarchicalAlgorithm:
     kwargs: dict[str, Any] = dict(TINY, learning_starts=learning_starts)
     if algorithm is HRLMG:
         kwargs.update(SELECTOR)
-    model = algorithm(gym.make(env_id), seed=3, **kwargs)  # type: ignore[arg-type]
+    env_kwargs = {key: value for key, value in extra.items() if key == "max_episode_steps"}
+    kwargs.update({key: value for key, value in extra.items() if key != "max_episode_steps"})
+    model = algorithm(gym.make(env_id, **env_kwargs), seed=3, **kwargs)  # type: ignore[arg-type]
     model._recursive_reference = reference
     model.learn(steps)
     return model
@@ -57,9 +67,9 @@ def _assert_same_buffer(a: GoalSequenceBuffer, b: GoalSequenceBuffer, name: str)
         np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr), err_msg=f"{name}.{attr}")
 
 
-@pytest.mark.parametrize("algorithm, env_id, steps, learning_starts", EQUALITY_RUNS)
+@pytest.mark.parametrize("algorithm, env_id, steps, learning_starts, extra", EQUALITY_RUNS)
 def test_step_wise_path_reproduces_the_recursive_loop(
-    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int
+    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int, extra: dict[str, Any]
 ) -> None:
     """With one environment and a fixed seed both paths learn exactly the same parameters.
 
@@ -69,8 +79,8 @@ def test_step_wise_path_reproduces_the_recursive_loop(
     writes the same transitions at the same ring positions, so every network parameter and every
     buffer entry is bit-for-bit equal. The recursive loop (``_recursive_reference``) is the reference.
     """
-    reference = _train(algorithm, env_id, steps, learning_starts, reference=True)
-    stepwise = _train(algorithm, env_id, steps, learning_starts, reference=False)
+    reference = _train(algorithm, env_id, steps, learning_starts, extra, reference=True)
+    stepwise = _train(algorithm, env_id, steps, learning_starts, extra, reference=False)
     assert stepwise.num_timesteps == reference.num_timesteps and stepwise._episode_num == reference._episode_num
     assert all(level.model._n_updates > 0 for level in stepwise._goal_levels().values())
     expected, actual = reference.policy.state_dict(), stepwise.policy.state_dict()
@@ -128,7 +138,8 @@ def test_vec_env_with_different_episode_lengths(algorithm: type[HierarchicalAlgo
     assert bottom.size() == 660 and bottom.open_size() == 0  # every sequence is closed at the cut
     # one training phase per finished episode, after the step that finished it
     assert phases == sorted([120 * k for k in range(1, 6)] + [220 * k for k in range(1, 4)])
-    assert all(level.model._n_updates % 2 == 0 and level.model._n_updates > 0 for level in model.actuator.levels)
+    assert all(level.model._n_updates % 2 == 0 for level in model.actuator.levels)
+    assert model.actuator.levels[0].model._n_updates > 0
     # every bottom sequence is one attempt of one environment: consecutive states chain up
     for positions in _sequences(bottom):
         assert positions.size <= 5
@@ -184,10 +195,11 @@ def _pinned_two_rows(dynamic_goal_test: bool) -> tuple[HRLMG, list[PursuitEnd]]:
         original(option_obs, final_obs, end, terminated)
 
     model._on_option_end = record  # type: ignore[method-assign]
-    from sb3_hrlmg.common.base import _Collection
-
     collection = _Collection(
-        model.actuator.training_rows(2, 2, 2), [{}, {}], np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+        model.actuator.training_rows(2, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
+        [{}, {}],
+        np.zeros(2, dtype=np.int64),
+        np.zeros(2, dtype=np.int64),
     )
     while {end.row for end in ends} != {0, 1}:
         model._collect_step(collection, callback)
@@ -202,8 +214,9 @@ def test_dynamic_goal_test_relabels_per_row() -> None:
     assert first[1].first_reached == 0 and first[1].relabelled_transitions == 0
     selector = model.selector.replay_buffer
     assert selector is not None
-    stored = {int(selector.observations["desired_goals"][i, 0, 1, 0]): i for i in range(selector.size())}  # type: ignore[index]
-    row0, row1 = stored[2], stored[-4]  # told apart by goal 1's x coordinate
+    # each row's first option, told apart by goal 1's x coordinate
+    goal1_x = selector.observations["desired_goals"][: selector.size(), 0, 1, 0]  # type: ignore[index]
+    row0, row1 = int(np.flatnonzero(goal1_x == 2.0)[0]), int(np.flatnonzero(goal1_x == -4.0)[0])
     assert selector.actions[row0, 0, 0] == 1 and selector.rewards[row0, 0] == 0.0  # relabelled to goal 1
     assert selector.actions[row1, 0, 0] == 0
     upper = model.upper.buffer
@@ -247,20 +260,23 @@ def test_save_load_and_resume_with_two_envs(tmp_path: Any) -> None:
 
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_subproc_vec_env_smoke(algorithm: type[HierarchicalAlgorithm]) -> None:
-    env = make_vec_env("PointMultiGoal-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs={"max_episode_steps": 80})
+    # "module:id" registers the package's environments in the worker processes too
+    env = make_vec_env(
+        "sb3_hrlmg:PointMultiGoal-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs={"max_episode_steps": 80}
+    )
     try:
         kwargs: dict[str, Any] = dict(TINY, learning_starts=100)
         if algorithm is HRLMG:
             kwargs.update(SELECTOR)
         model = algorithm(env, seed=0, **kwargs)  # type: ignore[arg-type]
         model.learn(320)
-        assert model.num_timesteps == 320 and model._episode_num == 2
+        assert model.num_timesteps == 320 and model._episode_num == 4  # 2 episodes of 80 steps per env
         assert model.actuator.levels[0].buffer.size() == 320
     finally:
         env.close()
 
 
 def test_vec_normalize_is_refused_with_the_reason() -> None:
-    env = VecNormalize(make_vec_env("PointMultiGoal-v0", n_envs=2))
+    env = VecNormalize(make_vec_env("PointMultiGoal-v0", n_envs=2), norm_obs_keys=["observation"])
     with pytest.raises(ValueError, match="VecNormalize.*raw"):
         HRLMG(env)

@@ -48,7 +48,7 @@ class VecStep(NamedTuple):
     :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
     :param dones: ``(n_envs,)`` bool: the episode ended (terminated or truncated).
     :param terminated: ``(n_envs,)`` bool: the episode terminated (every goal reached).
-    :param final_obs: per row, the observation the step reached (the terminal one at an episode end).
+    :param terminal_obs: the terminal observations of the rows whose episode ended, by row.
     :param keep_training: False when a callback or the step budget stops training.
     """
 
@@ -57,8 +57,19 @@ class VecStep(NamedTuple):
     newly_reached: np.ndarray
     dones: np.ndarray
     terminated: np.ndarray
-    final_obs: list[dict[str, np.ndarray]]
+    terminal_obs: dict[int, dict[str, np.ndarray]]
     keep_training: bool
+
+    def final_obs(self, row: int) -> dict[str, np.ndarray]:
+        """The observation ``row``'s step reached (the terminal one at an episode end)."""
+        if row in self.terminal_obs:
+            return self.terminal_obs[row]
+        return {key: value[row] for key, value in self.obs.items()}
+
+
+def _stack(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.stack`` of one array per environment; a view for one environment (the common case)."""
+    return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
 
 
 @dataclass
@@ -391,7 +402,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         assert isinstance(self._last_obs, dict)
         obs = self._last_obs
         rows = collection.rows
-        for row in rows.idle_rows():
+        for row in rows.idle_rows() if not rows.active[-1].all() else ():
             row_obs = {key: np.array(value[row]) for key, value in obs.items()}
             goal_index = self._choose_end_goal(row_obs, deterministic=False)
             collection.option_obs[row] = row_obs
@@ -411,10 +422,13 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         for end in ends:
             collection.attempts[end.row] += end.child_attempts[0]
             collection.hits[end.row] += end.child_hits[0]
-            final_obs = step.final_obs[end.row]
+            final_obs = step.final_obs(end.row)
             self._on_option_end(collection.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
         # episode statistics of the rows whose episode ended (or all, when the collection is cut)
-        for row in np.flatnonzero(step.dones | (not step.keep_training)):
+        ended_rows = (
+            np.flatnonzero(step.dones | (not step.keep_training)) if step.dones.any() or not step.keep_training else ()
+        )
+        for row in ended_rows:
             if collection.attempts[row]:
                 self._recent_subgoal_hits.append(collection.hits[row] / collection.attempts[row])
             collection.attempts[row] = collection.hits[row] = 0
@@ -443,7 +457,7 @@ class HierarchicalAlgorithm(BaseAlgorithm):
         n_envs = self.env.num_envs
         if isinstance(self.env, DummyVecEnv):
             results = [self._step_one(env, action) for env, action in zip(self.env.envs, actions, strict=True)]
-            new_obs = {key: np.stack([result[0][key] for result in results]) for key in results[0][0]}
+            new_obs = {key: _stack([result[0][key] for result in results]) for key in results[0][0]}
             rewards = np.array([result[1] for result in results], dtype=np.float32)
             dones = np.array([result[2] for result in results], dtype=bool)
             infos = [result[3] for result in results]
@@ -453,20 +467,22 @@ class HierarchicalAlgorithm(BaseAlgorithm):
             dones = np.asarray(dones, dtype=bool)
         assert isinstance(new_obs, dict)
         self.num_timesteps += n_envs
-        final_obs = [
-            infos[row]["terminal_observation"] if dones[row] else {key: value[row] for key, value in new_obs.items()}
-            for row in range(n_envs)
-        ]
-        next_states = np.stack([np.asarray(row_obs["observation"]) for row_obs in final_obs])
-        newly_reached = np.stack([np.asarray(info["newly_reached"], dtype=bool) for info in infos])
-        terminated = dones & ~np.array([bool(info.get("TimeLimit.truncated", False)) for info in infos])
+        newly_reached = _stack([info["newly_reached"] for info in infos]).astype(bool)
+        next_states = new_obs["observation"]
+        terminated = dones
+        terminal_obs: dict[int, dict[str, np.ndarray]] = {}
         if dones.any():
+            terminal_obs = {int(row): infos[row]["terminal_observation"] for row in np.flatnonzero(dones)}
+            next_states = next_states.copy()
+            for row, row_obs in terminal_obs.items():
+                next_states[row] = row_obs["observation"]
+            terminated = dones & ~np.array([bool(info.get("TimeLimit.truncated", False)) for info in infos])
             self._update_info_buffer(infos, dones)
-            for row in np.flatnonzero(dones):
+            for row in terminal_obs:
                 self._recent_goals_reached.append(int(infos[row]["goals_reached"]))
         callback.update_locals(locals())
         keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
-        return VecStep(new_obs, next_states, newly_reached, dones, terminated, final_obs, keep_training)
+        return VecStep(new_obs, next_states, newly_reached, dones, terminated, terminal_obs, keep_training)
 
     @staticmethod
     def _step_one(env: gym.Env, action: Any) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:

@@ -392,9 +392,10 @@ class GoalHierarchy:
         if not rows.active[-1].all():
             raise ValueError(f"rows {rows.idle_rows().tolist()} pursue no goal: call begin() first")
         for index in range(self.n_levels - 1, 0, -1):
-            proposing = np.flatnonzero(rows.active[index] & ~rows.active[index - 1])  # (m,)
-            if proposing.size == 0:
+            needs_goal = rows.active[index] & ~rows.active[index - 1]
+            if not needs_goal.any():
                 continue
+            proposing = np.flatnonzero(needs_goal)  # (m,)
             level = self.levels[index]
             at = states[proposing]  # (m, state_dim)
             allowed = None
@@ -457,23 +458,24 @@ class GoalHierarchy:
         n_envs = rows.n_envs
         all_rows = np.arange(n_envs)
         any_new = newly_reached.any(axis=1)  # (n_envs,)
-        first = np.argmax(newly_reached, axis=1)
-        rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
-        rows.newly_reached |= newly_reached
+        if any_new.any():
+            first = np.argmax(newly_reached, axis=1)
+            rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
+            rows.newly_reached |= newly_reached
         stop_all = (
             np.asarray(episode_done, dtype=bool)
             | (not keep_training)
             | rows.newly_reached[all_rows, rows.end_goal_index]
             | (stop_on_new_goal & any_new)
         )  # (n_envs,)
-        # goal tests of every level on the reached states, (n_levels, n_envs)
-        reached = np.stack(
-            [self.tests[i](self.projections[i](next_states), rows.goals[i]) for i in range(self.n_levels)]
-        )
-        higher = np.zeros_like(reached)  # a goal of any level above i reached
-        for i in range(top - 1, -1, -1):
-            higher[i] = higher[i + 1] | reached[i + 1]
         achieved = [projection(next_states) for projection in self.projections]  # per level (n_envs, goal_dim_i)
+        # goal tests of every level on the reached states, and whether a goal above is reached
+        reached = np.empty((self.n_levels, n_envs), dtype=bool)
+        higher = np.zeros((self.n_levels, n_envs), dtype=bool)
+        for i in range(top, -1, -1):
+            reached[i] = self.tests[i](achieved[i], rows.goals[i])
+            if i < top:
+                higher[i] = higher[i + 1] | reached[i + 1]
 
         bottom = self.levels[0]
         for row in range(n_envs):
@@ -489,6 +491,8 @@ class GoalHierarchy:
         ended = self._attempt_over(0, rows, stop_all, reached, higher)  # (n_envs,) bool
         ends: list[PursuitEnd] = []
         for index in range(self.n_levels):
+            if not ended.any():
+                break  # a level acts, and so may end, only when its child's attempt ended
             level = self.levels[index]
             if index > 0:
                 child_ended = np.flatnonzero(ended)
