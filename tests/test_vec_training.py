@@ -278,5 +278,5 @@ def test_subproc_vec_env_smoke(algorithm: type[HierarchicalAlgorithm]) -> None:
 
 def test_vec_normalize_is_refused_with_the_reason() -> None:
     env = VecNormalize(make_vec_env("PointMultiGoal-v0", n_envs=2), norm_obs_keys=["observation"])
-    with pytest.raises(ValueError, match="VecNormalize.*raw"):
+    with pytest.raises(ValueError, match=r"VecNormalize.*raw"):
         HRLMG(env)

@@ -2,8 +2,12 @@
 
 :class:`GoalHierarchy` holds ``n_levels`` :class:`~sb3_hrlmg.common.levels.GoalLevel` components,
 ``levels[0]`` at the bottom (primitive actions) and ``levels[-1]`` at the top (conditioned on an end
-goal). It runs the nested attempt loop of training (:meth:`pursue`) and the same rules step by step
-for prediction (:meth:`act`), so acting in ``learn`` and in ``predict`` cannot drift apart.
+goal). Training runs step-wise and batched over environments: :class:`TrainingRows` holds every
+level's state with one row per environment, :meth:`training_actions` gives every row's primitive
+action and :meth:`observe` stores what the step produced and ends the attempts it ended (``learn``
+calls them once per VecEnv step). Prediction applies the same rules step by step (:meth:`act`).
+:meth:`pursue` is the recursive nested attempt loop the step-wise path replaced, kept only as the
+reference of the equality test (``tests/test_vec_training.py``).
 
 Rules (HAC's, Levy et al. ICLR 2019), for level i pursuing goal g_i:
 
@@ -234,7 +238,11 @@ class GoalHierarchy:
         stop_on_new_goal: bool,
         relabel_on_new_goal: bool,
     ) -> PursuitResult:
-        """Pursue ``end_goal`` with the whole stack, storing every level's transitions.
+        """Pursue ``end_goal`` with the whole stack, storing every level's transitions (one environment).
+
+        The recursive reference of the step-wise path (:meth:`training_actions` / :meth:`observe`):
+        ``learn`` runs it only with ``_recursive_reference`` set, for the test that both produce
+        the same transitions and parameters.
 
         :param obs: the current (unbatched) multi-goal observation.
         :param end_goal: the end goal, ``(goal_dim,)``.
