@@ -10,7 +10,7 @@ consistent:
 * the bottom level's buffer (one transition per primitive step) holds exactly that many transitions
   (fewer than its capacity), for the package's hierarchies; the replay buffer does, for stock SB3 models.
 
-It then writes ``OUT/checkpoint_seed<k>/`` with ``learning_curve.save_checkpoint`` and renames the old
+It then writes ``OUT/checkpoint_seed<k>/`` with ``sb3_hrlmg.protocol.save_checkpoint`` and renames the old
 files to ``*.adopted``. Example::
 
     python benchmarks/adopt_old_checkpoint.py --algo hrlmg --env AntMultiGoal-v0 --n-goals 2 \\
@@ -20,24 +20,14 @@ files to ``*.adopted``. Example::
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
-import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import gymnasium as gym
 
-
-def _learning_curve() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("learning_curve", Path(__file__).with_name("learning_curve.py"))
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["learning_curve"] = module
-    spec.loader.exec_module(module)
-    return module
+from sb3_hrlmg import protocol
 
 
 def bottom_buffer_size(model: Any) -> tuple[int, int]:
@@ -53,14 +43,13 @@ def bottom_buffer_size(model: Any) -> tuple[int, int]:
 
 def adopt(algo: str, env: gym.Env, out: Path, seed: int) -> Path:
     """Check the old checkpoint of ``seed`` in ``out`` and rewrite it as a checkpoint folder."""
-    curves = _learning_curve()
     zip_path, buffers_path = out / f"checkpoint_seed{seed}.zip", out / f"buffers_seed{seed}.pkl"
     curve_path = out / f"curve_seed{seed}.jsonl"
     for path in (zip_path, buffers_path, curve_path):
         if not path.is_file():
             raise SystemExit(f"{path} is missing: nothing to adopt for seed {seed}")
     rows = [json.loads(line) for line in curve_path.read_text().splitlines() if line.strip()]
-    model = curves.ALGORITHMS[algo].load(zip_path, env=env)
+    model = protocol.ALGORITHMS[algo].load(zip_path, env=env)
     model.load_replay_buffer(buffers_path)
     size, capacity = bottom_buffer_size(model)
     problems = []
@@ -75,7 +64,7 @@ def adopt(algo: str, env: gym.Env, out: Path, seed: int) -> Path:
         )
     if problems:
         raise SystemExit(f"seed {seed}: not adopted, the old checkpoint is inconsistent: " + "; ".join(problems))
-    folder = curves.save_checkpoint(
+    folder = protocol.save_checkpoint(
         model, out, seed, batch=len(rows), wall_time_s=float(rows[-1]["wall_time_s"]), rows=rows
     )
     for path in (zip_path, buffers_path):
@@ -93,9 +82,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    curves = _learning_curve()
     for seed in args.seeds:
-        env = curves.make_env(args.algo, args.env, {"n_goals": args.n_goals, **json.loads(args.env_kwargs)})
+        env = protocol.make_env(args.algo, args.env, {"n_goals": args.n_goals, **json.loads(args.env_kwargs)})
         print(f"seed {seed}: adopted as {adopt(args.algo, env, Path(args.out), seed)}", flush=True)
 
 

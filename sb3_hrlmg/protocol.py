@@ -181,7 +181,11 @@ def resolved_hyperparameters(model: BaseAlgorithm) -> dict[str, Any]:
     as the horizon resolved), JSON-ready: what a curve row is traced to."""
     skipped = {"self", "env", "policy", "policy_kwargs", "tensorboard_log", "verbose", "device", "_init_setup_model"}
     # constructor name -> attribute, where they differ
-    aliases = {"selector": "selector_rule", "actuator_from": "actuator_source"}
+    aliases = {
+        "selector": "selector_rule",
+        "actuator_from": "actuator_source",
+        "stats_window_size": "_stats_window_size",
+    }
     values: dict[str, Any] = {}
     for name in inspect.signature(type(model).__init__).parameters:
         if name in skipped or name.startswith("*"):

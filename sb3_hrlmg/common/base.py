@@ -21,7 +21,6 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
@@ -34,7 +33,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd, StepResult, TrainingRows
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
-from sb3_hrlmg.common.persistence import check_env_set, check_saved_algorithm
+from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.policies import HierarchyPolicy
 from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
@@ -110,7 +109,7 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
     )
 
 
-class HierarchicalAlgorithm(BaseAlgorithm):
+class HierarchicalAlgorithm(CheckedLoad):
     """Base class of the package's goal hierarchies; see the module docstring for the hooks.
 
     Subclasses set, before calling ``_read_environment``: ``horizon`` (``None`` for the default),
@@ -671,29 +670,6 @@ class HierarchicalAlgorithm(BaseAlgorithm):
                 learner._n_calls = int(counters["n_calls"])
             if hasattr(learner, "exploration_rate"):
                 learner.exploration_rate = float(counters["exploration_rate"])
-
-    @classmethod
-    def load(  # type: ignore[override]
-        cls: type[SelfHierarchicalAlgorithm],
-        path: str | pathlib.Path | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> SelfHierarchicalAlgorithm:
-        """SB3's ``load``, first checking that ``path`` holds a model of this class (not another of the package's)."""
-        check_saved_algorithm(cls, path)
-        return super().load(  # type: ignore[return-value]
-            path,
-            env=env,
-            device=device,
-            custom_objects=custom_objects,
-            print_system_info=print_system_info,
-            force_reset=force_reset,
-            **kwargs,
-        )
 
     def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         self._collect_level_counters()

@@ -13,9 +13,14 @@ import io
 import json
 import pathlib
 import zipfile
+from typing import Any, TypeVar
 
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.save_util import open_path
+from stable_baselines3.common.type_aliases import GymEnv
+
+SelfCheckedLoad = TypeVar("SelfCheckedLoad", bound="CheckedLoad")
 
 #: (class name, an attribute only that class saves), checked in order: how a zip's saver is told apart
 SAVED_SIGNATURES: tuple[tuple[str, str], ...] = (
@@ -72,4 +77,30 @@ def check_env_set(model: BaseAlgorithm) -> None:
         raise ValueError(
             f"You must set the environment before calling learn(): model.set_env(env), or load the model "
             f"with {name}.load(path, env=env)"
+        )
+
+
+class CheckedLoad(BaseAlgorithm):
+    """SB3's ``load``, first checking that the file holds a model of this class (not another of the package's)."""
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfCheckedLoad],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfCheckedLoad:
+        check_saved_algorithm(cls, path)
+        return super().load(  # type: ignore[return-value]
+            path,
+            env=env,
+            device=device,
+            custom_objects=custom_objects,
+            print_system_info=print_system_info,
+            force_reset=force_reset,
+            **kwargs,
         )

@@ -404,8 +404,9 @@ class HRLMG(HierarchicalAlgorithm):
                 f"(here: actuator_levels={self.actuator_levels}, horizon={self.horizon}); pass the source's "
                 "values, on an environment of the same family"
             )
-        for name in self.level_names:
-            mine, theirs = getattr(self, name).model, getattr(source, name).model
+        source_levels = source._goal_levels()
+        for name, level in self._goal_levels().items():
+            mine, theirs = level.model, source_levels[name].model
             try:
                 mine.policy.load_state_dict(theirs.policy.state_dict())
             except RuntimeError as error:
@@ -413,10 +414,9 @@ class HRLMG(HierarchicalAlgorithm):
                     f"cannot start from the actuator of {path}: the networks of level '{name}' differ "
                     f"(net_arch, level_algorithm, bounded_critic or one_hot_cells): {error}"
                 ) from error
-            optimizers = ["policy"] if getattr(self, name).discrete else ["actor", "critic"]
-            for owner in optimizers:
+            for owner in ["policy"] if level.discrete else ["actor", "critic"]:
                 getattr(mine, owner).optimizer.load_state_dict(getattr(theirs, owner).optimizer.state_dict())
-            getattr(self, name).refresh_inference()
+            level.refresh_inference()
         self.actuator_source = str(path)
 
     @property

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import io
-import pathlib
 from collections import deque
 from typing import Any, ClassVar, TypeVar
 
@@ -11,14 +9,13 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_hrlmg.common.logger import dump_episode_logs
-from sb3_hrlmg.common.persistence import check_env_set, check_saved_algorithm
+from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
@@ -121,7 +118,7 @@ class TabularPolicy(BasePolicy):
         return th.as_tensor(values.argmax(axis=1))
 
 
-class QLearning(BaseAlgorithm):
+class QLearning(CheckedLoad):
     """Tabular Q-learning (Watkins & Dayan, 1992) for ``Maze2DMultiGoal-v0``, the HRL-MG paper's Fig. 4 baseline.
 
     Tabular state: the pair (agent cell, cell of the next unreached goal in the environment's listed
@@ -448,28 +445,6 @@ class QLearning(BaseAlgorithm):
         return actions, state
 
     # ------------------------------------------------------------ persistence
-    @classmethod
-    def load(  # type: ignore[override]
-        cls: type[SelfQLearning],
-        path: str | pathlib.Path | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> SelfQLearning:
-        """SB3's ``load``, first checking that ``path`` holds a QLearning model (not another of the package's)."""
-        check_saved_algorithm(cls, path)
-        return super().load(  # type: ignore[return-value]
-            path,
-            env=env,
-            device=device,
-            custom_objects=custom_objects,
-            print_system_info=print_system_info,
-            force_reset=force_reset,
-            **kwargs,
-        )
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_env_cell_index"]
