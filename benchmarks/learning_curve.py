@@ -103,6 +103,7 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
         tensorboard_log=args.tensorboard_log,
         run_args=vars(args),
         fault=_fault,
+        n_envs=args.n_envs,
     )
 
 
@@ -117,6 +118,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")
     parser.add_argument("--max-batches", type=int, default=20)
     parser.add_argument("--max-steps", type=int, default=10**9, help="stop after this many primitive steps")
+    parser.add_argument(
+        "--n-envs", type=int, default=1, help="training environments (a DummyVecEnv of them when more than one)"
+    )
     parser.add_argument("--hyperparams", default="{}", help="JSON dict of constructor arguments")
     parser.add_argument("--tensorboard-log", default=None)
     parser.add_argument("--out", required=True)

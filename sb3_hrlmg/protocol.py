@@ -53,7 +53,8 @@ from stable_baselines3 import DDPG
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her
@@ -105,15 +106,47 @@ class BatchProtocol:
             raise ValueError(f"{where}: unknown field(s) {unknown}; a protocol has {known}")
         return cls(**dict(values))
 
-    def step_bound(self, step_limit: int) -> int:
-        """The training steps the protocol can take at most with episodes of ``step_limit`` steps."""
-        return min(self.max_steps, self.max_batches * self.batch_episodes * int(step_limit))
+    def step_bound(self, step_limit: int, n_envs: int = 1) -> int:
+        """The training steps the protocol can take at most with episodes of ``step_limit`` steps on
+        ``n_envs`` environments (a batch's last step may end up to ``n_envs`` episodes at once)."""
+        return min(self.max_steps, self.max_batches * (self.batch_episodes + n_envs - 1) * int(step_limit))
 
 
 def make_env(algo: str, env_id: str, env_kwargs: Mapping[str, Any]) -> gym.Env:
     """The environment ``algo`` trains on: ``gym.make(env_id, **env_kwargs)``, flat for ``ddpg_her``."""
     env = gym.make(env_id, **env_kwargs)
     return FlatGoalEnv(env) if algo == "ddpg_her" else env
+
+
+def make_training_env(
+    algo: str, env_id: str, env_kwargs: Mapping[str, Any], n_envs: int, subprocesses: bool = False
+) -> gym.Env | VecEnv:
+    """The training environment of a run: :func:`make_env`'s for one environment, else a VecEnv of
+    ``n_envs`` of them (``DummyVecEnv``, or ``SubprocVecEnv`` with ``subprocesses``), each in a ``Monitor``.
+
+    :raises ValueError: for ``n_envs < 1``.
+    """
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int | np.integer) or n_envs < 1:
+        raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    if n_envs == 1 and not subprocesses:
+        return make_env(algo, env_id, env_kwargs)
+    return make_vec_env(
+        _EnvFactory(algo, env_id, dict(env_kwargs)),
+        n_envs=int(n_envs),
+        vec_env_cls=SubprocVecEnv if subprocesses else DummyVecEnv,
+    )
+
+
+@dataclass(frozen=True)
+class _EnvFactory:
+    """A picklable ``make_env`` call, as ``SubprocVecEnv`` needs one to build its workers."""
+
+    algo: str
+    env_id: str
+    env_kwargs: dict[str, Any]
+
+    def __call__(self) -> gym.Env:
+        return make_env(self.algo, self.env_id, self.env_kwargs)
 
 
 def env_step_limit(env_id: str, env_kwargs: Mapping[str, Any]) -> int:
@@ -146,10 +179,9 @@ class StopAfterEpisodes(BaseCallback):
     def _on_step(self) -> bool:
         # SB3's off-policy loop exposes the step's ``dones`` array (its ``done`` is a loop variable
         # of the previous step); our hierarchies expose the step's ``done``
+        # with several environments, every episode that ended on the step counts
         dones = self.locals.get("dones")
-        done = bool(np.any(dones)) if dones is not None else bool(self.locals.get("done"))
-        if done:
-            self.finished += 1
+        self.finished += int(np.sum(dones)) if dones is not None else int(bool(self.locals.get("done")))
         return self.finished < self.n_episodes
 
 
@@ -224,6 +256,7 @@ def train_cell(
     tensorboard_log: str | None = None,
     run_args: Mapping[str, Any] | None = None,
     fault: Callable[[str], None] | None = None,
+    n_envs: int = 1,
 ) -> Path:
     """Train one seed of one cell in batches with the evaluation after each; returns the curve file.
 
@@ -241,6 +274,9 @@ def train_cell(
     :param run_args: what the caller was asked (recorded in every row as ``run_args``).
     :param fault: called with the name of every point between a checkpoint's writes (the tests raise
         there to simulate a kill); ``None``: the module's :data:`fault_hook`.
+    :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one; see
+        :func:`make_training_env`). A batch still ends after ``batch_episodes`` finished episodes,
+        counted over all environments; the episodes the other environments were in go on in the next batch.
     :raises SystemExit: when ``resume`` finds a checkpoint of the old layout.
     :raises ValueError: for an unknown algorithm, or ``actuator_from`` with another algorithm than HRL-MG.
     """
@@ -252,7 +288,7 @@ def train_cell(
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
     env_kwargs = dict(env_kwargs)
-    env = make_env(algo, env_id, env_kwargs)
+    env = make_training_env(algo, env_id, env_kwargs, n_envs)
     eval_env = Monitor(make_env(algo, env_id, env_kwargs))
     eval_env.reset(seed=10_000 + seed)
 
@@ -285,7 +321,7 @@ def train_cell(
         else:
             model = algorithm(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)  # type: ignore[call-arg,arg-type]
         curve_path.write_text("")
-    planned = None if legacy else protocol.step_bound(model_step_limit(model))
+    planned = None if legacy else protocol.step_bound(model_step_limit(model), n_envs)
 
     # every row names the code and the settings it came from
     provenance = {
@@ -293,7 +329,12 @@ def train_cell(
         "hyperparams": resolved_hyperparameters(model),
         "run_args": dict(run_args or {}),
     }
-    n_goals = env_kwargs.get("n_goals", getattr(env.unwrapped, "n_goals", None))
+    if "n_goals" in env_kwargs:
+        n_goals = env_kwargs["n_goals"]
+    elif isinstance(env, VecEnv):
+        n_goals = env.get_attr("n_goals")[0] if env.has_attr("n_goals") else None
+    else:
+        n_goals = getattr(env.unwrapped, "n_goals", None)
     start = time.time() - wall_offset
     while batch < protocol.max_batches and model.num_timesteps < protocol.max_steps:
         budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
@@ -313,13 +354,15 @@ def train_cell(
         wall_time_s = round(time.time() - start, 1)
         row: dict[str, Any] = {
             "batch": batch,
-            # each batch ends with its last episode, or (the last batch) at the step budget
-            "train_episodes": previous + min(stop.finished, protocol.batch_episodes),
+            # each batch ends with its last episode, or (the last batch) at the step budget; with several
+            # environments, episodes that end on the same step may take a batch past batch_episodes
+            "train_episodes": previous + stop.finished,
             "timesteps": model.num_timesteps,
             "planned_timesteps": planned,
             "wall_time_s": wall_time_s,
             "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
             "n_goals": n_goals,
+            "n_envs": n_envs,
             **result,
             **_training_state(model),
             **provenance,

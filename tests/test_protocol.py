@@ -60,6 +60,20 @@ def test_a_step_budget_cuts_the_last_batch(tmp_path: Path) -> None:
     assert is_finished(tmp_path, 0, protocol)
 
 
+def test_a_run_on_two_environments_counts_the_episodes_of_both_and_resumes(tmp_path: Path) -> None:
+    protocol = BatchProtocol(batch_episodes=3, test_episodes=1, max_batches=1)
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path, n_envs=2)
+    (row,) = read_rows(tmp_path)
+    # both 30-step episodes end together: 2 at step 30, 2 more at step 60, the batch ends there
+    assert row["n_envs"] == 2 and row["timesteps"] == 2 * 60 and row["train_episodes"] == 4
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, BatchProtocol(3, 1, 2), tmp_path, resume=True, n_envs=2)
+    rows = read_rows(tmp_path)
+    assert [row["batch"] for row in rows] == [1, 2] and rows[1]["train_episodes"] == 8
+    assert rows[1]["timesteps"] == 4 * 60
+    with pytest.raises(ValueError, match="n_envs must be an integer >= 1"):
+        train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path / "bad", n_envs=0)
+
+
 def test_bad_protocol_fields_are_named() -> None:
     with pytest.raises(ValueError, match="batch_episodes must be an integer >= 1"):
         BatchProtocol(batch_episodes=0)
