@@ -284,6 +284,8 @@ def train_cell(
         raise ValueError(f"unknown algorithm {algo!r}: choose one of {sorted(ALGORITHMS)}")
     if actuator_from is not None and algo != "hrlmg":
         raise ValueError(f"actuator_from needs algo 'hrlmg' (a selector over an actuator), got {algo!r}")
+    if n_envs != 1 and algo not in ("hrlmg", "hac"):
+        raise ValueError(f"n_envs > 1 is for the hierarchies ('hrlmg', 'hac'); {algo!r} trains on one environment here")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
@@ -317,6 +319,7 @@ def train_cell(
         if actuator_from is not None:
             kwargs["actuator_from"] = str(actuator_from)
         if algo == "ddpg_her":
+            assert isinstance(env, gym.Env), "n_envs is 1 for ddpg_her"
             model = make_ddpg_her(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)
         else:
             model = algorithm(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)  # type: ignore[call-arg,arg-type]
@@ -553,7 +556,9 @@ def find_checkpoint_model(out: Path, seed: int) -> Path:
     raise FileNotFoundError(f"no checkpoint of seed {seed} in {out}: expected {final / MODEL_FILE}")
 
 
-def load_checkpoint(folder: Path, algorithm: type[BaseAlgorithm], env: gym.Env) -> tuple[BaseAlgorithm, dict[str, Any]]:
+def load_checkpoint(
+    folder: Path, algorithm: type[BaseAlgorithm], env: gym.Env | VecEnv
+) -> tuple[BaseAlgorithm, dict[str, Any]]:
     """Load a checkpoint folder's model and buffers, and check them against its state.
 
     :raises RuntimeError: when the model's step or episode counter, or a buffer's size, differs from
