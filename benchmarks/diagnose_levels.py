@@ -27,6 +27,7 @@ import numpy as np
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
+from sb3_hrlmg.evaluation import run_episodes
 
 
 def load(path: str, **kwargs: Any) -> HierarchicalAlgorithm:
@@ -104,30 +105,21 @@ def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: 
     be a wall.
     """
     maze = env.unwrapped
-    subgoal_slice = model.actuator._subgoal_slice(0)
     modes = {"sitting": 0, "cycling": 0, "travelling": 0}
     sitting_distances: list[int] = []
     successes = 0
     for episode in range(episodes):
-        obs, _ = env.reset(seed=seed + episode)
-        state, start, done = None, np.ones(1, dtype=bool), False
-        visits: list[tuple[int, int]] = []
-        subgoals: list[tuple[int, int]] = []
-        info: dict[str, Any] = {}
-        while not done:
-            action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(1, dtype=bool)
-            subgoals.append(tuple(np.rint(np.asarray(state)[0, subgoal_slice]).astype(int).tolist()))  # type: ignore[arg-type]
-            obs, _, terminated, truncated, info = env.step(action)
-            visits.append(tuple(obs["achieved_goal"].astype(int).tolist()))  # type: ignore[arg-type]
-            done = terminated or truncated
-        if info.get("is_success"):
+        # one episode per call: each reset gets its own seed
+        (record,) = run_episodes(model, env, 1, deterministic=True, seed=seed + episode)
+        if record.success:
             successes += 1
             continue
+        visits = [tuple(int(v) for v in xy) for xy in record.path[1:]]  # the cell after every action
         tail = visits[-TAIL:]
         if len(set(tail)) == 1:
             modes["sitting"] += 1
-            x, y = subgoals[-1]
+            # the bottom level's subgoal when the episode ended: the last one recorded for level 0
+            x, y = (int(v) for v in np.rint(next(sg for _, level, sg in reversed(record.subgoals) if level == 0)))
             sitting_distances.append(int(maze.distances_from(tail[0])[y, x]))  # type: ignore[attr-defined]
         elif len(set(tail)) < len(tail) // 2:
             modes["cycling"] += 1

@@ -7,6 +7,9 @@ The observation layout (the same for all five environments) is a ``Dict`` space:
 * ``"desired_goals"``: all n desired goals, shape ``(n_goals, goal_dim)``, fixed for the episode;
 * ``"reached"``: which desired goals are already reached, ``MultiBinary(n_goals)``.
 
+:data:`MULTI_GOAL_KEYS` names these keys and :func:`check_multi_goal_space` checks a space for them;
+:func:`goal_reward` is the sparse goal-conditioned reward every learner stores and relabels with.
+
 Each environment declares what a goal-conditioned learner needs in one place, its
 :class:`GoalSpec` (``env.unwrapped.goal_spec``): the goal projection and goal test, and the subgoal
 space, projection and test for the level that proposes subgoals. Learners read them from there.
@@ -20,6 +23,32 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+
+#: the keys of the package's multi-goal observation layout (see the module docstring)
+MULTI_GOAL_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
+
+
+def check_multi_goal_space(space: spaces.Space, user: str, hint: str = "") -> spaces.Dict:
+    """``space`` itself when it has the multi-goal layout (every key of :data:`MULTI_GOAL_KEYS`), else a ValueError.
+
+    :param space: an observation space.
+    :param user: who needs the layout, for the message (e.g. "HRLMG").
+    :param hint: appended to the message.
+    """
+    if not isinstance(space, spaces.Dict) or any(key not in space.spaces for key in MULTI_GOAL_KEYS):
+        raise ValueError(
+            f"{user} needs the multi-goal observation layout (a Dict with keys {MULTI_GOAL_KEYS}); got {space}{hint}"
+        )
+    return space
+
+
+def goal_reward(reached: np.ndarray | bool) -> np.ndarray:
+    """The sparse goal-conditioned reward (paper Eqs. 6-7, HER's convention): 0 where reached, -1 elsewhere.
+
+    :param reached: whether the goal is reached, a bool or an array of any shape.
+    :return: float32 rewards of the same shape.
+    """
+    return np.asarray(reached, dtype=np.float32) - 1.0
 
 
 class GoalTestMode(str, Enum):
@@ -75,8 +104,8 @@ class GoalTest:
         return np.sqrt(np.sum(diff * diff, axis=-1)) <= self.threshold[0]
 
     def reward(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
-        """Sparse goal-conditioned reward (paper Eqs. 6-7): 0 where the goal is reached, else -1."""
-        return self(achieved, desired).astype(np.float32) - 1.0
+        """:func:`goal_reward` of this test: 0 where ``achieved`` reaches ``desired``, else -1 (float32)."""
+        return goal_reward(self(achieved, desired))
 
     def distinct(self, goal_a: np.ndarray, goal_b: np.ndarray) -> np.ndarray:
         """Whether no achieved goal can satisfy both goals at once (goals kept apart).

@@ -17,6 +17,10 @@ Conventions
 * Reward: -1 on every step after which some goal is still unreached, 0 on the step that reaches the
   last one (the paper's maze convention), and the episode terminates there. It truncates after
   ``max_episode_steps`` steps, counted by the environment itself.
+* As Gymnasium asks, ``reset`` must come before the first ``step`` and again once an episode has
+  terminated or truncated; ``step`` raises a RuntimeError otherwise (Gymnasium leaves stepping a
+  finished episode undefined; here it would keep terminating with reward 0, or run past the step
+  limit), as the MuJoCo tasks do.
 """
 
 from __future__ import annotations
@@ -265,6 +269,8 @@ class Maze2DMultiGoalEnv(gym.Env):
         self._start_cell = -1
         self._cell = -1
         self._elapsed = 0
+        # True until reset() and again once an episode has ended (terminated or truncated)
+        self._needs_reset = True
         self._subgoal_markers = np.zeros((0, 2), dtype=np.int64)
         self._distance_cache: dict[int, np.ndarray] = {}
         self._figure: Any = None
@@ -468,18 +474,22 @@ class Maze2DMultiGoalEnv(gym.Env):
         self._tracker.reset(self._goals_f)
         self._start_cell = self._cell = start_cell
         self._elapsed = 0
+        self._needs_reset = False
         self._subgoal_markers = np.zeros((0, 2), dtype=np.int64)
         if self.render_mode == "human":
             self.render()
         return self._observation(), self._tracker.info(np.zeros(self._n_goals, dtype=bool))
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError(
+                "call reset() before step(): "
+                + ("the episode has ended (terminated or truncated)" if self._cell >= 0 else "no episode started")
+            )
         # a Python int is what the learners pass; anything else is checked, not truncated by int()
         a = action if type(action) is int else _action_index(action)
         if not 0 <= a < 4:
             raise ValueError(f"action must be in {{0, 1, 2, 3}} (up, down, left, right), got {action!r}")
-        if self._cell < 0:
-            raise RuntimeError("call reset() before step()")
         cell = self._cell = self._moves[self._cell][a]
         self._elapsed += 1
         tracker = self._tracker
@@ -494,6 +504,7 @@ class Maze2DMultiGoalEnv(gym.Env):
             tracker.n_reached = int(reached.sum())
         terminated = tracker.n_reached == self._n_goals
         truncated = not terminated and self._elapsed >= self._max_episode_steps
+        self._needs_reset = terminated or truncated
         obs = {
             "observation": self._obs_rows[cell].copy(),
             "achieved_goal": self._pos_rows[cell].copy(),

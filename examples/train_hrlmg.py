@@ -17,11 +17,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
-from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
+from sb3_hrlmg.evaluation import run_episodes
 
 
 def main() -> None:
@@ -59,15 +59,10 @@ def main() -> None:
     model.learn(args.steps, callback=callbacks, progress_bar=True, tb_log_name=f"HRLMG_{args.env}")
     model.save(out / "hrlmg_final")
 
-    successes: list[float] = []
-    goals: list[float] = []
-
-    def record(local_vars: dict, _: dict) -> None:
-        if local_vars["done"]:
-            successes.append(float(local_vars["info"]["is_success"]))
-            goals.append(float(local_vars["info"]["goals_reached"]))
-
-    evaluate_policy(model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True, callback=record)
+    # the same evaluation loop as enjoy, evaluate_model.py and learning_curve.py
+    records = run_episodes(model, eval_env, args.eval_episodes, deterministic=True)
+    successes = [float(record.success) for record in records]
+    goals = [float(record.goals_reached) for record in records]
     print(
         f"final evaluation on {args.env} ({args.n_goals} goals, {args.eval_episodes} deterministic episodes): "
         f"success rate {np.mean(successes):.2f}, goals reached {np.mean(goals):.2f} of {args.n_goals}"

@@ -8,11 +8,14 @@ package's algorithms registered and ``-f logs`` (where the trainer writes) as th
 
 ``--report`` (implied by ``--json``) runs an evaluation of our own instead: the model of the chosen
 run (last, ``--load-best`` or a checkpoint), the environment rebuilt as in training (the saved
-config's wrappers and ``env_kwargs``, then ``--env-kwargs``), ``--n-eval-episodes`` whole episodes,
-deterministic unless ``--stochastic``; it prints the success rate (all goals reached), the goals
-reached, the episode length and return, and writes them as JSON with ``--json``, in the layout of
-:func:`sb3_hrlmg.evaluation.evaluation_report` (the one ``examples/evaluate_model.py`` writes). ``-n`` and
-``--no-render`` are accepted and ignored there (episodes, never steps, are counted; nothing renders).
+config's wrappers and ``env_kwargs``, then ``--env-kwargs``), ``--n-eval-episodes`` whole episodes
+played with :func:`sb3_hrlmg.evaluation.run_episodes`, deterministic unless ``--stochastic``; it
+prints the success rate (all goals reached), the goals reached, the episode length and return, and
+writes them as JSON with ``--json``, in the layout of :func:`sb3_hrlmg.evaluation.evaluation_report`
+(the one ``examples/evaluate_model.py`` writes, each episode with its path, goals and subgoals).
+``-n`` and ``--no-render`` are accepted and ignored there (episodes, never steps, are counted;
+nothing renders). A run with a VecEnv wrapper (``normalize``, ``frame_stack``) is refused there: use
+the zoo's enjoy.
 """
 
 from __future__ import annotations
@@ -25,11 +28,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.evaluation import evaluation_report, format_report
+from sb3_hrlmg.evaluation import evaluation_report, format_report, run_episodes
 from sb3_hrlmg.zoo import ALGORITHMS, AlgorithmNotAvailableError, get_algorithm, register_with_zoo
 
 #: the trainer's default log folder (the zoo's enjoy would default to its hub download folder)
@@ -119,48 +122,32 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         hyperparams=hyperparams,
         env_kwargs=env_kwargs,
     )
+    if not isinstance(env, DummyVecEnv):
+        # run_episodes plays one unvectorised environment; a VecEnv wrapper (VecNormalize, frame
+        # stacking) would be skipped and the model would see other observations than in training
+        raise ValueError(
+            f"--report plays its episodes on the run's environment without VecEnv wrappers, but this run's is "
+            f"wrapped in {type(env).__name__}; use the zoo's enjoy (the same command without --report)"
+        )
     model = algo_class.load(model_path, env=env, device=args.device, seed=args.seed)
     deterministic = not args.stochastic
     n_episodes = 10 if args.n_eval_episodes is None else args.n_eval_episodes
     if n_episodes < 1:
         raise ValueError(f"--n-eval-episodes must be >= 1, got {n_episodes}")
 
-    episodes: list[dict[str, Any]] = []
     started = time.time()
-    obs = env.reset()
-    state = None
-    episode_start = np.ones((1,), dtype=bool)
-    episode_return, episode_length = 0.0, 0
-    n_goals: int | None = None
-    while len(episodes) < n_episodes:
-        action, state = model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)  # type: ignore[arg-type]
-        obs, reward, done, infos = env.step(action)
-        episode_return += float(reward[0])
-        episode_length += 1
-        episode_start = done
-        if done[0]:
-            info = infos[0]
-            if "newly_reached" in info:
-                n_goals = len(info["newly_reached"])
-            episodes.append(
-                {
-                    "return": episode_return,
-                    "length": episode_length,
-                    "success": bool(info.get("is_success", False)),
-                    "goals_reached": int(info["goals_reached"]) if "goals_reached" in info else None,
-                }
-            )
-            episode_return, episode_length = 0.0, 0
+    # the one environment of the test VecEnv (the config's wrappers, its Monitor), first reset with
+    # the seed the VecEnv would have used: the same episodes as stepping the VecEnv itself
+    records = run_episodes(model, env.envs[0], n_episodes, deterministic=deterministic, seed=args.seed)
     env.close()
 
     # the layout examples/evaluate_model.py writes too
     return evaluation_report(
-        episodes,
+        records,
         algo=args.algo,
         env_id=env_name.gym_id,
         model_path=model_path,
         env_kwargs=env_kwargs,
-        n_goals=n_goals,
         deterministic=deterministic,
         seed=args.seed,
         elapsed_s=time.time() - started,

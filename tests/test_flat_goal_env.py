@@ -94,7 +94,8 @@ def test_goal_passed_out_of_order_is_skipped() -> None:
             assert obs["observation"][-1] == 1.0
         if terminated:
             break
-    assert terminated and set(targets) == {0} and rewards[-1] == 0.0 and rewards.count(0.0) == 1
+    assert terminated and set(targets[:-1]) == {0} and rewards[-1] == 0.0 and rewards.count(0.0) == 1
+    assert targets[-1] == 1  # every goal reached: the rule's answer, the last listed goal
 
 
 def test_rejects_envs_without_the_layout() -> None:

@@ -169,6 +169,29 @@ def test_truncation_at_step_limit() -> None:
         assert not info["is_success"]
 
 
+def test_step_needs_reset_first_and_after_the_episode_ends() -> None:
+    env = Maze2DMultiGoalEnv(m=2, n_goals=1, max_episode_steps=3)  # the class itself: no OrderEnforcing wrapper
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\): no episode started"):
+        env.step(UP)
+    start, _, far = far_pair(env)
+    env.reset(options={"start": start, "goals": far[None]})
+    for _ in range(3):
+        *_, terminated, truncated, _ = env.step(UP)
+    assert truncated and not terminated  # ended by the environment's own step limit
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\): the episode has ended"):
+        env.step(UP)
+    first = path_actions(env, start, far)[0]
+    next_cell = start + np.array(ACTION_OFFSETS[first])
+    env.reset(options={"start": start, "goals": next_cell[None]})
+    *_, terminated, truncated, _ = env.step(first)
+    assert terminated and not truncated
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\): the episode has ended"):
+        env.step(UP)
+    np.testing.assert_array_equal(env.position, next_cell)  # the finished episode can still be read
+    env.reset(seed=1)
+    env.step(UP)  # a new episode steps again
+
+
 def test_seeding() -> None:
     def rollout(seed: int) -> list[np.ndarray]:
         env = Maze2DMultiGoalEnv(m=1, n_goals=3)

@@ -60,6 +60,28 @@ def test_policy_then_env_as_sb3_orders_them_and_env_first(algorithm: type, kwarg
         algorithm("MultiInputPolicy", **kwargs)
 
 
+def test_qlearning_takes_the_env_first_and_sb3_order() -> None:
+    from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
+    from sb3_hrlmg.qlearning import TabularPolicy
+
+    maze = "Maze2DMultiGoal-v0"
+    models = [
+        QLearning(maze),
+        QLearning("TabularPolicy", maze),
+        QLearning("TabularPolicy", gym.make(maze)),
+        QLearning(TabularPolicy, maze),
+        QLearning(gym.make(maze), "TabularPolicy"),
+        QLearning(policy="TabularPolicy", env=maze),
+    ]
+    for model in models:
+        assert isinstance(model.env.envs[0].unwrapped, Maze2DMultiGoalEnv)
+        assert isinstance(model.policy, TabularPolicy)
+    with pytest.raises(ValueError, match="Policy MlpPolicy unknown"):
+        QLearning("MlpPolicy", maze)
+    with pytest.raises(ValueError, match="needs an environment"):
+        QLearning("TabularPolicy")
+
+
 class _RecordLocals(BaseCallback):
     def __init__(self) -> None:
         super().__init__()

@@ -23,21 +23,20 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_vec_wrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd, StepResult, TrainingRows
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
-from sb3_hrlmg.common.policies import HierarchyPolicy
 from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
-from sb3_hrlmg.envs.core import GoalSpec
+from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
@@ -89,10 +88,6 @@ class _Collection:
     option_obs: list[dict[str, np.ndarray]]
     attempts: np.ndarray
     hits: np.ndarray
-
-
-#: the multi-goal observation layout every environment of the package uses
-REQUIRED_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
 
 
 def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
@@ -165,21 +160,8 @@ class HierarchicalAlgorithm(CheckedLoad):
 
     @classmethod
     def _env_and_policy(cls, env: GymEnv | str | type | None, policy: str | type) -> tuple[GymEnv | str | None, Any]:
-        """The constructor's ``(env, policy)``, also when given in SB3's positional order ``(policy, env)``.
-
-        The package's form is ``HRLMG(env)``; SB3's is ``HRLMG("MultiInputPolicy", env)``. A first
-        argument that names a policy (one of ``policy_aliases``, another SB3 policy name such as
-        "MlpPolicy", which SB3 then refuses by name, or a policy class) is the policy.
-        """
-
-        def names_policy(value: object) -> bool:
-            if isinstance(value, str):
-                return value in cls.policy_aliases or (value.endswith("Policy") and "-v" not in value)
-            return isinstance(value, type) and issubclass(value, BasePolicy | HierarchyPolicy)
-
-        if not names_policy(env):
-            return env, policy  # type: ignore[return-value]
-        return (None if names_policy(policy) else policy), env  # type: ignore[return-value]
+        """The constructor's ``(env, policy)``, also in SB3's positional order (:func:`env_and_policy`)."""
+        return env_and_policy(env, policy, cls.policy_aliases)
 
     def _check_observation_layout(self) -> None:
         assert self.env is not None
@@ -190,13 +172,7 @@ class HierarchicalAlgorithm(CheckedLoad):
                 "and the dynamic goal test compare raw states with raw goals (positions within a threshold), "
                 "which normalised observations would break; pass the environment without VecNormalize"
             )
-        if not isinstance(self.observation_space, spaces.Dict) or any(
-            key not in self.observation_space.spaces for key in REQUIRED_KEYS
-        ):
-            raise ValueError(
-                f"{type(self).__name__} needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); "
-                f"got {self.observation_space}"
-            )
+        check_multi_goal_space(self.observation_space, name)
 
     def _steps_per_goal(self) -> float:
         """The episodes' step limit (a ``TimeLimit`` wrapper's when smaller) per desired goal."""

@@ -24,7 +24,7 @@ from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_hrlmg.envs.core import GoalTest
+from sb3_hrlmg.envs.core import GoalTest, goal_reward
 
 
 class GoalSelectionStrategy(str, Enum):
@@ -237,9 +237,10 @@ class GoalSequenceBuffer(DictReplayBuffer):
             return 0
         goal = np.array(goal)
         hits = self.goal_test(np.stack([t.next_achieved for t in sequence]), goal)  # (n,)
+        rewards = goal_reward(hits)  # (n,)
         self._open[row] = [
-            t._replace(goal=goal, reward=float(hit) - 1.0, done=bool(hit)) if t.relabel else t._replace(goal=goal)
-            for t, hit in zip(sequence, hits, strict=True)
+            t._replace(goal=goal, reward=float(reward), done=bool(hit)) if t.relabel else t._replace(goal=goal)
+            for t, hit, reward in zip(sequence, hits, rewards, strict=True)
         ]
         return len(sequence)
 
@@ -264,7 +265,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
             new_goals = self.next_achieved[(rows + offsets) % self.buffer_size]  # (n_relabel, goal_dim)
             hit = self.goal_test(self.next_achieved[rows], new_goals)
             goals[relabel] = new_goals
-            rewards[relabel] = hit.astype(np.float32) - 1.0
+            rewards[relabel] = goal_reward(hit)
             dones[relabel] = hit.astype(np.float32)
 
         observations = {

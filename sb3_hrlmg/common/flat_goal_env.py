@@ -17,10 +17,8 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, HerReplayBuffer
 from stable_baselines3.common.noise import NormalActionNoise
 
-from sb3_hrlmg.envs.core import GoalTest
-
-#: the multi-goal observation layout every environment of the package uses
-MULTI_GOAL_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
+from sb3_hrlmg.common.selectors import first_unreached_goal
+from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS, GoalTest, check_multi_goal_space
 
 
 class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray], Any]):
@@ -44,7 +42,9 @@ class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray],
       marked in the mask and skipped later;
     * the target switches to the next unreached goal on the very step that reaches it: the
       observation returned by that step already shows the new target;
-    * after the last goal is reached (the episode terminates) the target stays on that goal;
+    * the target is always :func:`~sb3_hrlmg.common.selectors.first_unreached_goal` of the reached
+      mask; once every goal is reached (the episode terminates) that is the last listed goal, the
+      goal just reached unless it was passed on the way earlier;
     * termination (all goals reached), truncation (the step limit) and ``info`` (``is_success``,
       ``goals_reached``, ``newly_reached``) are the wrapped environment's.
 
@@ -73,12 +73,11 @@ class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray],
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        space = env.observation_space
-        if not isinstance(space, spaces.Dict) or any(key not in space.spaces for key in MULTI_GOAL_KEYS):
-            raise ValueError(
-                f"FlatGoalEnv wraps the package's multi-goal environments (a Dict observation with keys "
-                f"{MULTI_GOAL_KEYS}); got {space}. An environment that already has 'desired_goal' needs no wrapper."
-            )
+        space = check_multi_goal_space(
+            env.observation_space,
+            "FlatGoalEnv",
+            hint=" (an environment that already has 'desired_goal' needs no wrapper)",
+        )
         goal_spec = getattr(env.unwrapped, "goal_spec", None)
         if goal_spec is None:
             raise ValueError("FlatGoalEnv needs env.unwrapped.goal_spec (the environment's goal test)")
@@ -123,20 +122,14 @@ class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray],
         obs, info = self.env.reset(seed=seed, options=options)
         self._goals = np.array(obs["desired_goals"])
         # a goal reached at the start (possible in the MuJoCo arenas) is skipped like any other
-        self._target = self._next_target(obs["reached"], self.n_goals - 1)
+        self._target = int(first_unreached_goal(obs["reached"]))
         return self._flat(obs), info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         obs, _, terminated, truncated, info = self.env.step(action)
         reward = float(self.compute_reward(obs["achieved_goal"], self._goals[self._target], info))
-        self._target = self._next_target(obs["reached"], self._target)
+        self._target = int(first_unreached_goal(obs["reached"]))
         return self._flat(obs), reward, bool(terminated), bool(truncated), info
-
-    @staticmethod
-    def _next_target(reached: np.ndarray, current: int) -> int:
-        """The first unreached goal in listed order; ``current`` when every goal is reached."""
-        unreached = np.flatnonzero(np.asarray(reached) == 0)
-        return int(unreached[0]) if unreached.size else current
 
     def _flat(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         return {

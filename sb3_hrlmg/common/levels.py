@@ -32,7 +32,7 @@ from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
 from sb3_hrlmg.common.wrappers import GoalLevelEnv
-from sb3_hrlmg.envs.core import GoalTest
+from sb3_hrlmg.envs.core import GoalTest, goal_reward
 
 
 def check_learning_rate(name: str, value: float | Schedule) -> None:
@@ -417,8 +417,9 @@ class GoalLevel:
     ) -> None:
         """Store a transition of the open sequence of ``row`` (an environment).
 
-        Reward 0 and no bootstrap when ``reached``, else -1; a ``penalty`` transition (failed subgoal
-        test) stores that reward with no bootstrap and is never relabelled.
+        Reward :func:`~sb3_hrlmg.envs.core.goal_reward` (0 and no bootstrap when ``reached``, else -1);
+        a ``penalty`` transition (failed subgoal test) stores that reward with no bootstrap and is
+        never relabelled.
         """
         if penalty is not None:
             self.buffer.add_transition(
@@ -426,7 +427,7 @@ class GoalLevel:
             )
         else:
             self.buffer.add_transition(
-                state, goal, buffer_action, next_state, next_achieved, 0.0 if reached else -1.0, reached, row=row
+                state, goal, buffer_action, next_state, next_achieved, float(goal_reward(reached)), reached, row=row
             )
 
     def train(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> bool:

@@ -14,13 +14,14 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import dump_episode_logs
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
+from sb3_hrlmg.common.selectors import first_unreached_goal
+from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
-#: the multi-goal observation layout every environment of the package uses
-REQUIRED_KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
 #: uniform random numbers drawn from the generator at a time while learning
 _RANDOM_CHUNK = 65_536
 
@@ -93,16 +94,14 @@ class TabularPolicy(BasePolicy):
     def state_keys(self, observation: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """The tabular state of a batch of observations: ``(agent cells, target cells)``, int ``(batch,)``.
 
-        The target is the first goal of ``desired_goals`` not yet reached; when all are reached (a
-        terminal observation) it is the last goal.
+        The target is :func:`~sb3_hrlmg.common.selectors.first_unreached_goal`: the first goal of
+        ``desired_goals`` not yet reached, the last goal when all are (a terminal observation).
         """
         achieved = np.asarray(observation["achieved_goal"]).reshape(-1, 2)
         goals = np.asarray(observation["desired_goals"])
         goals = goals.reshape(achieved.shape[0], -1, 2)
         reached = np.asarray(observation["reached"]).reshape(achieved.shape[0], -1)
-        unreached = reached == 0
-        first = np.where(unreached.any(axis=1), unreached.argmax(axis=1), reached.shape[1] - 1)
-        target = goals[np.arange(goals.shape[0]), first]
+        target = goals[np.arange(goals.shape[0]), first_unreached_goal(reached)]
         return self.cells(achieved), self.cells(target)
 
     def q_values(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -153,7 +152,8 @@ class QLearning(CheckedLoad):
     ``rollout/ep_rew_mean``, ``train/epsilon``, ``train/learning_rate``, ``time/fps``.
 
     :param env: the maze (an id or an instance, ``Discrete(4)`` actions and the package's
-        multi-goal observation layout). ``None`` only when loading.
+        multi-goal observation layout). ``None`` only when loading. SB3's positional order
+        ``QLearning("TabularPolicy", env)`` is accepted too.
     :param policy: "TabularPolicy" (kept for SB3/RL Zoo construction).
     :param learning_rate: step size alpha in (0, 1], or an SB3 schedule of the remaining progress
         (read once per episode). Default 1: the maze is deterministic and, with goal segments, so
@@ -197,6 +197,7 @@ class QLearning(CheckedLoad):
     ) -> None:
         if policy_kwargs:
             raise ValueError("QLearning takes no policy_kwargs: the table's size follows from the maze")
+        env, policy = env_and_policy(env, policy, self.policy_aliases)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
             env=env,
@@ -228,11 +229,7 @@ class QLearning(CheckedLoad):
     # --------------------------------------------------------------- set-up
     def _read_environment(self) -> None:
         assert self.env is not None
-        space = self.observation_space
-        if not isinstance(space, spaces.Dict) or any(key not in space.spaces for key in REQUIRED_KEYS):
-            raise ValueError(
-                f"QLearning needs the multi-goal observation layout (a Dict with keys {REQUIRED_KEYS}); got {space}"
-            )
+        space = check_multi_goal_space(self.observation_space, "QLearning")
         if not isinstance(self.action_space, spaces.Discrete) or self.action_space.n != 4:
             raise ValueError(f"QLearning is for the maze's Discrete(4) actions, got {self.action_space}")
         if space["achieved_goal"].shape != (2,):
@@ -338,6 +335,8 @@ class QLearning(CheckedLoad):
         n = self.maze_size
         gamma = float(self.gamma)
         goal_segments = bool(self.goal_segments)
+        # the goal test's reward of a segment's steps, as plain floats for the loop
+        reached_reward, missed_reward = float(goal_reward(True)), float(goal_reward(False))
         eps_start, eps_end = float(self.exploration_initial_eps), float(self.exploration_final_eps)
         decay_steps = float(self.exploration_fraction) * total_timesteps
         alpha = float(self.lr_schedule(self._current_progress_remaining))
@@ -371,16 +370,15 @@ class QLearning(CheckedLoad):
                 # the segment towards the target ends when the target is reached: reward 0 there
                 # (the goal test's reward), -1 on every other step
                 if reached[goal]:
-                    td_target = 0.0
-                    if not terminated:
-                        goal = int(np.flatnonzero(reached == 0)[0])
+                    td_target = reached_reward
+                    goal = int(first_unreached_goal(reached))  # after the last goal: reset below
                 else:
-                    td_target = -1.0 + gamma * max(q[next_agent, target].tolist())
+                    td_target = missed_reward + gamma * max(q[next_agent, target].tolist())
             elif terminated:
                 td_target = float(reward)
             else:
                 if reached[goal]:  # the target is reached: the next unreached goal in listed order
-                    goal = int(np.flatnonzero(reached == 0)[0])
+                    goal = int(first_unreached_goal(reached))
                 td_target = float(reward) + gamma * max(q[next_agent, goal_cells[goal]].tolist())
             row[action] += alpha * (td_target - row[action])
             done = bool(terminated or truncated)
@@ -411,8 +409,7 @@ class QLearning(CheckedLoad):
     def _episode_start(self, obs: dict[str, np.ndarray]) -> tuple[list[int], int, int]:
         """Goal cells (free-cell numbers, listed order), the first unreached goal and the agent's cell."""
         goal_cells = self.policy.cells(obs["desired_goals"]).tolist()
-        unreached = np.flatnonzero(np.asarray(obs["reached"]) == 0)
-        goal = int(unreached[0]) if unreached.size else len(goal_cells) - 1
+        goal = int(first_unreached_goal(obs["reached"]))
         agent = int(self.policy.cells(obs["achieved_goal"]))
         return goal_cells, goal, agent
 
