@@ -179,7 +179,17 @@ def git_commit() -> str:
 def resolved_hyperparameters(model: BaseAlgorithm) -> dict[str, Any]:
     """Every constructor argument of ``model`` as the model holds it (defaults and derived values such
     as the horizon resolved), JSON-ready: what a curve row is traced to."""
-    skipped = {"self", "env", "policy", "policy_kwargs", "tensorboard_log", "verbose", "device", "_init_setup_model"}
+    # `actuator_settings` is recorded field by field: the hierarchies' signatures list the fields
+    skipped = {
+        "env",
+        "policy",
+        "policy_kwargs",
+        "tensorboard_log",
+        "verbose",
+        "device",
+        "_init_setup_model",
+        "actuator_settings",
+    }
     # constructor name -> attribute, where they differ
     aliases = {
         "selector": "selector_rule",
@@ -187,8 +197,9 @@ def resolved_hyperparameters(model: BaseAlgorithm) -> dict[str, Any]:
         "stats_window_size": "_stats_window_size",
     }
     values: dict[str, Any] = {}
-    for name in inspect.signature(type(model).__init__).parameters:
-        if name in skipped or name.startswith("*"):
+    # the class's signature: the hierarchies give theirs every shared argument and setting
+    for name, parameter in inspect.signature(type(model)).parameters.items():
+        if name in skipped or parameter.kind in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD):
             continue
         value = getattr(model, aliases.get(name, name), None)
         if callable(value) and not isinstance(value, type):

@@ -1,21 +1,26 @@
 """The machinery the package's goal hierarchies (HRL-MG, HAC) share, as an SB3 ``BaseAlgorithm``.
 
-A subclass builds its learners in ``_setup_model`` (goal levels, a :class:`GoalHierarchy` named
-``actuator``, possibly a selector) and provides the hooks ``_collect_episode``, ``_train_learners``,
-``_goal_levels``, ``_choose_end_goal`` and, optionally, ``_other_learners``, ``_record_logs`` and
-``_stop_on_new_goal``. Everything else lives here once: reading the environment's ``goal_spec``,
-the training loop over whole episodes with SB3 callbacks, the primitive step, logging, stateful
-prediction, saving and loading (weights, optimisers, counters, replay buffers).
+A subclass adds its own constructor arguments to the shared constructor (the goal levels'
+:class:`~sb3_hrlmg.common.settings.ActuatorSettings` and SB3's arguments), builds its learners in
+``_setup_model`` (between :meth:`HierarchicalAlgorithm._prepare_setup` and
+:meth:`HierarchicalAlgorithm._build_actuator`: goal levels, a :class:`GoalHierarchy` named ``actuator``,
+possibly a selector) and provides the hooks ``_collect_episode``, ``_train_learners``,
+``_goal_levels``, ``_choose_end_goal``, ``_actuator_depth`` and, optionally, ``_other_learners``,
+``_check_arguments``, ``_record_logs`` and ``_stop_on_new_goal``. Everything else lives here once:
+reading the environment's ``goal_spec`` and resolving the settings against it, the training loop
+over whole episodes with SB3 callbacks, the primitive step, logging, stateful prediction, saving and
+loading (weights, optimisers, counters, replay buffers).
 """
 
 from __future__ import annotations
 
+import inspect
 import io
-import math
 import pathlib
 from collections import deque
-from dataclasses import dataclass
-from typing import Any, NamedTuple, TypeVar
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -31,10 +36,11 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_v
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd, StepResult, TrainingRows
-from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
+from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.policies import HierarchyPolicy
+from sb3_hrlmg.common.settings import ActuatorSettings
 from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec
@@ -109,19 +115,145 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
     )
 
 
-class HierarchicalAlgorithm(CheckedLoad):
-    """Base class of the package's goal hierarchies; see the module docstring for the hooks.
+class _SettingAttribute:
+    """``model.<field>``: a read-only view of one field of the model's resolved :class:`ActuatorSettings`.
 
-    Subclasses set, before calling ``_read_environment``: ``horizon`` (``None`` for the default),
-    ``goal_spec = None``, ``torch_num_threads`` and the level hyperparameters read by
-    :meth:`_level_config`.
+    A data descriptor, so it wins over an instance entry of the same name: SB3's ``load`` writes a
+    saved model's fields (and its keyword overrides) into the instance ``__dict__``, where
+    :meth:`HierarchicalAlgorithm._absorb_saved_settings` collects them into the settings.
     """
 
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.__doc__ = f"The model's ``actuator_settings.{name}`` (resolved against the environment)."
+
+    def __get__(self, model: HierarchicalAlgorithm | None, owner: type | None = None) -> Any:
+        if model is None:
+            return self
+        return getattr(model.actuator_settings, self.name)
+
+    def __set__(self, model: HierarchicalAlgorithm, value: Any) -> None:
+        if value is getattr(model.actuator_settings, self.name):
+            return  # SB3's BaseAlgorithm.__init__ stores the learning rate it is passed: the settings' own
+        raise AttributeError(
+            f"{self.name} is one of the model's frozen actuator settings: pass {self.name}=... to the constructor "
+            f"or to load(), or build a model with actuator_settings=dataclasses.replace(model.actuator_settings, "
+            f"{self.name}=...)"
+        )
+
+
+def _with_setting_attributes(cls: type[SelfHierarchicalAlgorithm]) -> type[SelfHierarchicalAlgorithm]:
+    """Give ``cls`` one :class:`_SettingAttribute` per :class:`ActuatorSettings` field."""
+    for item in fields(ActuatorSettings):
+        setattr(cls, item.name, _SettingAttribute(item.name))
+    return cls
+
+
+def _full_signature(init: Callable[..., None]) -> inspect.Signature:
+    """A subclass constructor's signature as its callers see it: its own parameters, then the shared
+    constructor's (:class:`HierarchicalAlgorithm`) and the :class:`ActuatorSettings` fields, keyword-only.
+
+    What ``help()``, the RL Zoo's samplers and ``sb3_hrlmg.protocol`` read; the subclass's own
+    ``**kwargs`` forwards exactly these.
+    """
+    keyword = inspect.Parameter.KEYWORD_ONLY
+    own = [p for p in list(inspect.signature(init).parameters.values())[1:] if p.kind is not p.VAR_KEYWORD]
+    present = {p.name for p in own}
+    shared = [
+        p.replace(kind=keyword)
+        for p in list(inspect.signature(HierarchicalAlgorithm.__init__).parameters.values())[1:]
+        if p.name not in present and p.kind is not p.VAR_KEYWORD
+    ]
+    settings = [
+        inspect.Parameter(item.name, keyword, default=item.default, annotation=item.type)
+        for item in fields(ActuatorSettings)
+    ]
+    return inspect.Signature([*own, *shared, *settings])
+
+
+@_with_setting_attributes
+class HierarchicalAlgorithm(CheckedLoad):
+    """Base class of the package's goal hierarchies, and their shared constructor; see the module
+    docstring for the hooks.
+
+    A subclass's constructor sets its own arguments as attributes (what ``_actuator_depth`` and its
+    ``_setup_model`` read) and passes every other argument on to this one, which reads the
+    environment, resolves the settings and builds the model. The subclass's ``inspect.signature``
+    lists its own arguments, then these, then the :class:`ActuatorSettings` fields (keyword-only), and
+    each field reads as a read-only attribute (``model.horizon``: the resolved value).
+
+    :param env: the multi-goal environment (an id or an instance with the package's observation
+        layout and a ``goal_spec``). ``None`` only when loading.
+    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies; kept for SB3/RL Zoo
+        construction). SB3's positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
+    :param actuator_settings: the goal levels' settings as one object; keyword arguments named after
+        its fields replace those fields (``None``: the defaults of :class:`ActuatorSettings`).
+    :param stats_window_size: episodes averaged in the rollout logs.
+    :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
+    :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
+    :param verbose: 0 silent, 1 training logs, 2 debug.
+    :param seed: seed of everything (networks, exploration, environment).
+    :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
+    :param _init_setup_model: build the networks at construction (False only for loading).
+    :param actuator_kwargs: :class:`ActuatorSettings` fields by name (``horizon=10``); any other name
+        is a ``TypeError`` that lists the fields.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": HierarchyPolicy}  # type: ignore[dict-item]
+    policy: HierarchyPolicy  # type: ignore[assignment]
     actuator: GoalHierarchy
+    actuator_settings: ActuatorSettings
+    #: what ``inspect.signature`` reports for a subclass (set in ``__init_subclass__``)
+    __signature__: ClassVar[inspect.Signature]
     goal_spec: GoalSpec | None
-    horizon: int | None
-    torch_num_threads: int | None
     _rng: np.random.Generator
+
+    def __init__(
+        self,
+        env: GymEnv | str | None,
+        policy: str | type,
+        actuator_settings: ActuatorSettings | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+        **actuator_kwargs: Any,
+    ) -> None:
+        name = type(self).__name__
+        if policy_kwargs:
+            raise ValueError(
+                f"{name} takes no policy_kwargs: set net_arch and the other arguments of its docstring instead"
+            )
+        # set before SB3's constructor, which stores the learning rate through the settings' attribute
+        self.actuator_settings = ActuatorSettings.from_keywords(actuator_kwargs, actuator_settings, owner=name)
+        env, policy = self._env_and_policy(env, policy)
+        super().__init__(
+            policy=policy,  # type: ignore[arg-type]
+            env=env,
+            learning_rate=self.actuator_settings.learning_rate,
+            policy_kwargs=None,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Box, spaces.Discrete),
+        )
+        self.goal_spec = None
+        self._init_statistics(stats_window_size)
+        if self.env is not None:
+            self._read_environment()
+        if _init_setup_model:
+            self._setup_model()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:  # a subclass without its own constructor inherits the signature
+            cls.__signature__ = _full_signature(cls.__init__)
 
     # ------------------------------------------------------------ hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:
@@ -155,7 +287,10 @@ class HierarchicalAlgorithm(CheckedLoad):
     @property
     def _actuator_depth(self) -> int:
         """Goal levels below the end goal that share the step limit (the default horizon's root)."""
-        return 2
+        raise NotImplementedError
+
+    def _check_arguments(self) -> None:
+        """Check the subclass's own arguments (the settings check themselves)."""
 
     # ----------------------------------------------------------- set-up
     def _init_statistics(self, stats_window_size: int) -> None:
@@ -211,44 +346,121 @@ class HierarchicalAlgorithm(CheckedLoad):
         if self.goal_spec is not None and not same_goal_spec(self.goal_spec, goal_spec):
             raise ValueError("the environment's goal_spec differs from the one this model was trained with")
         self.goal_spec = goal_spec
-        self._resolve_environment_defaults()
-        if self.horizon is None:
-            # HAC's rule: H ** levels covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
-            self.horizon = max(2, math.ceil(self._steps_per_goal() ** (1.0 / self._actuator_depth) - 1e-9))
+        self._resolve_settings()
 
-    def _resolve_environment_defaults(self) -> None:
-        """Give the arguments left at ``None`` their value for this environment (``sb3_hrlmg.defaults``)."""
-        assert self.env is not None
+    def _resolve_settings(self) -> None:
+        """Resolve the settings against the goal spec and, where there is one, the environment.
+
+        Once resolved, a value stays (a saved model keeps its horizon on another environment or
+        none); a ``None`` put back by a load override is resolved again.
+        """
+        assert self.goal_spec is not None
+        steps_per_goal, env_id = None, None
+        if self.env is not None:
+            steps_per_goal = self._steps_per_goal()
+            env_id = getattr(self.env.get_attr("spec")[0], "id", None)
         algorithm = next((cls.__name__ for cls in type(self).__mro__ if cls.__name__ in GENERIC_DEFAULTS), "")
-        spec = self.env.get_attr("spec")[0]
-        for name, value in environment_defaults(algorithm, getattr(spec, "id", None)).items():
-            if getattr(self, name, None) is None:
-                setattr(self, name, value)
+        self.actuator_settings = self.actuator_settings.resolve(
+            self.goal_spec, steps_per_goal, self._actuator_depth, environment_defaults(algorithm, env_id)
+        )
+
+    def _absorb_saved_settings(self) -> None:
+        """Move entries named after settings fields from the instance ``__dict__`` into the settings.
+
+        SB3's ``load`` writes the saved fields there (``save`` stores them one by one, as models saved
+        before :class:`ActuatorSettings` existed did), then its keyword overrides, which so win.
+        """
+        names = [item.name for item in fields(ActuatorSettings) if item.name in self.__dict__]
+        if names:
+            saved = {name: self.__dict__.pop(name) for name in names}
+            self.actuator_settings = ActuatorSettings.from_keywords(saved, self.actuator_settings)
+
+    def _prepare_setup(self) -> spaces.Box:
+        """The start of every ``_setup_model``: the settings (and the subclass's arguments) read back
+        and checked, the learning-rate schedule, the seeds; returns the robot's state space."""
+        if self.goal_spec is None:
+            raise ValueError(
+                f"{type(self).__name__} needs an environment (or a saved model) to read its goal_spec from"
+            )
+        self._absorb_saved_settings()
+        self._resolve_settings()
+        self._check_arguments()
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        if not hasattr(self, "_rng"):
+            self._rng = np.random.default_rng(self.seed)
+        assert isinstance(self.observation_space, spaces.Dict)
+        state_space = self.observation_space["observation"]
+        assert isinstance(state_space, spaces.Box)
+        return state_space
+
+    def _goal_level(self, name: str, index: int, n_levels: int, seed_offset: int) -> GoalLevel:
+        """Goal level ``index`` (0: the bottom) of ``n_levels``, seeded ``seed + seed_offset``.
+
+        The top level pursues end goals, the others subgoals; the bottom one acts in the
+        environment's action space, those above propose subgoals (:meth:`_subgoal_level_parts`).
+        """
+        assert self.goal_spec is not None and isinstance(self.observation_space, spaces.Dict)
+        goal_spec, settings = self.goal_spec, self.actuator_settings
+        top = index == n_levels - 1
+        if index == 0:
+            action_space, subgoal_cells = self.action_space, None
+            algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else settings.level_algorithm
+        else:
+            action_space, algorithm, subgoal_cells = self._subgoal_level_parts()
+        return GoalLevel(
+            name,
+            self.observation_space["observation"],  # type: ignore[arg-type]
+            goal_spec.goal_space if top else goal_spec.subgoal_space,
+            goal_spec.goal_test if top else goal_spec.subgoal_test,
+            action_space,
+            settings.level_config(algorithm),
+            device=self.device,
+            seed=None if self.seed is None else self.seed + seed_offset,
+            subgoal_cells=subgoal_cells,
+            cell_coordinates=self._cell_coordinates(),
+        )
+
+    def _build_actuator(
+        self,
+        names: Sequence[str],
+        seed_offsets: Sequence[int],
+        top_limit: int | None,
+        other_policies: Mapping[str, BasePolicy] | None = None,
+    ) -> None:
+        """The end of every ``_setup_model``: the goal levels (attributes ``names``, bottom first), the
+        hierarchy ``actuator`` over them, the policy container and the restored counters.
+
+        :param seed_offsets: per level, its seed's offset from the model's.
+        :param top_limit: actions per goal of the top level (``None``: until the end goal is reached).
+        :param other_policies: the policies of the learners that are not goal levels, first in the container.
+        """
+        assert self.goal_spec is not None
+        levels = []
+        for index, (name, offset) in enumerate(zip(names, seed_offsets, strict=True)):
+            level = self._goal_level(name, index, len(names), offset)
+            setattr(self, name, level)
+            levels.append(level)
+        self.actuator = self.actuator_settings.hierarchy(levels, self.goal_spec, top_limit)
+        level_policies = {name: level.model.policy for name, level in zip(names, levels, strict=True)}
+        self.policy = HierarchyPolicy({**(other_policies or {}), **level_policies}, predict=self.predict)
+        if self._level_counters:
+            self._restore_level_counters()
+
+    def _train_levels(self, levels: Iterable[GoalLevel]) -> bool:
+        """Train ``levels`` in the given order once ``learning_starts`` steps are collected; return whether they did."""
+        settings = self.actuator_settings
+        assert settings.learning_starts is not None, "resolved with the settings"
+        if self.num_timesteps < settings.learning_starts:
+            return False
+        for level in levels:
+            level.train(settings.gradient_steps, settings.batch_size, self._current_progress_remaining)
+        return True
 
     def _episode_step_limit(self) -> int:
         """The step limit the training environment's episodes really have (a ``TimeLimit``'s when smaller)."""
         assert self.env is not None
         return episode_step_limit(self.env)
-
-    def _level_config(self, algorithm: str, learning_starts: int = 250) -> LevelConfig:
-        assert self.horizon is not None
-        critic_bound = getattr(self, "critic_bound", None)
-        return LevelConfig(
-            algorithm=algorithm,
-            learning_rate=self.learning_rate,
-            buffer_size=self.buffer_size,  # type: ignore[attr-defined]
-            gamma=self.gamma,  # type: ignore[attr-defined]
-            tau=self.tau if algorithm != "dqn" else 1.0,  # type: ignore[attr-defined]
-            net_arch=self.net_arch,  # type: ignore[attr-defined]
-            random_action_prob=self.random_action_prob,  # type: ignore[attr-defined]
-            noise_std=self.action_noise_std,  # type: ignore[attr-defined]
-            her_ratio=self.her_ratio,  # type: ignore[attr-defined]
-            goal_selection_strategy=self.goal_selection_strategy,  # type: ignore[attr-defined]
-            bounded_critic=self.bounded_critic,  # type: ignore[attr-defined]
-            q_bound=float(critic_bound if critic_bound is not None else self.horizon),
-            learning_starts=learning_starts,
-            bound_mode=self.critic_bound_mode,  # type: ignore[attr-defined]
-        )
 
     def _subgoal_level_parts(self) -> tuple[spaces.Space, str, np.ndarray | None]:
         """Action space, learner and subgoal cells of a level that proposes subgoals.
@@ -263,73 +475,27 @@ class HierarchicalAlgorithm(CheckedLoad):
             cells = self.goal_spec.subgoal_cells
             assert cells is not None
             return spaces.Discrete(len(cells)), "dqn", cells
-        return self.goal_spec.subgoal_space, self.level_algorithm, None  # type: ignore[attr-defined]
-
-    #: options that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
-    #: ``None`` turns them on exactly there
-    GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
-
-    def _grid_option(self, name: str) -> bool:
-        """The resolved value of one of :attr:`GRID_OPTIONS`."""
-        assert self.goal_spec is not None
-        choice = getattr(self, name, None)
-        return self.goal_spec.subgoal_cells is not None if choice is None else bool(choice)
+        return self.goal_spec.subgoal_space, self.actuator_settings.level_algorithm, None
 
     @property
     def uses_discrete_subgoals(self) -> bool:
         """Whether subgoals are proposed over the environment's ``subgoal_cells``."""
-        return self._grid_option("discrete_subgoals")
+        return bool(self.actuator_settings.discrete_subgoals)
 
     @property
     def uses_one_hot_cells(self) -> bool:
         """Whether the goal levels see one-hot encoded cell coordinates."""
-        return self._grid_option("one_hot_cells")
+        return bool(self.actuator_settings.one_hot_cells)
 
     @property
     def uses_reachable_subgoals(self) -> bool:
         """Whether levels over subgoal cells propose greedily only cells the level below can reach."""
-        return self._grid_option("reachable_subgoals") and self.uses_discrete_subgoals
+        return bool(self.actuator_settings.reachable_subgoals)
 
     def _cell_coordinates(self) -> tuple[int, ...] | None:
         """The state entries a goal level one-hot encodes (``GoalLevel(cell_coordinates=...)``)."""
         assert self.goal_spec is not None
         return self.goal_spec.subgoal_projection.indices if self.uses_one_hot_cells else None
-
-    def _check_level_arguments(self) -> None:
-        for name in self.GRID_OPTIONS:
-            choice = getattr(self, name, None)
-            if choice is not None and not isinstance(choice, bool | np.bool_):
-                raise ValueError(f"{name} must be None, True or False, got {choice!r}")
-            if choice and self.goal_spec is not None and self.goal_spec.subgoal_cells is None:
-                raise ValueError(
-                    f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
-                    "such as Maze2DMultiGoal-v0); use None or False here"
-                )
-        if getattr(self, "reachable_subgoals", None) and getattr(self, "discrete_subgoals", None) is False:
-            raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
-        for name in ("horizon", "batch_size", "buffer_size"):
-            value = getattr(self, name)
-            if not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        for name in ("gradient_steps", "learning_starts"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        check_learning_rate("learning_rate", self.learning_rate)
-        check_net_arch("net_arch", self.net_arch)  # type: ignore[attr-defined]
-        penalty = self.subgoal_penalty  # type: ignore[attr-defined]
-        if penalty is not None and (isinstance(penalty, bool) or not np.isfinite(penalty) or penalty > 0):
-            raise ValueError(
-                f"subgoal_penalty (the reward of a missed tested subgoal) must be a finite number <= 0, or None "
-                f"for -horizon; got {penalty!r}"
-            )
-        for name in ("subgoal_test_rate", "action_noise_std"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {value}")
-        if self.critic_bound_mode not in ("target", "sigmoid"):  # type: ignore[attr-defined]
-            raise ValueError(f"critic_bound_mode must be 'target' or 'sigmoid', got {self.critic_bound_mode!r}")  # type: ignore[attr-defined]
-        if self.level_algorithm not in ("ddpg", "td3"):  # type: ignore[attr-defined]
-            raise ValueError(f"level_algorithm must be 'ddpg' or 'td3', got {self.level_algorithm!r}")  # type: ignore[attr-defined]
 
     # --------------------------------------------------------- training
     def _set_level_loggers(self) -> None:
@@ -382,8 +548,8 @@ class HierarchicalAlgorithm(CheckedLoad):
             total_timesteps, callback, reset_num_timesteps, tb_log_name or type(self).__name__, progress_bar
         )
         previous_threads = th.get_num_threads()
-        if self.torch_num_threads is not None:
-            th.set_num_threads(self.torch_num_threads)
+        if self.actuator_settings.torch_num_threads is not None:
+            th.set_num_threads(self.actuator_settings.torch_num_threads)
         callback.on_training_start(locals(), globals())
         try:
             recursive = self._recursive_reference
@@ -637,7 +803,7 @@ class HierarchicalAlgorithm(CheckedLoad):
     # ------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:
         learners = [*self._goal_levels(), *self._other_learners()]
-        return [*super()._excluded_save_params(), *learners, "actuator"]
+        return [*super()._excluded_save_params(), *learners, "actuator", "actuator_settings"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         optimizers = [f"{name}.policy.optimizer" for name in self._other_learners()]
@@ -673,7 +839,15 @@ class HierarchicalAlgorithm(CheckedLoad):
 
     def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         self._collect_level_counters()
-        super().save(path, exclude=exclude, include=include)
+        # the settings go into the zip's `data` one JSON entry per field, the layout of the models saved
+        # before ActuatorSettings existed; `_absorb_saved_settings` reads them back at load
+        saved = self.actuator_settings.as_dict()
+        self.__dict__.update(saved)
+        try:
+            super().save(path, exclude=exclude, include=include)
+        finally:
+            for name in saved:
+                del self.__dict__[name]
 
     def set_parameters(
         self, load_path_or_dict: Any, exact_match: bool = True, device: th.device | str = "auto"

@@ -4,25 +4,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hrlmg.common.base import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
-from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd
+from sb3_hrlmg.common.hierarchy import PursuitEnd
 from sb3_hrlmg.common.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
 from sb3_hrlmg.common.wrappers import SelectorOptionEnv
-from sb3_hrlmg.envs.core import GoalSpec
-from sb3_hrlmg.hrlmg.policies import HierarchyPolicy
 
 
 class LevelBuffers(NamedTuple):
@@ -72,49 +68,9 @@ class HRLMG(HierarchicalAlgorithm):
     :param policy: "MultiInputPolicy" (the hierarchy of SB3 policies; kept for SB3/RL Zoo construction).
         SB3's positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
     :param actuator_levels: goal levels of the actuator: 2 (the paper's upper and bottom level) or 3
-        (beyond the paper: a middle level between them, as in HAC's 3-level agents).
-    :param horizon: H, the most actions per goal of each actuator level below the top (primitive
-        actions at the bottom, subgoals above); ``None``: ``ceil(L ** (1 / actuator_levels))`` with L
-        the environment's step limit per goal (HAC's rule: 23 for the Ant reacher's 500 with 2 levels,
-        27 for four rooms' 700).
+        (beyond the paper: a middle level between them, as in HAC's 3-level agents); the root of
+        the default ``horizon``.
     :param option_attempts: subgoals the actuator's top level may propose per option; ``None``: ``horizon``.
-    :param learning_rate: Adam learning rate of both actuator levels.
-    :param buffer_size: replay capacity of each actuator level, in transitions.
-    :param batch_size: minibatch size of the actuator levels' updates.
-    :param gradient_steps: updates per actuator level after every training episode.
-    :param learning_starts: primitive steps collected before any learner trains; ``None``: the
-        environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
-    :param gamma: discount factor of the actuator levels.
-    :param tau: soft target-update coefficient of continuous actuator levels (1.0: HAC's "no target
-        network"); a DQN level (the maze) copies its network to its target after every training phase.
-    :param level_algorithm: "ddpg" or "td3" for continuous levels (the maze's bottom level is always DQN).
-    :param net_arch: hidden layers of every actuator network (HAC: 3 x 64).
-    :param random_action_prob: share of uniformly random actions of the exploring actuator levels.
-    :param action_noise_std: Gaussian exploration noise, as a fraction of each action half-range.
-    :param subgoal_testing: enable HAC's subgoal testing.
-    :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
-    :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
-    :param hindsight_action: store the achieved subgoal as the upper level's action when the bottom
-        level missed the proposed one.
-    :param bounded_critic: bound the actuator critics to ``[-critic_bound, 0]``.
-    :param critic_bound: the bound; ``None``: ``horizon`` (HAC's choice).
-    :param critic_bound_mode: ``"target"``: clip the target critic, so TD targets stay in the bound
-        while the online critic is linear (default); ``"sigmoid"``: HAC's squashed critic output, whose
-        saturated optimistic end can trap an actor (see ``sb3_hrlmg.common.policies``).
-    :param discrete_subgoals: let the upper level pick subgoals among the environment's
-        ``goal_spec.subgoal_cells`` with a DQN (a grid world: the maze's free cells) instead of a
-        DDPG over the subgoal box; ``None``: whenever the environment lists such cells.
-    :param one_hot_cells: on a grid world (an environment listing ``goal_spec.subgoal_cells``), feed
-        the actuator's networks one-hot cell coordinates of the state and goal instead of the raw
-        numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever the environment lists such cells.
-    :param reachable_subgoals: with ``discrete_subgoals``, a level over subgoal cells proposes
-        greedily only cells the level below values as reachable within its H actions (its Q-value at
-        least that of a goal reached on the H-th action); exploratory proposals still range over all
-        cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
-        proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
-        walking into a wall. ``None``: whenever subgoals are discrete.
-    :param her_ratio: share of actuator samples relabelled with hindsight goals.
-    :param goal_selection_strategy: "future" or "final".
     :param dynamic_goal_test: the paper's dynamic goal test (False: the ablation).
     :param selector: "dqn" (the learned selector) or a non-learning reference rule replacing it:
         "nearest" (nearest unreached goal) or "listed" (first unreached goal in listed order).
@@ -134,19 +90,13 @@ class HRLMG(HierarchicalAlgorithm):
         number of goals, only the selector's input does, so a model trained on 2 goals can start a
         10-goal one. The goal spaces, tests, state space, ``actuator_levels``, ``horizon`` and network
         shapes must match (a clear ``ValueError`` says which does not). Beyond the paper.
-    :param torch_num_threads: torch intra-op threads used while learning (small networks are
-        fastest on one thread, which leaves the other core to the simulation); ``None`` leaves it.
-    :param stats_window_size: episodes averaged in the rollout logs.
-    :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
-    :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
-    :param verbose: 0 silent, 1 training logs, 2 debug.
-    :param seed: seed of everything (networks, exploration, environment).
-    :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
-    :param _init_setup_model: build the networks at construction (False only for loading).
+    :param _init_setup_model: build the networks at construction (False only for loading, which
+        ignores ``actuator_from``).
+    :param kwargs: the actuator's settings, by keyword (``horizon=10``, ``learning_rate=1e-3``) or as
+        ``actuator_settings=`` (:class:`~sb3_hrlmg.common.settings.ActuatorSettings` documents each),
+        and SB3's arguments (``seed``, ``verbose``, ...: :class:`~sb3_hrlmg.common.base.HierarchicalAlgorithm`).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": HierarchyPolicy}  # type: ignore[dict-item]
-    policy: HierarchyPolicy  # type: ignore[assignment]
     bottom: GoalLevel
     middle: GoalLevel  # actuator_levels=3 only
     upper: GoalLevel
@@ -156,31 +106,7 @@ class HRLMG(HierarchicalAlgorithm):
         env: GymEnv | str | None = None,
         policy: str | type = "MultiInputPolicy",
         actuator_levels: int = 2,
-        horizon: int | None = None,
         option_attempts: int | None = None,
-        learning_rate: float = 1e-3,
-        buffer_size: int = 500_000,
-        batch_size: int = 1024,
-        gradient_steps: int = 40,
-        learning_starts: int | None = None,
-        gamma: float = 0.98,
-        tau: float = 0.05,
-        level_algorithm: str = "ddpg",
-        net_arch: tuple[int, ...] | list[int] = (64, 64, 64),
-        random_action_prob: float = 0.3,
-        action_noise_std: float = 0.2,
-        subgoal_testing: bool = True,
-        subgoal_test_rate: float = 0.3,
-        subgoal_penalty: float | None = None,
-        hindsight_action: bool = True,
-        bounded_critic: bool = True,
-        critic_bound: float | None = None,
-        critic_bound_mode: str = "target",
-        discrete_subgoals: bool | None = None,
-        one_hot_cells: bool | None = None,
-        reachable_subgoals: bool | None = None,
-        her_ratio: float = 0.8,
-        goal_selection_strategy: str = "future",
         dynamic_goal_test: bool = True,
         selector: str = "dqn",
         selector_learning_rate: float = 1e-3,
@@ -195,60 +121,14 @@ class HRLMG(HierarchicalAlgorithm):
         selector_exploration_final_eps: float = 0.05,
         selector_net_arch: tuple[int, ...] | list[int] = (64, 64),
         actuator_from: str | Path | None = None,
-        torch_num_threads: int | None = 1,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: th.device | str = "auto",
         _init_setup_model: bool = True,
+        **kwargs: Any,
     ) -> None:
-        if policy_kwargs:
-            raise ValueError(
-                "HRLMG takes no policy_kwargs: set net_arch / selector_net_arch and the per-level arguments instead"
-            )
         if actuator_levels not in (2, 3):
             raise ValueError(f"actuator_levels must be 2 or 3, got {actuator_levels!r}")
-        env, policy = self._env_and_policy(env, policy)
-        super().__init__(
-            policy=policy,  # type: ignore[arg-type]
-            env=env,
-            learning_rate=learning_rate,
-            policy_kwargs=None,
-            stats_window_size=stats_window_size,
-            tensorboard_log=tensorboard_log,
-            verbose=verbose,
-            device=device,
-            support_multi_env=True,
-            seed=seed,
-            supported_action_spaces=(spaces.Box, spaces.Discrete),
-        )
+        # set before the shared constructor, which reads the environment and builds the model with them
         self.actuator_levels = actuator_levels
-        self.horizon = horizon
         self.option_attempts = option_attempts
-        self.buffer_size = buffer_size
-        self.batch_size = batch_size
-        self.gradient_steps = gradient_steps
-        self.learning_starts = learning_starts
-        self.gamma = gamma
-        self.tau = tau
-        self.level_algorithm = level_algorithm
-        self.net_arch = tuple(net_arch)
-        self.random_action_prob = random_action_prob
-        self.action_noise_std = action_noise_std
-        self.subgoal_testing = subgoal_testing
-        self.subgoal_test_rate = subgoal_test_rate
-        self.subgoal_penalty = subgoal_penalty
-        self.hindsight_action = hindsight_action
-        self.bounded_critic = bounded_critic
-        self.critic_bound = critic_bound
-        self.critic_bound_mode = critic_bound_mode
-        self.discrete_subgoals = discrete_subgoals
-        self.one_hot_cells = one_hot_cells
-        self.reachable_subgoals = reachable_subgoals
-        self.her_ratio = her_ratio
-        self.goal_selection_strategy = goal_selection_strategy
         self.dynamic_goal_test = dynamic_goal_test
         self.selector_rule = selector
         self.selector_learning_rate = selector_learning_rate
@@ -262,25 +142,17 @@ class HRLMG(HierarchicalAlgorithm):
         self.selector_exploration_initial_eps = selector_exploration_initial_eps
         self.selector_exploration_final_eps = selector_exploration_final_eps
         self.selector_net_arch = tuple(selector_net_arch)
-        self.torch_num_threads = torch_num_threads
-        self.goal_spec: GoalSpec | None = None
-        self._init_statistics(stats_window_size)
         self._relabelled_options = 0
         self._total_options = 0
         self._relabelled_upper_transitions = 0
-
-        if self.env is not None:
-            self._read_environment()
         #: the saved model the actuator was transferred from (``actuator_from``), kept for the record
         self.actuator_source: str | None = None
-        if _init_setup_model:
-            self._setup_model()
-            if actuator_from is not None:
-                self.transfer_actuator(actuator_from)
+        super().__init__(env, policy, _init_setup_model=_init_setup_model, **kwargs)
+        if _init_setup_model and actuator_from is not None:
+            self.transfer_actuator(actuator_from)
 
     # --------------------------------------------------------------- set-up
     def _check_arguments(self) -> None:
-        self._check_level_arguments()
         if isinstance(getattr(self, "selector", None), str):
             # `HRLMG.load(path, selector="nearest")` sets the constructor's name as an attribute,
             # which the learned selector built below would silently replace
@@ -317,22 +189,8 @@ class HRLMG(HierarchicalAlgorithm):
         check_net_arch("selector_net_arch", self.selector_net_arch)
 
     def _setup_model(self) -> None:
-        if self.goal_spec is None:
-            raise ValueError("HRLMG needs an environment (or a saved model) to read its goal_spec from")
-        self._check_arguments()
-        self._setup_lr_schedule()
-        self.set_random_seed(self.seed)
-        if not hasattr(self, "_rng"):
-            self._rng = np.random.default_rng(self.seed)
-        goal_spec = self.goal_spec
+        self._prepare_setup()
         assert isinstance(self.observation_space, spaces.Dict)
-        state_space = self.observation_space["observation"]
-        assert isinstance(state_space, spaces.Box)
-        seed = self.seed
-
-        def level_seed(offset: int) -> int | None:
-            return None if seed is None else seed + offset
-
         self.selector = MaskedDQN(
             MaskedDQNPolicy,
             SelectorOptionEnv(self.observation_space),
@@ -348,61 +206,35 @@ class HRLMG(HierarchicalAlgorithm):
             replay_buffer_class=OptionReplayBuffer,
             policy_kwargs=dict(net_arch=list(self.selector_net_arch)),
             device=self.device,
-            seed=level_seed(1),
+            seed=None if self.seed is None else self.seed + 1,
         )
-        subgoal_actions, subgoal_algorithm, subgoal_cells = self._subgoal_level_parts()
-        bottom_algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else self.level_algorithm
-        levels: list[GoalLevel] = []
-        for index, name in enumerate(self.level_names):
-            top = index == self.actuator_levels - 1
-            level = GoalLevel(
-                name,
-                state_space,
-                goal_spec.goal_space if top else goal_spec.subgoal_space,
-                goal_spec.goal_test if top else goal_spec.subgoal_test,
-                self.action_space if index == 0 else subgoal_actions,
-                self._level_config(bottom_algorithm if index == 0 else subgoal_algorithm),
-                device=self.device,
-                # seeds 2 (upper) and 3 (bottom) as before the middle level existed
-                seed=level_seed(2 if top else 3 + index),
-                subgoal_cells=None if index == 0 else subgoal_cells,
-                cell_coordinates=self._cell_coordinates(),
-            )
-            setattr(self, name, level)
-            levels.append(level)
-        assert self.horizon is not None
-        self.actuator = GoalHierarchy(
-            levels,
-            goal_spec,
-            limits=[self.horizon] * (self.actuator_levels - 1) + [self.resolved_option_attempts],
-            subgoal_testing=self.subgoal_testing,
-            subgoal_test_rate=self.subgoal_test_rate,
-            subgoal_penalty=self.resolved_subgoal_penalty,
-            hindsight_action=self.hindsight_action,
-            reachable_subgoals=self.uses_reachable_subgoals,
+        top = self.actuator_levels - 1
+        self._build_actuator(
+            self.level_names,
+            # seeds 2 (upper) and 3 (bottom) as before the middle level existed
+            seed_offsets=[2 if index == top else 3 + index for index in range(self.actuator_levels)],
+            top_limit=self.resolved_option_attempts,
+            other_policies={"selector": self.selector.policy},
         )
-        level_policies = {name: level.model.policy for name, level in self._goal_levels().items()}
-        self.policy = HierarchyPolicy({"selector": self.selector.policy, **level_policies}, predict=self.predict)
-        if self._level_counters:
-            self._restore_level_counters()
 
     def transfer_actuator(self, path: str | Path) -> None:
         """Copy the actuator (weights and optimiser states of every goal level) of the HRLMG saved at
         ``path`` into this model; the selector is left as it is. See ``actuator_from``."""
         source = HRLMG.load(path, device=self.device)
         assert source.goal_spec is not None and self.goal_spec is not None
+        horizon = source.actuator_settings.horizon
         checks = {
             "goal and subgoal spaces and tests (goal_spec)": same_goal_spec(source.goal_spec, self.goal_spec),
             "robot state space": source.observation_space["observation"] == self.observation_space["observation"],  # type: ignore[index]
             f"actuator_levels ({source.actuator_levels} there)": source.actuator_levels == self.actuator_levels,
-            f"horizon ({source.horizon} there)": source.horizon == self.horizon,
+            f"horizon ({horizon} there)": horizon == self.actuator_settings.horizon,
         }
         differing = [name for name, same in checks.items() if not same]
         if differing:
             raise ValueError(
                 f"cannot start from the actuator of {path}: its {', '.join(differing)} differ from this model's "
-                f"(here: actuator_levels={self.actuator_levels}, horizon={self.horizon}); pass the source's "
-                "values, on an environment of the same family"
+                f"(here: actuator_levels={self.actuator_levels}, horizon={self.actuator_settings.horizon}); pass the "
+                "source's values, on an environment of the same family"
             )
         source_levels = source._goal_levels()
         for name, level in self._goal_levels().items():
@@ -434,13 +266,10 @@ class HRLMG(HierarchicalAlgorithm):
 
     @property
     def resolved_option_attempts(self) -> int:
-        assert self.horizon is not None
-        return self.option_attempts if self.option_attempts is not None else self.horizon
-
-    @property
-    def resolved_subgoal_penalty(self) -> float:
-        assert self.horizon is not None
-        return self.subgoal_penalty if self.subgoal_penalty is not None else -float(self.horizon)
+        """``option_attempts``, or the horizon where it is ``None``."""
+        horizon = self.actuator_settings.horizon
+        assert horizon is not None, "resolved with the settings"
+        return self.option_attempts if self.option_attempts is not None else horizon
 
     # --------------------------------------------------------------- training
     def _collect_episode(self, callback: BaseCallback) -> bool:
@@ -516,12 +345,10 @@ class HRLMG(HierarchicalAlgorithm):
         self._relabelled_upper_transitions += end.relabelled_transitions
 
     def _train_learners(self) -> None:
-        assert self.learning_starts is not None, "resolved from the environment in _read_environment"
-        if self.num_timesteps < self.learning_starts:
+        # the levels top first, as before the middle level existed
+        if not self._train_levels(reversed(self.actuator.levels)):
             return
         progress = self._current_progress_remaining
-        for level in reversed(self.actuator.levels):  # top first, as before the middle level existed
-            level.train(self.gradient_steps, self.batch_size, progress)
         selector_buffer = self.selector.replay_buffer
         assert selector_buffer is not None
         learned = self.selector_rule == "dqn"

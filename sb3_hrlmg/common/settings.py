@@ -1,0 +1,289 @@
+"""The actuator settings HRL-MG and HAC share: one typed, frozen object, checked and resolved once.
+
+Both algorithms compose the same goal levels (:class:`~sb3_hrlmg.common.levels.GoalLevel`) into a
+:class:`~sb3_hrlmg.common.hierarchy.GoalHierarchy`; :class:`ActuatorSettings` is everything that
+configures them. Its constructor checks every value (an error names the field and what it accepts);
+:meth:`ActuatorSettings.resolve` turns the ``None`` defaults that depend on the environment into
+concrete values; :meth:`ActuatorSettings.level_config` and :meth:`ActuatorSettings.hierarchy` build
+the components from the resolved settings. The algorithms take the fields as keyword arguments
+(``HRLMG(env, horizon=10)``) or as one object (``HRLMG(env, actuator_settings=ActuatorSettings(...))``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.type_aliases import Schedule
+
+from sb3_hrlmg.common.buffers import GoalSelectionStrategy
+from sb3_hrlmg.common.hierarchy import GoalHierarchy
+from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
+from sb3_hrlmg.envs.core import GoalSpec
+
+#: settings that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
+#: ``None`` turns them on exactly there
+GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
+
+#: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
+RESOLVED_FIELDS = ("horizon", "learning_starts", "subgoal_penalty", "critic_bound", *GRID_OPTIONS)
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class ActuatorSettings:
+    """The settings of a goal hierarchy's levels (HRL-MG's actuator, HAC's levels).
+
+    :param horizon: H, the most actions per goal of every goal level below the top (primitive
+        actions at the bottom, subgoals above); ``None``: HAC's rule ``ceil(L ** (1 / levels))``, with
+        L the environment's step limit per goal and ``levels`` the goal levels below the end goal
+        (``actuator_levels`` of HRL-MG, ``n_levels`` of HAC): 23 for the Ant reacher's 500 with 2
+        levels, 8 with 3, 27 for four rooms' 700.
+    :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
+    :param buffer_size: replay capacity of each goal level, in transitions.
+    :param batch_size: minibatch size of the goal levels' updates.
+    :param gradient_steps: updates per goal level after every training episode.
+    :param learning_starts: primitive steps collected before any learner trains; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
+    :param gamma: discount factor of the goal levels.
+    :param tau: soft target-update coefficient of continuous levels (1.0: HAC's "no target
+        network"); a DQN level (the maze) copies its network to its target after every training phase.
+    :param level_algorithm: "ddpg" or "td3" for continuous levels (a bottom level over discrete
+        actions, the maze's, is always DQN).
+    :param net_arch: hidden layers of every goal level's networks (HAC: 3 x 64).
+    :param random_action_prob: share of uniformly random actions of the exploring levels.
+    :param action_noise_std: Gaussian exploration noise, as a fraction of each action half-range.
+    :param subgoal_testing: enable HAC's subgoal testing.
+    :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
+    :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
+    :param hindsight_action: store the achieved subgoal as a level's action when the level below
+        missed the proposed one.
+    :param bounded_critic: bound the critics to ``[-critic_bound, 0]``.
+    :param critic_bound: the bound; ``None``: ``horizon`` (HAC's choice).
+    :param critic_bound_mode: ``"target"``: clip the target critic, so TD targets stay in the bound
+        while the online critic is linear (default); ``"sigmoid"``: HAC's squashed critic output, whose
+        saturated optimistic end can trap an actor (see ``sb3_hrlmg.common.policies``).
+    :param discrete_subgoals: levels above the bottom pick subgoals among the environment's
+        ``goal_spec.subgoal_cells`` with a DQN (a grid world: the maze's free cells) instead of a
+        DDPG over the subgoal box; ``None``: whenever the environment lists such cells.
+    :param one_hot_cells: on a grid world, feed the levels' networks one-hot cell coordinates of the
+        state and goal instead of the raw numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever
+        the environment lists subgoal cells.
+    :param reachable_subgoals: with ``discrete_subgoals``, a level over subgoal cells proposes
+        greedily only cells the level below values as reachable within its H actions (its Q-value at
+        least that of a goal reached on the H-th action); exploratory proposals still range over all
+        cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
+        proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
+        walking into a wall. ``None``: whenever subgoals are discrete.
+    :param her_ratio: share of the levels' samples relabelled with hindsight goals.
+    :param goal_selection_strategy: "future" or "final".
+    :param torch_num_threads: torch intra-op threads used while learning (small networks are
+        fastest on one thread, which leaves the other core to the simulation); ``None`` leaves it.
+    """
+
+    horizon: int | None = None
+    learning_rate: float | Schedule = 1e-3
+    buffer_size: int = 500_000
+    batch_size: int = 1024
+    gradient_steps: int = 40
+    learning_starts: int | None = None
+    gamma: float = 0.98
+    tau: float = 0.05
+    level_algorithm: str = "ddpg"
+    net_arch: Sequence[int] = (64, 64, 64)
+    random_action_prob: float = 0.3
+    action_noise_std: float = 0.2
+    subgoal_testing: bool = True
+    subgoal_test_rate: float = 0.3
+    subgoal_penalty: float | None = None
+    hindsight_action: bool = True
+    bounded_critic: bool = True
+    critic_bound: float | None = None
+    critic_bound_mode: str = "target"
+    discrete_subgoals: bool | None = None
+    one_hot_cells: bool | None = None
+    reachable_subgoals: bool | None = None
+    her_ratio: float = 0.8
+    goal_selection_strategy: str = "future"
+    torch_num_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        for name in GRID_OPTIONS:
+            choice = getattr(self, name)
+            if choice is not None and not isinstance(choice, bool | np.bool_):
+                raise ValueError(f"{name} must be None, True or False, got {choice!r}")
+        if self.reachable_subgoals and self.discrete_subgoals is False:
+            raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
+        for name in ("horizon", "batch_size", "buffer_size"):
+            value = getattr(self, name)
+            if name == "horizon" and value is None:
+                continue
+            if not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("gradient_steps", "learning_starts"):
+            value = getattr(self, name)
+            if value is not None and value < 0:
+                raise ValueError(f"{name} must be >= 0, got {value}")
+        check_learning_rate("learning_rate", self.learning_rate)
+        check_net_arch("net_arch", self.net_arch)
+        # a list from a YAML config or a JSON zip: one hashable, immutable form
+        object.__setattr__(self, "net_arch", tuple(self.net_arch))
+        penalty = self.subgoal_penalty
+        if penalty is not None and (isinstance(penalty, bool) or not np.isfinite(penalty) or penalty > 0):
+            raise ValueError(
+                f"subgoal_penalty (the reward of a missed tested subgoal) must be a finite number <= 0, or None "
+                f"for -horizon; got {penalty!r}"
+            )
+        bound = self.critic_bound
+        if bound is not None and (isinstance(bound, bool) or not np.isfinite(bound) or bound <= 0):
+            raise ValueError(f"critic_bound must be a finite number > 0, or None for horizon; got {bound!r}")
+        for name in ("subgoal_test_rate", "action_noise_std", "random_action_prob", "her_ratio", "gamma", "tau"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value}")
+        if self.critic_bound_mode not in ("target", "sigmoid"):
+            raise ValueError(f"critic_bound_mode must be 'target' or 'sigmoid', got {self.critic_bound_mode!r}")
+        if self.level_algorithm not in ("ddpg", "td3"):
+            raise ValueError(f"level_algorithm must be 'ddpg' or 'td3', got {self.level_algorithm!r}")
+        strategies = [strategy.value for strategy in GoalSelectionStrategy]
+        if self.goal_selection_strategy not in strategies:
+            raise ValueError(
+                f"goal_selection_strategy must be one of {strategies}, got {self.goal_selection_strategy!r}"
+            )
+        threads = self.torch_num_threads
+        if threads is not None and (not _is_integer(threads) or threads < 1):
+            raise ValueError(f"torch_num_threads must be an integer >= 1, or None to leave torch's; got {threads!r}")
+
+    # ------------------------------------------------------------ building
+    @classmethod
+    def from_keywords(
+        cls, keywords: Mapping[str, Any], base: ActuatorSettings | None = None, owner: str = "ActuatorSettings"
+    ) -> ActuatorSettings:
+        """``base`` (default: the defaults) with the fields named in ``keywords`` replaced.
+
+        :param keywords: field values, as an algorithm's constructor or ``load`` receives them.
+        :param owner: who received them, for the error message.
+        :raises TypeError: naming a keyword that is no field, and listing the fields.
+        """
+        known = [item.name for item in fields(cls)]
+        unknown = sorted(set(keywords) - set(known))
+        if unknown:
+            raise TypeError(
+                f"{owner}() got unexpected keyword argument(s) {unknown}: besides its own arguments it takes the "
+                f"actuator settings {known} (sb3_hrlmg.common.settings.ActuatorSettings)"
+            )
+        return replace(base if base is not None else cls(), **keywords)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields by name (the values themselves, not copies)."""
+        return {item.name: getattr(self, item.name) for item in fields(self)}
+
+    # ---------------------------------------------------------- resolution
+    @property
+    def is_resolved(self) -> bool:
+        """Whether every environment-dependent ``None`` has been replaced (see :meth:`resolve`)."""
+        return all(getattr(self, name) is not None for name in RESOLVED_FIELDS)
+
+    def resolve(
+        self,
+        goal_spec: GoalSpec,
+        steps_per_goal: float | None,
+        depth: int,
+        defaults: Mapping[str, Any] | None = None,
+    ) -> ActuatorSettings:
+        """These settings with every ``None`` of :data:`RESOLVED_FIELDS` replaced by its value here.
+
+        A value already set is kept, so resolving resolved settings changes nothing.
+
+        :param goal_spec: the environment's goal contract (its ``subgoal_cells`` decide the grid options).
+        :param steps_per_goal: the episodes' step limit per desired goal (the default horizon's L);
+            ``None`` when no environment is at hand (then ``horizon`` must be set).
+        :param depth: the goal levels below the end goal that share that step limit.
+        :param defaults: per-environment values of fields left at ``None``
+            (``sb3_hrlmg.defaults.environment_defaults``).
+        :raises ValueError: for a grid option set to True on an environment without subgoal cells, or a
+            ``None`` that cannot be resolved.
+        """
+        has_cells = goal_spec.subgoal_cells is not None
+        for name in GRID_OPTIONS:
+            if getattr(self, name) and not has_cells:
+                raise ValueError(
+                    f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
+                    "such as Maze2DMultiGoal-v0); use None or False here"
+                )
+        known = {item.name for item in fields(self)}
+        unknown = sorted(set(defaults or {}) - known)
+        if unknown:
+            raise ValueError(f"the environment defaults name {unknown}, which are no actuator settings")
+        given = {name: value for name, value in (defaults or {}).items() if getattr(self, name) is None}
+        settings = replace(self, **given) if given else self
+        horizon = settings.horizon
+        if horizon is None:
+            if steps_per_goal is None:
+                raise ValueError(
+                    "horizon=None is read from the environment's step limit: give an environment or a horizon"
+                )
+            # HAC's rule: H ** depth covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
+            horizon = max(2, math.ceil(steps_per_goal ** (1.0 / depth) - 1e-9))
+        if settings.learning_starts is None:
+            raise ValueError("learning_starts=None has no environment default (sb3_hrlmg.defaults): give a value")
+        discrete = has_cells if settings.discrete_subgoals is None else bool(settings.discrete_subgoals)
+        reachable = has_cells if settings.reachable_subgoals is None else bool(settings.reachable_subgoals)
+        penalty, bound = settings.subgoal_penalty, settings.critic_bound
+        return replace(
+            settings,
+            horizon=horizon,
+            subgoal_penalty=penalty if penalty is not None else -float(horizon),
+            critic_bound=float(bound if bound is not None else horizon),
+            discrete_subgoals=discrete,
+            one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
+            reachable_subgoals=reachable and discrete,
+        )
+
+    # ---------------------------------------------------------- components
+    def _resolved(self) -> tuple[int, float, float]:
+        """``(horizon, subgoal_penalty, critic_bound)``, refusing unresolved settings."""
+        if self.horizon is None or self.subgoal_penalty is None or self.critic_bound is None:
+            raise ValueError("these settings are not resolved yet: call resolve() against the environment first")
+        return self.horizon, self.subgoal_penalty, self.critic_bound
+
+    def level_config(self, algorithm: str) -> LevelConfig:
+        """The configuration of one goal level learning with ``algorithm`` ("ddpg", "td3" or "dqn")."""
+        _, _, critic_bound = self._resolved()
+        return LevelConfig(
+            algorithm=algorithm,
+            learning_rate=self.learning_rate,
+            buffer_size=self.buffer_size,
+            gamma=self.gamma,
+            # a DQN level copies its network to its target once per training phase
+            tau=self.tau if algorithm != "dqn" else 1.0,
+            net_arch=tuple(self.net_arch),
+            random_action_prob=self.random_action_prob,
+            noise_std=self.action_noise_std,
+            her_ratio=self.her_ratio,
+            goal_selection_strategy=self.goal_selection_strategy,
+            bounded_critic=self.bounded_critic,
+            q_bound=critic_bound,
+            bound_mode=self.critic_bound_mode,
+        )
+
+    def hierarchy(self, levels: Sequence[GoalLevel], goal_spec: GoalSpec, top_limit: int | None) -> GoalHierarchy:
+        """The hierarchy of ``levels`` (bottom first): ``horizon`` actions per goal below the top,
+        ``top_limit`` at the top (``None``: until the end goal is reached or the episode ends)."""
+        horizon, penalty, _ = self._resolved()
+        return GoalHierarchy(
+            levels,
+            goal_spec,
+            limits=[horizon] * (len(levels) - 1) + [top_limit],
+            subgoal_testing=self.subgoal_testing,
+            subgoal_test_rate=self.subgoal_test_rate,
+            subgoal_penalty=penalty,
+            hindsight_action=self.hindsight_action,
+            reachable_subgoals=bool(self.reachable_subgoals),
+        )

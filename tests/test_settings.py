@@ -1,0 +1,216 @@
+"""The actuator settings HRL-MG and HAC share: checks, resolution, one LevelConfig rule, keywords, old zips."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import pytest
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common.settings import RESOLVED_FIELDS, ActuatorSettings
+from sb3_hrlmg.envs.core import GoalSpec
+from sb3_hrlmg.protocol import resolved_hyperparameters
+
+ROOT = Path(__file__).resolve().parents[1]
+#: a zip saved before ActuatorSettings existed (flat attributes `horizon`, `gamma`, ...)
+OLD_ZIP = ROOT / "models" / "hrlmg_point2.zip"
+TINY = dict(buffer_size=2_000, batch_size=16, gradient_steps=1, learning_starts=0, net_arch=(8,))
+
+
+def point_spec() -> GoalSpec:
+    return gym.make("PointMultiGoal-v0").unwrapped.goal_spec  # type: ignore[attr-defined]
+
+
+def maze_spec() -> GoalSpec:
+    return gym.make("Maze2DMultiGoal-v0", m=0).unwrapped.goal_spec  # type: ignore[attr-defined]
+
+
+# ------------------------------------------------------------------------------------------- the object
+def test_settings_are_frozen_and_the_model_attributes_read_only() -> None:
+    settings = ActuatorSettings(horizon=7)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        settings.horizon = 8  # type: ignore[misc]
+    model = HRLMG("PointMultiGoal-v0", actuator_settings=settings, **TINY)
+    assert model.horizon == 7
+    with pytest.raises(AttributeError, match=r"horizon is one of the model's frozen actuator settings.*load\(\)"):
+        model.horizon = 8
+
+
+#: one bad value per field that has a range, and the range the message names
+BAD_VALUES = [
+    ("horizon", 0, "integer >= 1"),
+    ("learning_rate", -1e-3, "finite number >= 0"),
+    ("buffer_size", 0, "integer >= 1"),
+    ("batch_size", 2.5, "integer >= 1"),
+    ("gradient_steps", -1, ">= 0"),
+    ("learning_starts", -1, ">= 0"),
+    ("gamma", 1.5, r"in \[0, 1\]"),
+    ("tau", -0.1, r"in \[0, 1\]"),
+    ("level_algorithm", "sac", "'ddpg' or 'td3'"),
+    ("net_arch", [16, 0], "integer >= 1"),
+    ("random_action_prob", -0.1, r"in \[0, 1\]"),
+    ("action_noise_std", 1.5, r"in \[0, 1\]"),
+    ("subgoal_test_rate", 1.5, r"in \[0, 1\]"),
+    ("subgoal_penalty", 1.0, r"<= 0, or None"),
+    ("critic_bound", 0.0, r"> 0, or None"),
+    ("critic_bound_mode", "tanh", "'target' or 'sigmoid'"),
+    ("discrete_subgoals", "yes", "None, True or False"),
+    ("one_hot_cells", 1, "None, True or False"),
+    ("reachable_subgoals", 1, "None, True or False"),
+    ("her_ratio", 1.1, r"in \[0, 1\]"),
+    ("goal_selection_strategy", "episode", r"one of \['future', 'final'\]"),
+    ("torch_num_threads", 0, "integer >= 1, or None"),
+]
+
+
+@pytest.mark.parametrize(("name", "value", "accepted"), BAD_VALUES, ids=[case[0] for case in BAD_VALUES])
+def test_a_bad_value_is_refused_naming_the_field_and_its_range(name: str, value: Any, accepted: str) -> None:
+    with pytest.raises(ValueError, match=rf"^{name}\b.*{accepted}"):
+        ActuatorSettings(**{name: value})
+
+
+def test_every_field_but_the_switches_has_a_range_check() -> None:
+    switches = {"subgoal_testing", "hindsight_action", "bounded_critic"}
+    checked = {case[0] for case in BAD_VALUES}
+    assert checked | switches == {item.name for item in dataclasses.fields(ActuatorSettings)}
+
+
+def test_reachable_subgoals_need_discrete_subgoals() -> None:
+    with pytest.raises(ValueError, match="reachable_subgoals=True needs discrete_subgoals"):
+        ActuatorSettings(discrete_subgoals=False, reachable_subgoals=True)
+
+
+def test_net_arch_is_kept_as_a_tuple() -> None:
+    assert ActuatorSettings(net_arch=[32, 32]).net_arch == (32, 32)
+
+
+# ------------------------------------------------------------------------------------------- resolution
+@pytest.mark.parametrize(
+    ("steps_per_goal", "depth", "horizon"),
+    [(500, 2, 23), (500, 3, 8), (512, 3, 8), (700, 2, 27), (200, 2, 15), (3, 2, 2)],
+)
+def test_the_default_horizon_follows_hac(steps_per_goal: float, depth: int, horizon: int) -> None:
+    resolved = ActuatorSettings().resolve(point_spec(), steps_per_goal, depth, {"learning_starts": 0})
+    assert resolved.horizon == horizon
+    assert resolved.horizon == max(2, math.ceil(steps_per_goal ** (1 / depth) - 1e-9))
+
+
+def test_resolution_fills_every_none_and_keeps_given_values() -> None:
+    resolved = ActuatorSettings().resolve(point_spec(), 200, 2, {"learning_starts": 5_000})
+    assert resolved.is_resolved and not ActuatorSettings().is_resolved
+    assert all(getattr(resolved, name) is not None for name in RESOLVED_FIELDS)
+    assert (resolved.horizon, resolved.learning_starts) == (15, 5_000)
+    assert resolved.subgoal_penalty == -15.0 and resolved.critic_bound == 15.0
+    given = ActuatorSettings(horizon=10, learning_starts=7, subgoal_penalty=-3.0, critic_bound=4.0)
+    kept = given.resolve(point_spec(), 200, 2, {"learning_starts": 5_000})
+    assert (kept.horizon, kept.learning_starts, kept.subgoal_penalty, kept.critic_bound) == (10, 7, -3.0, 4.0)
+    # resolved settings resolve to themselves, also without an environment
+    assert resolved.resolve(point_spec(), None, 2) == resolved
+
+
+def test_the_grid_options_follow_the_subgoal_cells() -> None:
+    point = ActuatorSettings().resolve(point_spec(), 200, 2, {"learning_starts": 0})
+    assert (point.discrete_subgoals, point.one_hot_cells, point.reachable_subgoals) == (False, False, False)
+    maze = ActuatorSettings().resolve(maze_spec(), 50, 2, {"learning_starts": 0})
+    assert (maze.discrete_subgoals, maze.one_hot_cells, maze.reachable_subgoals) == (True, True, True)
+    continuous = ActuatorSettings(discrete_subgoals=False).resolve(maze_spec(), 50, 2, {"learning_starts": 0})
+    assert continuous.reachable_subgoals is False and continuous.one_hot_cells is True
+    for name in ("discrete_subgoals", "one_hot_cells", "reachable_subgoals"):
+        with pytest.raises(ValueError, match=rf"{name}=True needs an environment whose goal_spec lists subgoal_cells"):
+            ActuatorSettings(**{name: True}).resolve(point_spec(), 200, 2, {"learning_starts": 0})
+
+
+def test_what_cannot_be_resolved_says_what_to_give() -> None:
+    with pytest.raises(ValueError, match="give an environment or a horizon"):
+        ActuatorSettings().resolve(point_spec(), None, 2, {"learning_starts": 0})
+    with pytest.raises(ValueError, match="learning_starts=None"):
+        ActuatorSettings(horizon=5).resolve(point_spec(), None, 2)
+    with pytest.raises(ValueError, match="not resolved"):
+        ActuatorSettings().level_config("ddpg")
+
+
+def test_the_model_attributes_read_the_resolved_settings() -> None:
+    model = HRLMG("PointMultiGoal-v0", _init_setup_model=False)
+    assert model.actuator_settings.is_resolved
+    assert model.subgoal_penalty == -float(model.horizon) and model.critic_bound == float(model.horizon)
+    assert model.learning_starts == 5_000 and model.discrete_subgoals is False
+    assert model.net_arch == (64, 64, 64) and model.learning_rate == 1e-3
+
+
+# ------------------------------------------------------------------------------------- one rule for both
+def test_hrlmg_and_hac_build_the_same_levels_from_the_same_settings() -> None:
+    given = {**TINY, "horizon": 6, "gamma": 0.9, "tau": 0.5, "net_arch": (8, 8), "critic_bound": 4.0}
+    settings = ActuatorSettings(**given)  # type: ignore[arg-type]
+    for env_id in ("PointMultiGoal-v0", "Maze2DMultiGoal-v0"):
+        env_kwargs = {"m": 0} if env_id.startswith("Maze") else {}
+        hrlmg = HRLMG(gym.make(env_id, **env_kwargs), actuator_settings=settings)
+        hac = HAC(gym.make(env_id, **env_kwargs), actuator_settings=settings)
+        assert hrlmg.actuator_settings == hac.actuator_settings
+        assert hrlmg.bottom.config == hac.level0.config  # type: ignore[attr-defined]
+        assert hrlmg.upper.config == hac.level1.config  # type: ignore[attr-defined]
+        assert hrlmg.actuator.limits[:-1] == hac.actuator.limits[:-1] == [6]
+        assert hrlmg.actuator.subgoal_penalty == hac.actuator.subgoal_penalty == -6.0
+
+
+def test_keywords_and_the_settings_object_combine() -> None:
+    model = HAC("PointMultiGoal-v0", n_levels=3, actuator_settings=ActuatorSettings(horizon=7), tau=1.0, **TINY)
+    assert (model.horizon, model.tau, model.batch_size) == (7, 1.0, 16)
+    assert model.actuator.limits == [7, 7, None]
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_an_unknown_keyword_is_refused_naming_it_and_the_known_ones(algorithm: type) -> None:
+    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['horizn'\].*'horizon', 'learning_rate'"):
+        algorithm("PointMultiGoal-v0", horizn=10)
+
+
+def test_hac_refuses_hrlmg_only_arguments() -> None:
+    with pytest.raises(TypeError, match=r"\['selector_gamma'\]"):
+        HAC("PointMultiGoal-v0", selector_gamma=0.5)
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_the_signature_lists_every_setting_and_the_record_holds_them(algorithm: type) -> None:
+    parameters = inspect.signature(algorithm).parameters
+    for item in dataclasses.fields(ActuatorSettings):
+        assert parameters[item.name].kind is inspect.Parameter.KEYWORD_ONLY
+        assert parameters[item.name].default == item.default
+    assert "seed" in parameters and not any(p.kind is p.VAR_KEYWORD for p in parameters.values())
+    record = resolved_hyperparameters(algorithm("PointMultiGoal-v0", _init_setup_model=False))
+    assert record["horizon"] == 15 and record["subgoal_penalty"] == -15.0 and record["net_arch"] == [64, 64, 64]
+    assert {item.name for item in dataclasses.fields(ActuatorSettings)} <= set(record)
+
+
+# ------------------------------------------------------------------------------------------- persistence
+def test_a_model_saved_before_the_settings_object_loads() -> None:
+    with zipfile.ZipFile(OLD_ZIP) as archive:
+        data = json.loads(archive.read("data"))
+    assert "horizon" in data and "actuator_settings" not in data  # the old, flat layout
+    model = HRLMG.load(OLD_ZIP)
+    assert model.actuator_settings.is_resolved
+    assert model.horizon == data["horizon"] and model.gamma == data["gamma"]
+    assert model.subgoal_penalty == -float(data["horizon"])  # saved as None: resolved as before
+    assert "horizon" not in vars(model)  # read into the settings
+    # load keyword overrides take effect
+    changed = HRLMG.load(OLD_ZIP, subgoal_test_rate=0.1, selector="nearest", reachable_subgoals=False)
+    assert changed.actuator.subgoal_test_rate == 0.1 and changed.selector_rule == "nearest"
+
+
+def test_save_keeps_the_flat_layout_and_load_restores_the_settings(tmp_path: Path) -> None:
+    model = HAC("PointMultiGoal-v0", horizon=9, subgoal_penalty=-2.0, **TINY)
+    model.save(tmp_path / "model")
+    with zipfile.ZipFile(tmp_path / "model.zip") as archive:
+        data = json.loads(archive.read("data"))
+    assert data["horizon"] == 9 and data["subgoal_penalty"] == -2.0 and "actuator_settings" not in data
+    assert "horizon" not in vars(model)  # the entries were only lent to the save
+    loaded = HAC.load(tmp_path / "model")
+    assert loaded.actuator_settings == model.actuator_settings
+    assert HAC.load(tmp_path / "model", gamma=0.5).level0.config.gamma == 0.5  # type: ignore[attr-defined]
