@@ -65,6 +65,7 @@ BAD_VALUES = [
     ("discrete_subgoals", "yes", "None, True or False"),
     ("one_hot_cells", 1, "None, True or False"),
     ("reachable_subgoals", 1, "None, True or False"),
+    ("null_subgoal_redraws", -1, "integer >= 0"),
     ("her_ratio", 1.1, r"in \[0, 1\]"),
     ("goal_selection_strategy", "episode", r"one of \['future', 'final'\]"),
     ("torch_num_threads", 0, "integer >= 1, or None"),

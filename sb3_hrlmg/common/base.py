@@ -397,6 +397,7 @@ class HierarchicalAlgorithm(CheckedLoad):
             seed=None if self.seed is None else self.seed + seed_offset,
             subgoal_cells=subgoal_cells,
             cell_coordinates=self._cell_coordinates(),
+            child_goal_test=None if index == 0 else goal_spec.subgoal_test,
         )
 
     def _build_actuator(

@@ -86,6 +86,9 @@ class LevelConfig:
     :param q_bound: the critic bound, usually the level's horizon.
     :param bound_mode: ``"target"`` (clip the TD targets' bootstrap) or ``"sigmoid"`` (HAC's squashed critic).
     :param learning_starts: transitions stored before this level trains.
+    :param null_subgoal_redraws: a level proposing continuous subgoals draws a proposal again (with
+        its exploration) up to this many times while the level below has achieved it already (see
+        ``GoalLevel(child_goal_test=...)``); 0 keeps every proposal.
     """
 
     algorithm: LevelAlgorithm | str = LevelAlgorithm.DDPG
@@ -102,6 +105,7 @@ class LevelConfig:
     q_bound: float = 25.0
     bound_mode: str = "target"
     learning_starts: int = 250
+    null_subgoal_redraws: int = 0
 
     def __post_init__(self) -> None:
         self.algorithm = LevelAlgorithm(self.algorithm)
@@ -165,6 +169,9 @@ class GoalLevel:
     :param subgoal_cells: ``(n_cells, subgoal_dim)``: a discrete level whose action ``i`` proposes the
         subgoal ``subgoal_cells[i]`` (a grid world's cells); ``action_space`` is then
         ``Discrete(n_cells)``. ``None``: actions are used as they are.
+    :param child_goal_test: the goal test of the level below, for a level that proposes its subgoals
+        (with ``config.null_subgoal_redraws``, a proposal it already passes is drawn again); ``None``
+        for the bottom level.
     :param cell_coordinates: for a grid world, the state entries that are the agent's cell
         coordinates: those and the goal are then one-hot encoded at the networks' input (see
         ``sb3_hrlmg.common.encoding``); state and goal bounds must be integers there. ``None``: raw inputs.
@@ -182,10 +189,12 @@ class GoalLevel:
         seed: int | None = None,
         subgoal_cells: np.ndarray | None = None,
         cell_coordinates: tuple[int, ...] | None = None,
+        child_goal_test: GoalTest | None = None,
     ) -> None:
         self.name = name
         self.config = config
         self.goal_test = goal_test
+        self.child_goal_test = child_goal_test
         self.discrete = isinstance(action_space, spaces.Discrete)
         if self.discrete != (config.algorithm is LevelAlgorithm.DQN):
             raise ValueError(
@@ -308,7 +317,9 @@ class GoalLevel:
         ``achieved_subgoal`` (the one the level below is in) is never proposed: it would be reached
         before the level below acts, and a deterministic policy proposing it again would never move.
         A discrete level's greedy choice is restricted to the ``allowed`` actions ``(n_actions,)`` bool
-        when any of them is left (the random exploratory choice is not).
+        when any of them is left (the random exploratory choice is not). A continuous level with a
+        ``child_goal_test`` and ``config.null_subgoal_redraws`` draws a proposal that already passes
+        that test at ``achieved_subgoal`` again with its exploration, up to that many times.
 
         One row of :meth:`act_rows` (same network call, same random draws).
         """
@@ -370,14 +381,30 @@ class GoalLevel:
             return indices, indices[:, None]
         scaled = outputs.copy()
         for row in range(m):
-            if not explore[row]:
-                continue
-            if rng.random() < self.config.random_action_prob:
-                scaled[row] = rng.uniform(-1.0, 1.0, size=outputs.shape[1:])
-            elif self.config.noise_std > 0:
-                noise = rng.normal(0.0, self.config.noise_std, size=outputs.shape[1:])
-                scaled[row] = np.clip(outputs[row] + noise, -1.0, 1.0)
-        return self.unscale(scaled), scaled
+            if explore[row]:
+                scaled[row] = self._explored(outputs[row], rng)
+        actions = self.unscale(scaled)
+        redraws = self.config.null_subgoal_redraws
+        if redraws and self.child_goal_test is not None and achieved_subgoals is not None:
+            # a proposal the level below already achieves would end its attempt after one action
+            # without progress; from a still state the same deterministic proposal would follow
+            for null_row in np.flatnonzero(self.child_goal_test(achieved_subgoals, actions)):
+                for _ in range(redraws):
+                    scaled[null_row] = self._explored(outputs[null_row], rng)
+                    actions[null_row] = self.unscale(scaled[null_row])
+                    if not self.child_goal_test(achieved_subgoals[null_row], actions[null_row]):
+                        break
+        return actions, scaled
+
+    def _explored(self, output: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One exploratory action in ``[-1, 1]`` around the policy's ``output`` ``(action_dim,)``: uniform
+        with probability ``random_action_prob``, else the output plus Gaussian noise (clipped)."""
+        if rng.random() < self.config.random_action_prob:
+            return rng.uniform(-1.0, 1.0, size=output.shape)
+        if self.config.noise_std > 0:
+            noise = rng.normal(0.0, self.config.noise_std, size=output.shape)
+            return np.clip(output + noise, -1.0, 1.0)
+        return output
 
     def unscale(self, scaled: np.ndarray) -> np.ndarray:
         """Map an action from ``[-1, 1]`` to the action space's bounds."""

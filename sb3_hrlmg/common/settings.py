@@ -81,6 +81,14 @@ class ActuatorSettings:
         cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
         proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
         walking into a wall. ``None``: whenever subgoals are discrete.
+    :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
+        the level below has already achieved where it stands (the subgoal test passes before it
+        acts): such a proposal ends the attempt after one primitive action without progress, and a
+        deterministic hierarchy that proposes it again from the same still state never moves
+        (the continuous counterpart of the rule that keeps a maze level from proposing its own
+        cell). It is drawn again up to this many times with the level's exploration (a uniform
+        action with ``random_action_prob``, else the policy plus its Gaussian noise); the last draw
+        is kept. 0 (default): the paper's and HAC's behaviour, the proposal is kept.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -109,6 +117,7 @@ class ActuatorSettings:
     discrete_subgoals: bool | None = None
     one_hot_cells: bool | None = None
     reachable_subgoals: bool | None = None
+    null_subgoal_redraws: int = 0
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -130,6 +139,9 @@ class ActuatorSettings:
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ValueError(f"{name} must be >= 0, got {value}")
+        redraws = self.null_subgoal_redraws
+        if not _is_integer(redraws) or redraws < 0:
+            raise ValueError(f"null_subgoal_redraws must be an integer >= 0 (0: keep every proposal), got {redraws!r}")
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
         # a list from a YAML config or a JSON zip: one hashable, immutable form
@@ -271,6 +283,7 @@ class ActuatorSettings:
             bounded_critic=self.bounded_critic,
             q_bound=critic_bound,
             bound_mode=self.critic_bound_mode,
+            null_subgoal_redraws=int(self.null_subgoal_redraws),
         )
 
     def hierarchy(self, levels: Sequence[GoalLevel], goal_spec: GoalSpec, top_limit: int | None) -> GoalHierarchy:

@@ -1,0 +1,97 @@
+"""Proxy for the null-subgoal deadlock: a saved model's test episodes with and without redraws.
+
+A deterministic goal hierarchy can stall for the rest of an episode: standing still, its upper level
+proposes a subgoal the bottom level already achieves there (the 5-D subgoal test passes before it
+acts), the attempt ends after one primitive action that does not move the robot, and the same state
+gives the same proposal again. ``null_subgoal_redraws`` (``sb3_hrlmg.common.settings``) draws such a
+proposal again with the level's exploration.
+
+This script loads one saved model several times, with ``null_subgoal_redraws`` overridden to each of
+``--redraws``, and plays the same deterministic episodes (same seed) with each. It prints, per
+setting, the success rate, goals reached, the fall rate and the share of *stalled* episodes: failed
+ones whose robot moved less than ``--stall-distance`` in (x, y) over their last ``--stall-steps``
+steps without having fallen. It changes the test-time behaviour only; the model is not retrained,
+so it tells how much of the test failure the deadlock is, not what training with the rule gives.
+
+Example (the published Ant model)::
+
+    python benchmarks/null_subgoal_proxy.py --model models/hrlmg_ant2.zip --env AntMultiGoal-v0 \\
+        --n-goals 2 --episodes 100 --redraws 0 10 --json results/null_subgoal/ant2_published.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.evaluation import EpisodeRecord, run_episodes
+
+
+def stalled(record: EpisodeRecord, steps: int, distance: float) -> bool:
+    """A failed episode that ended standing (not fallen) and moved less than ``distance`` over its last ``steps``."""
+    if record.success or record.fell_over or record.length < steps:
+        return False
+    tail = record.path[-(steps + 1) :]  # (steps + 1, 2)
+    return float(np.linalg.norm(tail - tail[0], axis=1).max()) < distance
+
+
+def evaluate_setting(args: argparse.Namespace, redraws: int) -> dict[str, Any]:
+    """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``."""
+    algorithm = HAC if args.algo == "hac" else HRLMG
+    model = algorithm.load(args.model, null_subgoal_redraws=redraws)
+    env = gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs))
+    start = time.time()
+    records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
+    n = len(records)
+    return {
+        "null_subgoal_redraws": redraws,
+        "episodes": n,
+        "success_rate": sum(record.success for record in records) / n,
+        "goals_reached": sum(record.goals_reached for record in records) / n,
+        "fell_over_rate": sum(bool(record.fell_over) for record in records) / n,
+        "stalled_rate": sum(stalled(record, args.stall_steps, args.stall_distance) for record in records) / n,
+        "ep_len": sum(record.length for record in records) / n,
+        "wall_time_s": round(time.time() - start, 1),
+    }
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", required=True, help="a saved HRLMG or HAC model (.zip)")
+    parser.add_argument("--algo", choices=["hrlmg", "hac"], default="hrlmg")
+    parser.add_argument("--env", default="AntMultiGoal-v0")
+    parser.add_argument("--n-goals", type=int, default=2)
+    parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=30_000, help="seed of the first reset (every setting: the same)")
+    parser.add_argument("--redraws", type=int, nargs="+", default=[0, 10], help="null_subgoal_redraws values")
+    parser.add_argument("--stall-steps", type=int, default=200)
+    parser.add_argument("--stall-distance", type=float, default=0.1, help="(x, y) distance, the env's units")
+    parser.add_argument("--json", default=None, help="write the results here")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    results = []
+    for redraws in args.redraws:
+        result = evaluate_setting(args, redraws)
+        results.append(result)
+        print(json.dumps(result), flush=True)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"args": vars(args), "results": results}, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,62 @@
+"""``null_subgoal_redraws``: a continuous level does not keep a proposal the level below already achieves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_hrlmg import HRLMG
+from sb3_hrlmg.common.settings import ActuatorSettings
+
+
+def upper_proposing_where_it_stands(redraws: int) -> tuple[HRLMG, np.ndarray, np.ndarray]:
+    """An HRL-MG on the point task whose upper level's policy outputs the achieved subgoal itself."""
+    model = HRLMG("PointMultiGoal-v0", seed=0, null_subgoal_redraws=redraws, learning_starts=0)
+    obs, _ = model.env.envs[0].reset(seed=1)  # type: ignore[union-attr]
+    state = obs["observation"]
+    achieved = model.actuator.projections[0](state)
+    upper = model.upper
+    null_output = upper.scale(achieved)
+    upper._network = lambda inputs: np.tile(null_output, (inputs.shape[0], 1))  # type: ignore[method-assign]
+    return model, state, achieved
+
+
+def test_a_null_proposal_is_drawn_again_until_the_level_below_has_not_achieved_it() -> None:
+    model, state, achieved = upper_proposing_where_it_stands(redraws=10)
+    test = model.goal_spec.subgoal_test  # type: ignore[union-attr]
+    for seed in range(20):
+        subgoal, scaled = model.upper.act(
+            state, state[:2], False, np.random.default_rng(seed), achieved_subgoal=achieved
+        )
+        assert not test(achieved, subgoal), seed
+        np.testing.assert_allclose(model.upper.unscale(scaled), subgoal)
+
+
+def test_without_redraws_the_proposal_and_the_random_stream_are_unchanged() -> None:
+    model, state, achieved = upper_proposing_where_it_stands(redraws=0)
+    rng = np.random.default_rng(3)
+    subgoal, _ = model.upper.act(state, state[:2], False, rng, achieved_subgoal=achieved)
+    assert model.goal_spec.subgoal_test(achieved, subgoal)  # type: ignore[union-attr]
+    assert rng.random() == np.random.default_rng(3).random()  # no draw was taken
+
+
+def test_the_bottom_level_never_redraws() -> None:
+    model = HRLMG("PointMultiGoal-v0", seed=0, null_subgoal_redraws=5)
+    assert model.bottom.child_goal_test is None and model.upper.child_goal_test is not None
+    assert model.upper.config.null_subgoal_redraws == 5 and model.null_subgoal_redraws == 5
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "3"])
+def test_bad_redraw_counts_are_named(bad: object) -> None:
+    with pytest.raises(ValueError, match="null_subgoal_redraws must be an integer >= 0"):
+        ActuatorSettings(null_subgoal_redraws=bad)  # type: ignore[arg-type]
+
+
+def test_a_saved_model_takes_redraws_at_load(tmp_path: Path) -> None:
+    path = tmp_path / "model.zip"
+    HRLMG("PointMultiGoal-v0", seed=0).save(path)
+    loaded = HRLMG.load(path, null_subgoal_redraws=7)
+    assert loaded.null_subgoal_redraws == 7 and loaded.upper.config.null_subgoal_redraws == 7
+    assert HRLMG.load(path).upper.config.null_subgoal_redraws == 0
