@@ -20,8 +20,10 @@ DEFAULT_TRAINING_EPISODES = 2_000
 
 #: values of the environment-dependent arguments where the environment has no entry below
 GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
-    "HRLMG": {"learning_starts": 5_000},
-    "HAC": {"learning_starts": 5_000},
+    # null_subgoal_redraws: beyond the paper for HRL-MG (the stalls of results/null_subgoal); the HAC
+    # baseline keeps every proposal, as published
+    "HRLMG": {"learning_starts": 5_000, "null_subgoal_redraws": 10},
+    "HAC": {"learning_starts": 5_000, "null_subgoal_redraws": 0},
 }
 
 #: per algorithm class and environment id: the best configuration we have measured (the README's

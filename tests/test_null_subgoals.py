@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_hrlmg import HRLMG
+from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.settings import ActuatorSettings
+
+PUBLISHED_POINT = Path(__file__).resolve().parent.parent / "models" / "hrlmg_point2.zip"
 
 
 def upper_proposing_where_it_stands(redraws: int) -> tuple[HRLMG, np.ndarray, np.ndarray]:
@@ -54,9 +56,20 @@ def test_bad_redraw_counts_are_named(bad: object) -> None:
         ActuatorSettings(null_subgoal_redraws=bad)  # type: ignore[arg-type]
 
 
-def test_a_saved_model_takes_redraws_at_load(tmp_path: Path) -> None:
+def test_defaults_hrlmg_redraws_and_the_hac_baseline_keeps_every_proposal() -> None:
+    assert HRLMG("PointMultiGoal-v0").upper.config.null_subgoal_redraws == 10
+    assert HAC("PointMultiGoal-v0").level1.config.null_subgoal_redraws == 0
+
+
+def test_a_saved_model_keeps_its_redraws_and_takes_others_at_load(tmp_path: Path) -> None:
     path = tmp_path / "model.zip"
-    HRLMG("PointMultiGoal-v0", seed=0).save(path)
+    HRLMG("PointMultiGoal-v0", seed=0, null_subgoal_redraws=3).save(path)
+    assert HRLMG.load(path).upper.config.null_subgoal_redraws == 3
     loaded = HRLMG.load(path, null_subgoal_redraws=7)
     assert loaded.null_subgoal_redraws == 7 and loaded.upper.config.null_subgoal_redraws == 7
-    assert HRLMG.load(path).upper.config.null_subgoal_redraws == 0
+
+
+def test_a_model_saved_before_the_setting_loads_as_it_was_trained() -> None:
+    # models/hrlmg_point2.zip predates null_subgoal_redraws: it was trained and evaluated without redraws
+    assert HRLMG.load(PUBLISHED_POINT).null_subgoal_redraws == 0
+    assert HRLMG.load(PUBLISHED_POINT, null_subgoal_redraws=10).upper.config.null_subgoal_redraws == 10

@@ -41,7 +41,7 @@ from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.policies import HierarchyPolicy
-from sb3_hrlmg.common.settings import ActuatorSettings
+from sb3_hrlmg.common.settings import LEGACY_SETTING_VALUES, ActuatorSettings
 from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
@@ -351,6 +351,9 @@ class HierarchicalAlgorithm(CheckedLoad):
         names = [item.name for item in fields(ActuatorSettings) if item.name in self.__dict__]
         if names:
             saved = {name: self.__dict__.pop(name) for name in names}
+            # a zip saved before a setting existed behaves as it was trained
+            for name, value in LEGACY_SETTING_VALUES.items():
+                saved.setdefault(name, value)
             self.actuator_settings = ActuatorSettings.from_keywords(saved, self.actuator_settings)
 
     def _prepare_setup(self) -> spaces.Box:

@@ -29,7 +29,18 @@ from sb3_hrlmg.envs.core import GoalSpec
 GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
 
 #: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
-RESOLVED_FIELDS = ("horizon", "learning_starts", "subgoal_penalty", "critic_bound", *GRID_OPTIONS)
+RESOLVED_FIELDS = (
+    "horizon",
+    "learning_starts",
+    "subgoal_penalty",
+    "critic_bound",
+    "null_subgoal_redraws",
+    *GRID_OPTIONS,
+)
+
+#: settings added after models were first saved, with the value that reproduces a model saved
+#: before the setting existed (it was trained and evaluated so)
+LEGACY_SETTING_VALUES: Mapping[str, Any] = {"null_subgoal_redraws": 0}
 
 
 def _is_integer(value: object) -> bool:
@@ -88,7 +99,10 @@ class ActuatorSettings:
         (the continuous counterpart of the rule that keeps a maze level from proposing its own
         cell). It is drawn again up to this many times with the level's exploration (a uniform
         action with ``random_action_prob``, else the policy plus its Gaussian noise); the last draw
-        is kept. 0 (default): the paper's and HAC's behaviour, the proposal is kept.
+        is kept. 0: the paper's and HAC's behaviour, the proposal is kept. ``None``: the algorithm's
+        value in ``sb3_hrlmg.defaults`` (HRL-MG 10, HAC 0, the baseline as published; 0 where none is
+        listed). A model
+        saved before this setting existed loads with 0, as it was trained.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -117,7 +131,7 @@ class ActuatorSettings:
     discrete_subgoals: bool | None = None
     one_hot_cells: bool | None = None
     reachable_subgoals: bool | None = None
-    null_subgoal_redraws: int = 0
+    null_subgoal_redraws: int | None = None
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -140,8 +154,10 @@ class ActuatorSettings:
             if value is not None and value < 0:
                 raise ValueError(f"{name} must be >= 0, got {value}")
         redraws = self.null_subgoal_redraws
-        if not _is_integer(redraws) or redraws < 0:
-            raise ValueError(f"null_subgoal_redraws must be an integer >= 0 (0: keep every proposal), got {redraws!r}")
+        if redraws is not None and (not _is_integer(redraws) or redraws < 0):
+            raise ValueError(
+                f"null_subgoal_redraws must be an integer >= 0 (0: keep every proposal) or None, got {redraws!r}"
+            )
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
         # a list from a YAML config or a JSON zip: one hashable, immutable form
@@ -245,6 +261,7 @@ class ActuatorSettings:
             horizon = max(2, math.ceil(steps_per_goal ** (1.0 / depth) - 1e-9))
         if settings.learning_starts is None:
             raise ValueError("learning_starts=None has no environment default (sb3_hrlmg.defaults): give a value")
+        redraws = settings.null_subgoal_redraws
         discrete = has_cells if settings.discrete_subgoals is None else bool(settings.discrete_subgoals)
         reachable = has_cells if settings.reachable_subgoals is None else bool(settings.reachable_subgoals)
         penalty, bound = settings.subgoal_penalty, settings.critic_bound
@@ -256,6 +273,8 @@ class ActuatorSettings:
             discrete_subgoals=discrete,
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
+            # without a listed default, every proposal is kept (the paper's behaviour)
+            null_subgoal_redraws=redraws if redraws is not None else 0,
         )
 
     # ---------------------------------------------------------- components
@@ -283,7 +302,7 @@ class ActuatorSettings:
             bounded_critic=self.bounded_critic,
             q_bound=critic_bound,
             bound_mode=self.critic_bound_mode,
-            null_subgoal_redraws=int(self.null_subgoal_redraws),
+            null_subgoal_redraws=int(self.null_subgoal_redraws or 0),  # None: resolved to 0 without a default
         )
 
     def hierarchy(self, levels: Sequence[GoalLevel], goal_spec: GoalSpec, top_limit: int | None) -> GoalHierarchy:
