@@ -50,6 +50,7 @@ class VecStep(NamedTuple):
         episode end).
     :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
     :param dones: ``(n_envs,)`` bool: the episode ended (terminated or truncated).
+    :param finished: how many episodes ended (``dones.sum()``).
     :param terminated: ``(n_envs,)`` bool: the episode terminated (every goal reached).
     :param terminal_obs: the terminal observations of the rows whose episode ended, by row.
     :param keep_training: False when a callback or the step budget stops training.
@@ -59,6 +60,7 @@ class VecStep(NamedTuple):
     next_states: np.ndarray
     newly_reached: np.ndarray
     dones: np.ndarray
+    finished: int
     terminated: np.ndarray
     terminal_obs: dict[int, dict[str, np.ndarray]]
     keep_training: bool
@@ -83,12 +85,15 @@ class _Collection:
     :param option_obs: per row, the observation the current pursuit (option) began from.
     :param attempts: ``(n_envs,)``: subgoals proposed to the bottom level in the row's episode.
     :param hits: ``(n_envs,)``: how many of them it reached.
+    :param pursuits_ended: some row's pursuit ended on the last step (or none has begun yet), so
+        some rows need an end goal before the next step.
     """
 
     rows: TrainingRows
     option_obs: list[dict[str, np.ndarray]]
     attempts: np.ndarray
     hits: np.ndarray
+    pursuits_ended: bool = True
 
 
 #: the multi-goal observation layout every environment of the package uses
@@ -445,7 +450,7 @@ class HierarchicalAlgorithm(CheckedLoad):
         assert isinstance(self._last_obs, dict)
         obs = self._last_obs
         rows = collection.rows
-        for row in rows.idle_rows() if not rows.active[-1].all() else ():
+        for row in rows.idle_rows() if collection.pursuits_ended else ():
             row_obs = {key: np.array(value[row]) for key, value in obs.items()}
             goal_index = self._choose_end_goal(row_obs, deterministic=False)
             collection.option_obs[row] = row_obs
@@ -462,21 +467,20 @@ class HierarchicalAlgorithm(CheckedLoad):
             stop_on_new_goal=self._stop_on_new_goal,
             relabel_on_new_goal=self._stop_on_new_goal,
         )
+        collection.pursuits_ended = bool(ends)
         for end in ends:
             collection.attempts[end.row] += end.child_attempts[0]
             collection.hits[end.row] += end.child_hits[0]
             final_obs = step.final_obs(end.row)
             self._on_option_end(collection.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
         # episode statistics of the rows whose episode ended (or all, when the collection is cut)
-        ended_rows = (
-            np.flatnonzero(step.dones | (not step.keep_training)) if step.dones.any() or not step.keep_training else ()
-        )
-        for row in ended_rows:
+        finished = step.finished
+        for row in np.flatnonzero(step.dones | (not step.keep_training)) if finished or not step.keep_training else ():
             if collection.attempts[row]:
                 self._recent_subgoal_hits.append(collection.hits[row] / collection.attempts[row])
             collection.attempts[row] = collection.hits[row] = 0
         self._last_obs = step.obs
-        return int(step.dones.sum()), step.keep_training
+        return finished, step.keep_training
 
     def _on_option_end(
         self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
@@ -498,23 +502,33 @@ class HierarchicalAlgorithm(CheckedLoad):
         """
         assert self.env is not None
         n_envs = self.env.num_envs
-        if isinstance(self.env, DummyVecEnv):
+        if isinstance(self.env, DummyVecEnv) and n_envs == 1:
+            # the common case without the per-key lists below: a view of each entry with a batch axis
+            obs, reward, done, info = self._step_one(self.env.envs[0], actions[0])
+            new_obs = {key: np.asarray(value)[None] for key, value in obs.items()}
+            rewards = np.array([reward], dtype=np.float32)
+            dones = np.array([done])
+            infos = [info]
+            newly_reached = np.asarray(info["newly_reached"], dtype=bool)[None]
+        elif isinstance(self.env, DummyVecEnv):
             results = [self._step_one(env, action) for env, action in zip(self.env.envs, actions, strict=True)]
             new_obs = {key: _stack([result[0][key] for result in results]) for key in results[0][0]}
             rewards = np.array([result[1] for result in results], dtype=np.float32)
             dones = np.array([result[2] for result in results], dtype=bool)
             infos = [result[3] for result in results]
+            newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)
         else:
             vec_return: VecEnvStepReturn = self.env.step(actions)
             new_obs, rewards, dones, infos = vec_return  # type: ignore[assignment]
             dones = np.asarray(dones, dtype=bool)
+            newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)
         assert isinstance(new_obs, dict)
         self.num_timesteps += n_envs
-        newly_reached = _stack([info["newly_reached"] for info in infos]).astype(bool)
         next_states = new_obs["observation"]
         terminated = dones
         terminal_obs: dict[int, dict[str, np.ndarray]] = {}
-        if dones.any():
+        finished = int(np.count_nonzero(dones))
+        if finished:
             terminal_obs = {int(row): infos[row]["terminal_observation"] for row in np.flatnonzero(dones)}
             next_states = next_states.copy()
             for row, row_obs in terminal_obs.items():
@@ -528,7 +542,7 @@ class HierarchicalAlgorithm(CheckedLoad):
         done, info = bool(dones[0]), infos[0]
         callback.update_locals(locals())
         keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
-        return VecStep(new_obs, next_states, newly_reached, dones, terminated, terminal_obs, keep_training)
+        return VecStep(new_obs, next_states, newly_reached, dones, finished, terminated, terminal_obs, keep_training)
 
     @staticmethod
     def _step_one(env: gym.Env, action: Any) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:

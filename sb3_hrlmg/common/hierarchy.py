@@ -39,6 +39,15 @@ from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
 
 
+def _any(mask: np.ndarray) -> bool:
+    """``mask.any()`` for the step-wise path's per-step checks.
+
+    Counting skips the reduction machinery behind ``ndarray.any``: several times cheaper on the
+    one-row arrays of one environment, where these checks are a good part of a step's cost.
+    """
+    return bool(np.count_nonzero(mask))
+
+
 class StepResult(NamedTuple):
     """What one primitive step returned to the hierarchy.
 
@@ -397,11 +406,14 @@ class GoalHierarchy:
         row consumes ``rng`` exactly as :meth:`pursue`. Returns ``(n_envs, action_dim)`` (``(n_envs,)``
         for discrete primitive actions).
         """
-        if not rows.active[-1].all():
+        # on most steps every row's bottom level still pursues its subgoal, and so every level above
+        # it pursues its goal (the active levels are a top-down stack): no level proposes
+        bottom_active = np.count_nonzero(rows.active[0]) == rows.n_envs  # (see _any)
+        if not bottom_active and not rows.active[-1].all():
             raise ValueError(f"rows {rows.idle_rows().tolist()} pursue no goal: call begin() first")
-        for index in range(self.n_levels - 1, 0, -1):
+        for index in range(self.n_levels - 1, 0, -1) if not bottom_active else ():
             needs_goal = rows.active[index] & ~rows.active[index - 1]
-            if not needs_goal.any():
+            if not _any(needs_goal):
                 continue
             proposing = np.flatnonzero(needs_goal)  # (m,)
             level = self.levels[index]
@@ -417,13 +429,14 @@ class GoalHierarchy:
                 achieved_subgoals=self.projections[index - 1](at),
                 allowed=allowed,
             )
-            testing = rows.testing[index, proposing].copy()  # (m,): a tested level tests all below it
+            testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
             if self.subgoal_testing:
-                for k in np.flatnonzero(~testing):
-                    testing[k] = rng.random() < self.subgoal_test_rate
+                for k in range(proposing.size):
+                    if not testing[k]:
+                        testing[k] = rng.random() < self.subgoal_test_rate
             rows.taken[index, proposing] += 1
             rows.proposal_state[index, proposing] = at
-            rows.proposal_action[index][proposing] = buffer_actions.reshape(proposing.size, -1)
+            rows.proposal_action[index][proposing] = buffer_actions
             rows.goals[index - 1][proposing] = subgoals
             rows.active[index - 1, proposing] = True
             rows.taken[index - 1, proposing] = 0
@@ -431,7 +444,7 @@ class GoalHierarchy:
         actions, buffer_actions = self.levels[0].act_rows(states, rows.goals[0], ~rows.testing[0], rng)
         rows.taken[0] += 1
         rows.proposal_state[0] = states
-        rows.proposal_action[0] = buffer_actions.reshape(rows.n_envs, -1).astype(np.float64)
+        rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)
         return actions
 
     def observe(
@@ -464,26 +477,25 @@ class GoalHierarchy:
         """
         top = self.n_levels - 1
         n_envs = rows.n_envs
-        all_rows = np.arange(n_envs)
-        any_new = newly_reached.any(axis=1)  # (n_envs,)
-        if any_new.any():
+        stop_all = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
+        if _any(newly_reached):
+            any_new = newly_reached.any(axis=1)  # (n_envs,)
             first = np.argmax(newly_reached, axis=1)
             rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
             rows.newly_reached |= newly_reached
-        stop_all = (
-            np.asarray(episode_done, dtype=bool)
-            | (not keep_training)
-            | rows.newly_reached[all_rows, rows.end_goal_index]
-            | (stop_on_new_goal & any_new)
-        )  # (n_envs,)
-        achieved = [projection(next_states) for projection in self.projections]  # per level (n_envs, goal_dim_i)
-        # goal tests of every level on the reached states, and whether a goal above is reached
-        reached = np.empty((self.n_levels, n_envs), dtype=bool)
-        higher = np.zeros((self.n_levels, n_envs), dtype=bool)
-        for i in range(top, -1, -1):
-            reached[i] = self.tests[i](achieved[i], rows.goals[i])
-            if i < top:
-                higher[i] = higher[i + 1] | reached[i + 1]
+            # only a step that reaches new goals can reach a row's end goal: a pursuit whose end goal
+            # is reached stops on that step
+            stop_all = stop_all | rows.newly_reached[np.arange(n_envs), rows.end_goal_index]
+            if stop_on_new_goal:
+                stop_all = stop_all | any_new
+        achieved = self._achieved(next_states)
+        # per level (n_envs,) bool: its goal test on the reached states, and whether its attempt ends
+        # whatever its actions left (the pursuit stopped, or its goal or a goal above is reached)
+        reached = [test(achieved[i], rows.goals[i]) for i, test in enumerate(self.tests)]
+        released = list(reached)
+        released[top] = stop_all | reached[top]
+        for i in range(top - 1, -1, -1):
+            released[i] = released[i + 1] | reached[i]
 
         bottom = self.levels[0]
         for row in range(n_envs):
@@ -493,20 +505,18 @@ class GoalHierarchy:
                 rows.proposal_action[0][row],
                 next_states[row],
                 achieved[0][row],
-                bool(reached[0, row]),
+                bool(reached[0][row]),
                 row=row,
             )
-        ended = self._attempt_over(0, rows, stop_all, reached, higher)  # (n_envs,) bool
+        ended = self._attempt_over(0, rows, released)  # (n_envs,) bool
         ends: list[PursuitEnd] = []
         for index in range(self.n_levels):
-            if not ended.any():
+            if not _any(ended):
                 break  # a level acts, and so may end, only when its child's attempt ended
             level = self.levels[index]
             if index > 0:
-                child_ended = np.flatnonzero(ended)
-                self._store_after_child(index, rows, child_ended, next_states, reached, achieved)
-                ended = np.zeros(n_envs, dtype=bool)
-                ended[child_ended] = self._attempt_over(index, rows, stop_all, reached, higher)[child_ended]
+                self._store_after_child(index, rows, np.flatnonzero(ended), next_states, reached, achieved)
+                ended = ended & self._attempt_over(index, rows, released)
             for row in map(int, np.flatnonzero(ended)):
                 rows.active[index, row] = False
                 if index < top:
@@ -533,18 +543,28 @@ class GoalHierarchy:
                 )
         return ends
 
-    def _attempt_over(
-        self, index: int, rows: TrainingRows, stop_all: np.ndarray, reached: np.ndarray, higher: np.ndarray
-    ) -> np.ndarray:
+    def _achieved(self, states: np.ndarray) -> list[np.ndarray]:
+        """Every level's achieved goals in ``states`` ``(n_envs, state_dim)``: per level ``(n_envs, goal_dim_i)``.
+
+        Levels sharing a projection (the point task's subgoals and end goals are both its position)
+        share one result: the arrays are only read.
+        """
+        projected: dict[int, np.ndarray] = {}
+        for projection in self.projections:
+            if id(projection) not in projected:
+                projected[id(projection)] = projection(states)
+        return [projected[id(projection)] for projection in self.projections]
+
+    def _attempt_over(self, index: int, rows: TrainingRows, released: list[np.ndarray]) -> np.ndarray:
         """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
 
-        Its goal or a goal above reached, its actions used up, or the whole pursuit stopped.
+        Its actions used up, or ``released[index]``: the whole pursuit stopped, or its goal or a goal
+        above is reached.
         """
         limit = self.limits[index]
-        over = stop_all | reached[index] | higher[index]
-        if limit is not None:
-            over = over | (rows.taken[index] >= limit)
-        return over
+        if limit is None:
+            return released[index]
+        return released[index] | (rows.taken[index] >= limit)
 
     def _store_after_child(
         self,
@@ -552,13 +572,17 @@ class GoalHierarchy:
         rows: TrainingRows,
         child_ended: np.ndarray,
         next_states: np.ndarray,
-        reached: np.ndarray,
+        reached: list[np.ndarray],
         achieved: list[np.ndarray],
     ) -> None:
-        """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``."""
+        """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``.
+
+        ``reached`` and ``achieved`` hold every level's goal test ``(n_envs,)`` and achieved goal
+        ``(n_envs, goal_dim_i)`` on ``next_states``.
+        """
         level = self.levels[index]
         # the child's goal is still the subgoal level `index` proposed
-        child_hit = reached[index - 1, child_ended]  # (m,)
+        child_hit = reached[index - 1][child_ended]  # (m,)
         rows.child_attempts[index - 1, child_ended] += 1
         rows.child_hits[index - 1, child_ended] += child_hit
         for row, hit in zip(child_ended, child_hit, strict=True):
@@ -567,7 +591,7 @@ class GoalHierarchy:
             if self.hindsight_action and not hit:
                 stored_action = level.subgoal_action(achieved[index - 1][row])
             state, goal = rows.proposal_state[index, row], rows.goals[index][row]
-            goal_reached = bool(reached[index, row])
+            goal_reached = bool(reached[index][row])
             level.store(state, goal, stored_action, next_states[row], achieved[index][row], goal_reached, row=int(row))
             if rows.testing[index - 1, row] and not hit:
                 level.store(
