@@ -457,6 +457,7 @@ class HierarchicalAlgorithm(CheckedLoad):
             self.actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index].copy(), goal_index)
         actions = self.actuator.training_actions(rows, obs["observation"], self._rng)
         step = self._vec_step(actions, callback)
+        stop_on_new_goal = self._stop_on_new_goal
         ends = self.actuator.observe(
             rows,
             step.next_states,
@@ -464,8 +465,8 @@ class HierarchicalAlgorithm(CheckedLoad):
             step.dones,
             step.keep_training,
             obs["desired_goals"],
-            stop_on_new_goal=self._stop_on_new_goal,
-            relabel_on_new_goal=self._stop_on_new_goal,
+            stop_on_new_goal=stop_on_new_goal,
+            relabel_on_new_goal=stop_on_new_goal,
         )
         collection.pursuits_ended = bool(ends)
         for end in ends:
@@ -505,7 +506,7 @@ class HierarchicalAlgorithm(CheckedLoad):
         if isinstance(self.env, DummyVecEnv) and n_envs == 1:
             # the common case without the per-key lists below: a view of each entry with a batch axis
             obs, reward, done, info = self._step_one(self.env.envs[0], actions[0])
-            new_obs = {key: np.asarray(value)[None] for key, value in obs.items()}
+            new_obs = {key: value[None] for key, value in obs.items()}
             rewards = np.array([reward], dtype=np.float32)
             dones = np.array([done])
             infos = [info]

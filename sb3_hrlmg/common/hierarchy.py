@@ -29,6 +29,7 @@ sequence per attempt, relabelled in hindsight when sampled.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -37,15 +38,6 @@ import numpy as np
 
 from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
-
-
-def _any(mask: np.ndarray) -> bool:
-    """``mask.any()`` for the step-wise path's per-step checks.
-
-    Counting skips the reduction machinery behind ``ndarray.any``: several times cheaper on the
-    one-row arrays of one environment, where these checks are a good part of a step's cost.
-    """
-    return bool(np.count_nonzero(mask))
 
 
 class StepResult(NamedTuple):
@@ -136,6 +128,8 @@ class TrainingRows:
     :param first_reached: ``(n_envs,)``: the first end goal reached during it (-1: none).
     :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
     :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached.
+    :param subgoals_needed: some row's bottom level has no goal (its attempt ended, or the pursuit
+        just began): a level above must propose before the next primitive action.
     """
 
     goals: list[np.ndarray]
@@ -149,6 +143,7 @@ class TrainingRows:
     first_reached: np.ndarray
     child_attempts: np.ndarray
     child_hits: np.ndarray
+    subgoals_needed: bool = True
 
     @property
     def n_envs(self) -> int:
@@ -396,6 +391,7 @@ class GoalHierarchy:
         rows.first_reached[row] = -1
         rows.child_attempts[:, row] = 0
         rows.child_hits[:, row] = 0
+        rows.subgoals_needed = True
 
     def training_actions(self, rows: TrainingRows, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The primitive actions of every row (all must pursue a goal), ``states`` ``(n_envs, state_dim)``.
@@ -406,14 +402,12 @@ class GoalHierarchy:
         row consumes ``rng`` exactly as :meth:`pursue`. Returns ``(n_envs, action_dim)`` (``(n_envs,)``
         for discrete primitive actions).
         """
-        # on most steps every row's bottom level still pursues its subgoal, and so every level above
-        # it pursues its goal (the active levels are a top-down stack): no level proposes
-        bottom_active = np.count_nonzero(rows.active[0]) == rows.n_envs  # (see _any)
-        if not bottom_active and not rows.active[-1].all():
+        # on most steps every row's bottom level still pursues its subgoal: no level proposes
+        if rows.subgoals_needed and not rows.active[-1].all():
             raise ValueError(f"rows {rows.idle_rows().tolist()} pursue no goal: call begin() first")
-        for index in range(self.n_levels - 1, 0, -1) if not bottom_active else ():
+        for index in range(self.n_levels - 1, 0, -1) if rows.subgoals_needed else ():
             needs_goal = rows.active[index] & ~rows.active[index - 1]
-            if not _any(needs_goal):
+            if not np.count_nonzero(needs_goal):
                 continue
             proposing = np.flatnonzero(needs_goal)  # (m,)
             level = self.levels[index]
@@ -441,6 +435,7 @@ class GoalHierarchy:
             rows.active[index - 1, proposing] = True
             rows.taken[index - 1, proposing] = 0
             rows.testing[index - 1, proposing] = testing
+        rows.subgoals_needed = False
         actions, buffer_actions = self.levels[0].act_rows(states, rows.goals[0], ~rows.testing[0], rng)
         rows.taken[0] += 1
         rows.proposal_state[0] = states
@@ -476,9 +471,11 @@ class GoalHierarchy:
         when the attempt was a missed subgoal test, as :meth:`_run_level` does after a child returns.
         """
         top = self.n_levels - 1
-        n_envs = rows.n_envs
+        n_envs = len(next_states)
         stop_all = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
-        if _any(newly_reached):
+        # (np.count_nonzero for `.any()` in the per-step checks: several times cheaper on the one-row
+        # arrays of one environment, where such checks are a good part of a step's bookkeeping)
+        if np.count_nonzero(newly_reached):
             any_new = newly_reached.any(axis=1)  # (n_envs,)
             first = np.argmax(newly_reached, axis=1)
             rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
@@ -488,10 +485,9 @@ class GoalHierarchy:
             stop_all = stop_all | rows.newly_reached[np.arange(n_envs), rows.end_goal_index]
             if stop_on_new_goal:
                 stop_all = stop_all | any_new
-        achieved = self._achieved(next_states)
-        # per level (n_envs,) bool: its goal test on the reached states, and whether its attempt ends
-        # whatever its actions left (the pursuit stopped, or its goal or a goal above is reached)
-        reached = [test(achieved[i], rows.goals[i]) for i, test in enumerate(self.tests)]
+        achieved, reached = self._goal_tests(rows, next_states)
+        # per level (n_envs,) bool: whether its attempt ends whatever its actions left (the pursuit
+        # stopped, or its goal or a goal above is reached)
         released = list(reached)
         released[top] = stop_all | reached[top]
         for i in range(top - 1, -1, -1):
@@ -511,12 +507,13 @@ class GoalHierarchy:
         ended = self._attempt_over(0, rows, released)  # (n_envs,) bool
         ends: list[PursuitEnd] = []
         for index in range(self.n_levels):
-            if not _any(ended):
+            if not np.count_nonzero(ended):
                 break  # a level acts, and so may end, only when its child's attempt ended
             level = self.levels[index]
             if index > 0:
                 self._store_after_child(index, rows, np.flatnonzero(ended), next_states, reached, achieved)
                 ended = ended & self._attempt_over(index, rows, released)
+            rows.subgoals_needed = True
             for row in map(int, np.flatnonzero(ended)):
                 rows.active[index, row] = False
                 if index < top:
@@ -543,17 +540,36 @@ class GoalHierarchy:
                 )
         return ends
 
-    def _achieved(self, states: np.ndarray) -> list[np.ndarray]:
-        """Every level's achieved goals in ``states`` ``(n_envs, state_dim)``: per level ``(n_envs, goal_dim_i)``.
+    def _goal_tests(self, rows: TrainingRows, states: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Every level's achieved goals in ``states`` ``(n_envs, state_dim)`` and its goal test on them.
 
-        Levels sharing a projection (the point task's subgoals and end goals are both its position)
-        share one result: the arrays are only read.
+        Returns, per level, ``(n_envs, goal_dim_i)`` and ``(n_envs,)`` bool. Levels with equal
+        projections and goal tests (the point task's subgoals and end goals: its position, tested
+        alike) are projected and tested in one call, their goals stacked: on one environment these
+        calls cost more than the rest of a step's bookkeeping. The arrays are only read.
         """
-        projected: dict[int, np.ndarray] = {}
-        for projection in self.projections:
-            if id(projection) not in projected:
-                projected[id(projection)] = projection(states)
-        return [projected[id(projection)] for projection in self.projections]
+        achieved: list[Any] = [None] * self.n_levels
+        reached: list[Any] = [None] * self.n_levels
+        for group in self._test_groups:
+            projected = self.projections[group[0]](states)
+            # (len(group), n_envs, goal_dim); concatenate: np.stack costs several times more
+            goals = np.concatenate([rows.goals[i] for i in group]).reshape(len(group), len(states), -1)
+            tested = self.tests[group[0]](projected, goals)  # (len(group), n_envs)
+            for k, i in enumerate(group):
+                achieved[i], reached[i] = projected, tested[k]
+        return achieved, reached
+
+    @functools.cached_property
+    def _test_groups(self) -> list[list[int]]:
+        """The levels grouped by equal projection and goal test (equal ones give equal results)."""
+        groups: list[list[int]] = []
+        for i, (projection, test) in enumerate(zip(self.projections, self.tests, strict=True)):
+            group = next((g for g in groups if self.projections[g[0]] == projection and self.tests[g[0]] == test), None)
+            if group is None:
+                groups.append([i])
+            else:
+                group.append(i)
+        return groups
 
     def _attempt_over(self, index: int, rows: TrainingRows, released: list[np.ndarray]) -> np.ndarray:
         """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
