@@ -7,11 +7,16 @@ Measures primitive steps/s of ``HRLMG.learn`` (or ``HAC.learn``) on ``AntMultiGo
 * ``n_envs=1``: one environment through the step-wise path (a ``DummyVecEnv``, stepped directly);
 * ``n_envs=k``: k environments in a ``SubprocVecEnv`` (one process each), k from ``--n-envs``.
 
-Every run trains (``learning_starts`` below the step count) with ``gradient_steps`` updates per
-finished episode, so the rate includes learning. Prints one JSON object; the numbers depend on
-the free cores (the machine's load is recorded with them)::
+The two single-environment loops run ``--repeats`` times each, alternately (so that a change in
+the machine's load hits both alike); ``step_wise_vs_recursive`` is the median over the repeats of
+the step-wise path's rate over the recursive loop's in the same repeat. By default every run trains
+(``learning_starts`` below the step count) with ``gradient_steps`` updates per finished episode, so
+the rate includes learning; ``--learning-starts 1000000000`` measures collection only. Prints one
+JSON object; the numbers depend on the free cores (the machine's load is recorded with them)::
 
     python benchmarks/bench_vecenv.py --steps 4000 --n-envs 1 2 4
+    python benchmarks/bench_vecenv.py --env PointMultiGoal-v0 --steps 20000 --n-envs 1 --repeats 5 \
+        --learning-starts 1000000000
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import time
 from typing import Any
 
@@ -78,12 +84,20 @@ def main() -> None:
     parser.add_argument("--gradient-steps", type=int, default=40)
     parser.add_argument("--batch-size", type=int, default=1024)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=int, default=1, help="runs of each single-environment loop, alternating")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
     args = parser.parse_args()
 
-    runs = [rate(args.algorithm, args.env, 1, True, args)]
-    runs += [rate(args.algorithm, args.env, n, False, args) for n in args.n_envs]
-    reference = runs[0]["steps_per_second"]
+    # the two single-environment loops alternately, the first in a different order every repeat
+    references: list[dict[str, Any]] = []
+    step_wise: list[dict[str, Any]] = []
+    for repeat in range(args.repeats):
+        for recursive in (True, False) if repeat % 2 == 0 else (False, True):
+            (references if recursive else step_wise).append(rate(args.algorithm, args.env, 1, recursive, args))
+    ratios = [new["steps_per_second"] / old["steps_per_second"] for old, new in zip(references, step_wise, strict=True)]
+    runs = references + step_wise
+    runs += [rate(args.algorithm, args.env, n, False, args) for n in args.n_envs if n != 1]
+    reference = statistics.median(run["steps_per_second"] for run in references)
     for run in runs:
         run["speedup_vs_reference"] = round(run["steps_per_second"] / reference, 2)
     print(
@@ -95,6 +109,8 @@ def main() -> None:
                 "arguments": vars(args),
                 "cpu_count": os.cpu_count(),
                 "load_average_1min": round(os.getloadavg()[0], 2),
+                "step_wise_vs_recursive": round(statistics.median(ratios), 3),
+                "step_wise_vs_recursive_per_repeat": [round(ratio, 3) for ratio in ratios],
                 "runs": runs,
             },
             indent=2,
