@@ -29,6 +29,7 @@ sequence per attempt, relabelled in hindsight when sampled.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -127,6 +128,8 @@ class TrainingRows:
     :param first_reached: ``(n_envs,)``: the first end goal reached during it (-1: none).
     :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
     :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached.
+    :param subgoals_needed: some row's bottom level has no goal (its attempt ended, or the pursuit
+        just began): a level above must propose before the next primitive action.
     """
 
     goals: list[np.ndarray]
@@ -140,6 +143,7 @@ class TrainingRows:
     first_reached: np.ndarray
     child_attempts: np.ndarray
     child_hits: np.ndarray
+    subgoals_needed: bool = True
 
     @property
     def n_envs(self) -> int:
@@ -387,6 +391,7 @@ class GoalHierarchy:
         rows.first_reached[row] = -1
         rows.child_attempts[:, row] = 0
         rows.child_hits[:, row] = 0
+        rows.subgoals_needed = True
 
     def training_actions(self, rows: TrainingRows, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The primitive actions of every row (all must pursue a goal), ``states`` ``(n_envs, state_dim)``.
@@ -397,11 +402,12 @@ class GoalHierarchy:
         row consumes ``rng`` exactly as :meth:`pursue`. Returns ``(n_envs, action_dim)`` (``(n_envs,)``
         for discrete primitive actions).
         """
-        if not rows.active[-1].all():
+        # on most steps every row's bottom level still pursues its subgoal: no level proposes
+        if rows.subgoals_needed and not rows.active[-1].all():
             raise ValueError(f"rows {rows.idle_rows().tolist()} pursue no goal: call begin() first")
-        for index in range(self.n_levels - 1, 0, -1):
+        for index in range(self.n_levels - 1, 0, -1) if rows.subgoals_needed else ():
             needs_goal = rows.active[index] & ~rows.active[index - 1]
-            if not needs_goal.any():
+            if not np.count_nonzero(needs_goal):
                 continue
             proposing = np.flatnonzero(needs_goal)  # (m,)
             level = self.levels[index]
@@ -417,21 +423,23 @@ class GoalHierarchy:
                 achieved_subgoals=self.projections[index - 1](at),
                 allowed=allowed,
             )
-            testing = rows.testing[index, proposing].copy()  # (m,): a tested level tests all below it
+            testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
             if self.subgoal_testing:
-                for k in np.flatnonzero(~testing):
-                    testing[k] = rng.random() < self.subgoal_test_rate
+                for k in range(proposing.size):
+                    if not testing[k]:
+                        testing[k] = rng.random() < self.subgoal_test_rate
             rows.taken[index, proposing] += 1
             rows.proposal_state[index, proposing] = at
-            rows.proposal_action[index][proposing] = buffer_actions.reshape(proposing.size, -1)
+            rows.proposal_action[index][proposing] = buffer_actions
             rows.goals[index - 1][proposing] = subgoals
             rows.active[index - 1, proposing] = True
             rows.taken[index - 1, proposing] = 0
             rows.testing[index - 1, proposing] = testing
+        rows.subgoals_needed = False
         actions, buffer_actions = self.levels[0].act_rows(states, rows.goals[0], ~rows.testing[0], rng)
         rows.taken[0] += 1
         rows.proposal_state[0] = states
-        rows.proposal_action[0] = buffer_actions.reshape(rows.n_envs, -1).astype(np.float64)
+        rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)
         return actions
 
     def observe(
@@ -463,27 +471,27 @@ class GoalHierarchy:
         when the attempt was a missed subgoal test, as :meth:`_run_level` does after a child returns.
         """
         top = self.n_levels - 1
-        n_envs = rows.n_envs
-        all_rows = np.arange(n_envs)
-        any_new = newly_reached.any(axis=1)  # (n_envs,)
-        if any_new.any():
+        n_envs = len(next_states)
+        stop_all = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
+        # (np.count_nonzero for `.any()` in the per-step checks: several times cheaper on the one-row
+        # arrays of one environment, where such checks are a good part of a step's bookkeeping)
+        if np.count_nonzero(newly_reached):
+            any_new = newly_reached.any(axis=1)  # (n_envs,)
             first = np.argmax(newly_reached, axis=1)
             rows.first_reached = np.where((rows.first_reached < 0) & any_new, first, rows.first_reached)
             rows.newly_reached |= newly_reached
-        stop_all = (
-            np.asarray(episode_done, dtype=bool)
-            | (not keep_training)
-            | rows.newly_reached[all_rows, rows.end_goal_index]
-            | (stop_on_new_goal & any_new)
-        )  # (n_envs,)
-        achieved = [projection(next_states) for projection in self.projections]  # per level (n_envs, goal_dim_i)
-        # goal tests of every level on the reached states, and whether a goal above is reached
-        reached = np.empty((self.n_levels, n_envs), dtype=bool)
-        higher = np.zeros((self.n_levels, n_envs), dtype=bool)
-        for i in range(top, -1, -1):
-            reached[i] = self.tests[i](achieved[i], rows.goals[i])
-            if i < top:
-                higher[i] = higher[i + 1] | reached[i + 1]
+            # only a step that reaches new goals can reach a row's end goal: a pursuit whose end goal
+            # is reached stops on that step
+            stop_all = stop_all | rows.newly_reached[np.arange(n_envs), rows.end_goal_index]
+            if stop_on_new_goal:
+                stop_all = stop_all | any_new
+        achieved, reached = self._goal_tests(rows, next_states)
+        # per level (n_envs,) bool: whether its attempt ends whatever its actions left (the pursuit
+        # stopped, or its goal or a goal above is reached)
+        released = list(reached)
+        released[top] = stop_all | reached[top]
+        for i in range(top - 1, -1, -1):
+            released[i] = released[i + 1] | reached[i]
 
         bottom = self.levels[0]
         for row in range(n_envs):
@@ -493,20 +501,19 @@ class GoalHierarchy:
                 rows.proposal_action[0][row],
                 next_states[row],
                 achieved[0][row],
-                bool(reached[0, row]),
+                bool(reached[0][row]),
                 row=row,
             )
-        ended = self._attempt_over(0, rows, stop_all, reached, higher)  # (n_envs,) bool
+        ended = self._attempt_over(0, rows, released)  # (n_envs,) bool
         ends: list[PursuitEnd] = []
         for index in range(self.n_levels):
-            if not ended.any():
+            if not np.count_nonzero(ended):
                 break  # a level acts, and so may end, only when its child's attempt ended
             level = self.levels[index]
             if index > 0:
-                child_ended = np.flatnonzero(ended)
-                self._store_after_child(index, rows, child_ended, next_states, reached, achieved)
-                ended = np.zeros(n_envs, dtype=bool)
-                ended[child_ended] = self._attempt_over(index, rows, stop_all, reached, higher)[child_ended]
+                self._store_after_child(index, rows, np.flatnonzero(ended), next_states, reached, achieved)
+                ended = ended & self._attempt_over(index, rows, released)
+            rows.subgoals_needed = True
             for row in map(int, np.flatnonzero(ended)):
                 rows.active[index, row] = False
                 if index < top:
@@ -533,18 +540,47 @@ class GoalHierarchy:
                 )
         return ends
 
-    def _attempt_over(
-        self, index: int, rows: TrainingRows, stop_all: np.ndarray, reached: np.ndarray, higher: np.ndarray
-    ) -> np.ndarray:
+    def _goal_tests(self, rows: TrainingRows, states: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Every level's achieved goals in ``states`` ``(n_envs, state_dim)`` and its goal test on them.
+
+        Returns, per level, ``(n_envs, goal_dim_i)`` and ``(n_envs,)`` bool. Levels with equal
+        projections and goal tests (the point task's subgoals and end goals: its position, tested
+        alike) are projected and tested in one call, their goals stacked: on one environment these
+        calls cost more than the rest of a step's bookkeeping. The arrays are only read.
+        """
+        achieved: list[Any] = [None] * self.n_levels
+        reached: list[Any] = [None] * self.n_levels
+        for group in self._test_groups:
+            projected = self.projections[group[0]](states)
+            # (len(group), n_envs, goal_dim); concatenate: np.stack costs several times more
+            goals = np.concatenate([rows.goals[i] for i in group]).reshape(len(group), len(states), -1)
+            tested = self.tests[group[0]](projected, goals)  # (len(group), n_envs)
+            for k, i in enumerate(group):
+                achieved[i], reached[i] = projected, tested[k]
+        return achieved, reached
+
+    @functools.cached_property
+    def _test_groups(self) -> list[list[int]]:
+        """The levels grouped by equal projection and goal test (equal ones give equal results)."""
+        groups: list[list[int]] = []
+        for i, (projection, test) in enumerate(zip(self.projections, self.tests, strict=True)):
+            group = next((g for g in groups if self.projections[g[0]] == projection and self.tests[g[0]] == test), None)
+            if group is None:
+                groups.append([i])
+            else:
+                group.append(i)
+        return groups
+
+    def _attempt_over(self, index: int, rows: TrainingRows, released: list[np.ndarray]) -> np.ndarray:
         """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
 
-        Its goal or a goal above reached, its actions used up, or the whole pursuit stopped.
+        Its actions used up, or ``released[index]``: the whole pursuit stopped, or its goal or a goal
+        above is reached.
         """
         limit = self.limits[index]
-        over = stop_all | reached[index] | higher[index]
-        if limit is not None:
-            over = over | (rows.taken[index] >= limit)
-        return over
+        if limit is None:
+            return released[index]
+        return released[index] | (rows.taken[index] >= limit)
 
     def _store_after_child(
         self,
@@ -552,13 +588,17 @@ class GoalHierarchy:
         rows: TrainingRows,
         child_ended: np.ndarray,
         next_states: np.ndarray,
-        reached: np.ndarray,
+        reached: list[np.ndarray],
         achieved: list[np.ndarray],
     ) -> None:
-        """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``."""
+        """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``.
+
+        ``reached`` and ``achieved`` hold every level's goal test ``(n_envs,)`` and achieved goal
+        ``(n_envs, goal_dim_i)`` on ``next_states``.
+        """
         level = self.levels[index]
         # the child's goal is still the subgoal level `index` proposed
-        child_hit = reached[index - 1, child_ended]  # (m,)
+        child_hit = reached[index - 1][child_ended]  # (m,)
         rows.child_attempts[index - 1, child_ended] += 1
         rows.child_hits[index - 1, child_ended] += child_hit
         for row, hit in zip(child_ended, child_hit, strict=True):
@@ -567,7 +607,7 @@ class GoalHierarchy:
             if self.hindsight_action and not hit:
                 stored_action = level.subgoal_action(achieved[index - 1][row])
             state, goal = rows.proposal_state[index, row], rows.goals[index][row]
-            goal_reached = bool(reached[index, row])
+            goal_reached = bool(reached[index][row])
             level.store(state, goal, stored_action, next_states[row], achieved[index][row], goal_reached, row=int(row))
             if rows.testing[index - 1, row] and not hit:
                 level.store(
