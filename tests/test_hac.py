@@ -31,7 +31,27 @@ def test_learn_smoke(env_id: str, n_levels: int) -> None:
     assert sizes[0] == 200 and all(size > 0 for size in sizes)
     action, state = model.predict(model.env.reset(), deterministic=True)
     assert model.env.action_space.contains(action[0])
-    assert state.shape == (1, model.actuator.state_size())
+    assert state.shape == model.initial_state(1).shape
+
+
+def _propose_far(states: np.ndarray, *rest: object, **keywords: object) -> tuple[np.ndarray, np.ndarray]:
+    """A pinned subgoal proposal, (5, 5): far from the point the prediction tests use."""
+    return np.tile([5.0, 5.0], (len(states), 1)), np.tile([0.4, 0.4], (len(states), 1))
+
+
+def test_prediction_pursues_every_subgoal_for_up_to_h_actions_on_three_levels() -> None:
+    """A point that does not move reaches no subgoal: each of the middle level's H subgoals is kept for
+    H primitive actions, the last one too, before the top level proposes again (the training rule)."""
+    model = make_hac(n_levels=3, horizon=3)
+    model.level1.act_rows = model.level2.act_rows = _propose_far  # type: ignore[method-assign]
+    obs, _ = gym.make("PointMultiGoal-v0").reset(seed=0, options={"start": np.zeros(2)})
+    batch = {key: value[None] for key, value in obs.items()}
+    state, taken = None, []
+    for call in range(11):
+        _, state = model.predict(batch, state=state, episode_start=np.array([call == 0]), deterministic=True)
+        taken.append(tuple(int(n) for n in state[0, 1:4]))  # actions taken by level 0, 1, 2
+    expected = [(bottom, middle, 1) for middle in (1, 2, 3) for bottom in (1, 2, 3)] + [(1, 1, 2), (2, 1, 2)]
+    assert taken == expected
 
 
 def test_default_horizon_follows_hac() -> None:

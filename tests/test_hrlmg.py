@@ -15,7 +15,7 @@ from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.hrlmg.hrlmg import _EpisodeStats
+from sb3_hrlmg.common.base import _Collection
 
 #: a small, fast configuration for tests that only need the machinery to run
 TINY = dict(
@@ -143,21 +143,32 @@ def test_resume_with_replay_buffers_continues_counters(tmp_path) -> None:
 
 
 def _run_one_pinned_option(dynamic_goal_test: bool) -> tuple[HRLMG, np.ndarray, bool]:
-    """Pursue goal 0 at (4, 0) from (0, 0) with goal 1 at (2, 0) on the way; the bottom pushes +x."""
-    model = make_model(dynamic_goal_test=dynamic_goal_test, horizon=10, option_attempts=10, subgoal_testing=False)
+    """Pursue goal 0 at (4, 0) from (0, 0) with goal 1 at (2, 0) on the way; the bottom pushes +x.
+
+    Runs the training loop until the first option ends; returns whether the episode ended with it.
+    """
+    model = make_model(
+        dynamic_goal_test=dynamic_goal_test, horizon=10, option_attempts=10, subgoal_testing=False, selector="listed"
+    )
     goals = np.array([[4.0, 0.0], [2.0, 0.0]])
     _, callback = model._setup_learn(10_000)
     model.env.set_options({"start": np.zeros(2), "goals": goals})
     model._last_obs = model.env.reset()
-
-    def push_right(state, goal, explore, rng):
-        return np.array([1.0, 0.0]), np.array([1.0, 0.0])
-
-    model.bottom.act = push_right  # type: ignore[method-assign]
-    obs = {key: value[0] for key, value in model._last_obs.items()}
-    obs, episode_done, keep_training = model._run_option(obs, 0, callback, _EpisodeStats())
-    assert keep_training
-    return model, goals, episode_done
+    model.bottom.act_rows = lambda states, goals, explore, rng, *rest: (  # type: ignore[method-assign]
+        np.tile([1.0, 0.0], (len(states), 1)),
+        np.tile([1.0, 0.0], (len(states), 1)),
+    )
+    collection = _Collection(
+        model.actuator.new_rows(1, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
+        [{}],
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+    )
+    while True:
+        finished, keep_training = model._collect_step(collection, callback)
+        assert keep_training
+        if model.selector.replay_buffer.size():
+            return model, goals, bool(finished)
 
 
 def test_dynamic_goal_test_relabels_selector_and_actuator_transitions() -> None:
@@ -192,6 +203,46 @@ def test_without_dynamic_goal_test_nothing_is_relabelled() -> None:
     assert selector_buffer.next_observations["reached"][0, 0].tolist() == [1, 1]
     assert selector_buffer.rewards[0, 0] == 1.0  # Eq. 2: the mission is accomplished
     assert selector_buffer.dones[0, 0] == 1.0
+
+
+def _propose_far(states: np.ndarray, *rest: object, **keywords: object) -> tuple[np.ndarray, np.ndarray]:
+    """A pinned subgoal proposal, (5, 5): far from the points the prediction tests use."""
+    return np.tile([5.0, 5.0], (len(states), 1)), np.tile([0.4, 0.4], (len(states), 1))
+
+
+@pytest.mark.parametrize("dynamic_goal_test", [True, False])
+def test_prediction_follows_the_attempt_rules(dynamic_goal_test: bool) -> None:
+    """``predict`` on observations of a point that does not move: a subgoal is kept until reached or
+    H actions, an option until its goal is reached or its attempts are used up, and with the dynamic
+    goal test until any unreached goal is reached; ``episode_start`` starts afresh."""
+    model = make_model(
+        horizon=4, option_attempts=3, selector="listed", dynamic_goal_test=dynamic_goal_test, env_kwargs={"n_goals": 3}
+    )
+    model.upper.act_rows = _propose_far  # type: ignore[method-assign]
+    env = gym.make("PointMultiGoal-v0", n_goals=3)
+    goals = np.array([[4.0, 0.0], [-4.0, 3.0], [3.0, -4.0]])
+    obs, _ = env.reset(seed=0, options={"start": np.zeros(2), "goals": goals})
+    batch = {key: value[None] for key, value in obs.items()}
+    state = None
+
+    def predict(reached: list[int], episode_start: bool = False) -> tuple[int, int, int]:
+        """The end goal, then the actions the bottom and the upper level took under their goals."""
+        nonlocal state
+        observation = dict(batch, reached=np.array([reached], dtype=np.int8))
+        _, state = model.predict(observation, state=state, episode_start=np.array([episode_start]), deterministic=True)
+        return int(state[0, 0]), int(state[0, 1]), int(state[0, 2])
+
+    calls = [predict([0, 0, 0], episode_start=True)] + [predict([0, 0, 0]) for _ in range(13)]
+    # H = 4 actions per subgoal, 3 subgoals per option, then a new option on goal 0 (the first unreached)
+    expected = [(0, bottom, upper) for upper in (1, 2, 3) for bottom in (1, 2, 3, 4)] + [(0, 1, 1), (0, 2, 1)]
+    assert calls == expected
+    np.testing.assert_array_equal(state[0, model.actuator._subgoal_slice(0)], [5.0, 5.0])
+    # goal 1 reached on the way: the dynamic goal test ends the option (a new one on goal 0), else it goes on
+    assert predict([0, 1, 0]) == ((0, 1, 1) if dynamic_goal_test else (0, 3, 1))
+    # the option's goal reached: a new option on the next unreached goal
+    assert predict([1, 1, 0]) == (2, 1, 1)
+    assert predict([1, 1, 0]) == (2, 2, 1)
+    assert predict([0, 0, 0], episode_start=True) == (0, 1, 1)
 
 
 def test_same_seed_same_parameters() -> None:

@@ -1,4 +1,4 @@
-"""The step-wise training path: equality with the recursive loop, and training on VecEnvs."""
+"""The training loop: reproducible parameters, and training on VecEnvs."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pytest
 import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvWrapper, VecNormalize
 
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.base import HierarchicalAlgorithm, _Collection
@@ -25,80 +25,53 @@ from sb3_hrlmg.common.hierarchy import PursuitEnd
 TINY = dict(buffer_size=20_000, batch_size=64, gradient_steps=2, net_arch=(32, 32))
 SELECTOR = dict(selector_batch_size=16, selector_learning_starts=5, selector_gradient_steps=2, selector_net_arch=(16,))
 
-#: the Ant's episodes cut to 300 steps and H = 5, so that its upper level trains within 1,500 steps
-ANT = dict(max_episode_steps=300, horizon=5)
 
-#: (algorithm, environment, steps, learning_starts, extra arguments): a few thousand steps, the Ant short
-EQUALITY_RUNS = [
-    pytest.param(HRLMG, "PointMultiGoal-v0", 3_000, 300, {}, id="hrlmg-point"),
-    pytest.param(HAC, "PointMultiGoal-v0", 3_000, 300, {}, id="hac-point"),
-    pytest.param(HRLMG, "Maze2DMultiGoal-v0", 3_000, 300, {}, id="hrlmg-maze", marks=pytest.mark.slow),
-    pytest.param(HAC, "Maze2DMultiGoal-v0", 3_000, 300, {}, id="hac-maze", marks=pytest.mark.slow),
-    pytest.param(HRLMG, "AntMultiGoal-v0", 1_500, 500, ANT, id="hrlmg-ant", marks=pytest.mark.slow),
-    pytest.param(HAC, "AntMultiGoal-v0", 1_500, 500, ANT, id="hac-ant", marks=pytest.mark.slow),
-]
-
-
-def _train(
-    algorithm: type[HierarchicalAlgorithm],
-    env_id: str,
-    steps: int,
-    learning_starts: int,
-    extra: dict[str, Any],
-    reference: bool,
-) -> HierarchicalAlgorithm:
-    kwargs: dict[str, Any] = dict(TINY, learning_starts=learning_starts)
+def _train(algorithm: type[HierarchicalAlgorithm], env: Any, seed: int = 3) -> HierarchicalAlgorithm:
+    kwargs: dict[str, Any] = dict(TINY, learning_starts=300)
     if algorithm is HRLMG:
         kwargs.update(SELECTOR)
-    env_kwargs = {key: value for key, value in extra.items() if key == "max_episode_steps"}
-    kwargs.update({key: value for key, value in extra.items() if key != "max_episode_steps"})
-    model = algorithm(gym.make(env_id, **env_kwargs), seed=3, **kwargs)  # type: ignore[arg-type]
-    model._recursive_reference = reference
-    model.learn(steps)
+    model = algorithm(env, seed=seed, **kwargs)  # type: ignore[arg-type]
+    model.learn(1_500)
     return model
 
 
-def _assert_same_buffer(a: GoalSequenceBuffer, b: GoalSequenceBuffer, name: str) -> None:
-    assert (a.pos, a.full) == (b.pos, b.full), name
-    for key in a.observations:
-        np.testing.assert_array_equal(a.observations[key], b.observations[key], err_msg=f"{name}.{key}")
-        np.testing.assert_array_equal(a.next_observations[key], b.next_observations[key], err_msg=f"{name}.{key}")
-    for attr in ("actions", "rewards", "dones", "next_achieved", "seq_end", "relabel_allowed"):
-        np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr), err_msg=f"{name}.{attr}")
+class _OpaqueVecEnv(VecEnvWrapper):
+    """A VecEnv that is no ``DummyVecEnv`` to ``learn``: stepped through SB3's ``VecEnv.step``."""
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        return self.venv.step_wait()
 
 
-@pytest.mark.parametrize("algorithm, env_id, steps, learning_starts, extra", EQUALITY_RUNS)
-def test_step_wise_path_reproduces_the_recursive_loop(
-    algorithm: type[HierarchicalAlgorithm], env_id: str, steps: int, learning_starts: int, extra: dict[str, Any]
-) -> None:
-    """With one environment and a fixed seed both paths learn exactly the same parameters.
+def _point_envs(n_envs: int) -> DummyVecEnv:
+    return DummyVecEnv([lambda: Monitor(gym.make("PointMultiGoal-v0", max_episode_steps=100)) for _ in range(n_envs)])
 
-    The step-wise path takes the exploration draws of ``self._rng`` in the recursive loop's order
-    (per level: random-action draw, then the random action or the noise, then the subgoal-test
-    draw of the proposed subgoal; from the top level down), trains after the same episodes and
-    writes the same transitions at the same ring positions, so every network parameter and every
-    buffer entry is bit-for-bit equal. The recursive loop (``_recursive_reference``) is the reference.
-    """
-    reference = _train(algorithm, env_id, steps, learning_starts, extra, reference=True)
-    stepwise = _train(algorithm, env_id, steps, learning_starts, extra, reference=False)
-    assert stepwise.num_timesteps == reference.num_timesteps and stepwise._episode_num == reference._episode_num
-    assert all(level.model._n_updates > 0 for level in stepwise._goal_levels().values())
-    expected, actual = reference.policy.state_dict(), stepwise.policy.state_dict()
+
+def _assert_same_parameters(a: HierarchicalAlgorithm, b: HierarchicalAlgorithm) -> None:
+    assert (a.num_timesteps, a._episode_num) == (b.num_timesteps, b._episode_num)
+    expected, actual = a.policy.state_dict(), b.policy.state_dict()
     assert expected.keys() == actual.keys()
     for key in expected:
         assert th.equal(expected[key], actual[key]), key
-    for name, level in reference._goal_levels().items():
-        _assert_same_buffer(level.buffer, stepwise._goal_levels()[name].buffer, name)
-    if isinstance(reference, HRLMG):
-        assert isinstance(stepwise, HRLMG)
-        ref_selector, new_selector = reference.selector.replay_buffer, stepwise.selector.replay_buffer
-        assert ref_selector is not None and new_selector is not None
-        assert ref_selector.pos == new_selector.pos
-        np.testing.assert_array_equal(ref_selector.actions, new_selector.actions)
-        np.testing.assert_array_equal(ref_selector.rewards, new_selector.rewards)
-        for key in ref_selector.observations:  # type: ignore[union-attr]
-            np.testing.assert_array_equal(ref_selector.observations[key], new_selector.observations[key])  # type: ignore[index]
-        assert reference._relabelled_upper_transitions == stepwise._relabelled_upper_transitions
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_learned_parameters_are_reproducible_however_the_envs_are_stepped(
+    algorithm: type[HierarchicalAlgorithm], n_envs: int
+) -> None:
+    """A fixed seed gives bit-for-bit the same parameters run after run, and the same whether ``learn``
+    steps a ``DummyVecEnv``'s environments itself (its shortcut) or through ``VecEnv.step``.
+
+    Both are comparisons within one process, so they hold on any CPU (no stored checksums).
+    """
+    direct = _train(algorithm, _point_envs(n_envs))
+    assert all(level.model._n_updates > 0 for level in direct._goal_levels().values())
+    if n_envs == 1:
+        _assert_same_parameters(direct, _train(algorithm, _point_envs(n_envs)))
+    _assert_same_parameters(direct, _train(algorithm, _OpaqueVecEnv(_point_envs(n_envs))))
 
 
 # ------------------------------------------------------------------ VecEnvs
@@ -196,7 +169,7 @@ def _pinned_two_rows(dynamic_goal_test: bool) -> tuple[HRLMG, list[PursuitEnd]]:
 
     model._on_option_end = record  # type: ignore[method-assign]
     collection = _Collection(
-        model.actuator.training_rows(2, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
+        model.actuator.new_rows(2, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
         [{}, {}],
         np.zeros(2, dtype=np.int64),
         np.zeros(2, dtype=np.int64),

@@ -4,12 +4,12 @@ A subclass adds its own constructor arguments to the shared constructor (the goa
 :class:`~sb3_hrlmg.common.settings.ActuatorSettings` and SB3's arguments), builds its learners in
 ``_setup_model`` (between :meth:`HierarchicalAlgorithm._prepare_setup` and
 :meth:`HierarchicalAlgorithm._build_actuator`: goal levels, a :class:`GoalHierarchy` named ``actuator``,
-possibly a selector) and provides the hooks ``_collect_episode``, ``_train_learners``,
-``_goal_levels``, ``_choose_end_goal``, ``_actuator_depth`` and, optionally, ``_other_learners``,
-``_check_arguments``, ``_record_logs`` and ``_stop_on_new_goal``. Everything else lives here once:
-reading the environment's ``goal_spec`` and resolving the settings against it, the training loop
-over whole episodes with SB3 callbacks, the primitive step, logging, stateful prediction, saving and
-loading (weights, optimisers, counters, replay buffers).
+possibly a selector) and provides the hooks ``_train_learners``, ``_goal_levels``,
+``_choose_end_goal``, ``_actuator_depth`` and, optionally, ``_other_learners``, ``_check_arguments``,
+``_record_logs``, ``_stop_on_new_goal`` and ``_on_option_end``. Everything else lives here once:
+reading the environment's ``goal_spec`` and resolving the settings against it, the step-wise
+training loop over a VecEnv with SB3 callbacks, logging, stateful prediction on the same step-wise
+rules, saving and loading (weights, optimisers, counters, replay buffers).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_v
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sb3_hrlmg.common.conventions import env_and_policy
-from sb3_hrlmg.common.hierarchy import GoalHierarchy, PursuitEnd, StepResult, TrainingRows
+from sb3_hrlmg.common.hierarchy import GoalHierarchy, HierarchyRows, PursuitEnd
 from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
@@ -86,7 +86,7 @@ def _stack(arrays: list[np.ndarray]) -> np.ndarray:
 
 @dataclass
 class _Collection:
-    """The step-wise training path's state between steps of one ``learn`` call.
+    """The training loop's state between steps of one ``learn`` call.
 
     :param rows: the hierarchy's per-environment state.
     :param option_obs: per row, the observation the current pursuit (option) began from.
@@ -96,7 +96,7 @@ class _Collection:
         some rows need an end goal before the next step.
     """
 
-    rows: TrainingRows
+    rows: HierarchyRows
     option_obs: list[dict[str, np.ndarray]]
     attempts: np.ndarray
     hits: np.ndarray
@@ -265,10 +265,6 @@ class HierarchicalAlgorithm(CheckedLoad):
     def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
         """SB3 learners that are not goal levels (a selector), by attribute name."""
         return {}
-
-    def _collect_episode(self, callback: BaseCallback) -> bool:
-        """Run one training episode; return False when a callback or the budget stops training."""
-        raise NotImplementedError
 
     def _train_learners(self) -> None:
         """Update the learners after a training episode."""
@@ -539,23 +535,11 @@ class HierarchicalAlgorithm(CheckedLoad):
             th.set_num_threads(self.actuator_settings.torch_num_threads)
         callback.on_training_start(locals(), globals())
         try:
-            recursive = self._recursive_reference
-            if recursive is None:  # one environment: the recursive loop, faster per step on cheap physics
-                recursive = self.env is not None and self.env.num_envs == 1
-            if recursive:
-                self._learn_recursive(total_timesteps, callback, log_interval)
-            else:
-                self._learn_steps(total_timesteps, callback, log_interval)
+            self._learn_steps(total_timesteps, callback, log_interval)
         finally:
             th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
-
-    #: which training loop ``learn`` runs: ``None`` the recursive loop (:meth:`GoalHierarchy.pursue`)
-    #: on one environment and the step-wise path on several; ``True`` / ``False`` force one of them
-    #: (the equality test of the two). The step-wise path costs 1.4-2x per step on the point task
-    #: with one environment (numpy overhead on one-row arrays), hence the recursive loop there.
-    _recursive_reference: bool | None = None
 
     def _after_collection(self, log_interval: int | None) -> None:
         """Train the learners after a collected episode (``_episode_num`` counts it already)."""
@@ -564,22 +548,14 @@ class HierarchicalAlgorithm(CheckedLoad):
         if log_interval and self._episode_num % log_interval == 0:
             self._dump_logs()
 
-    def _learn_recursive(self, total_timesteps: int, callback: BaseCallback, log_interval: int | None) -> None:
-        """The recursive reference loop: whole episodes through ``_collect_episode``."""
-        while self.num_timesteps < total_timesteps:
-            keep_training = self._collect_episode(callback)
-            self._after_collection(log_interval)
-            if not keep_training:
-                break
-
     def _learn_steps(self, total_timesteps: int, callback: BaseCallback, log_interval: int | None) -> None:
-        """The step-wise path: all environments advance one primitive action per iteration."""
+        """The training loop: all environments advance one primitive action per iteration."""
         assert self.env is not None and self._last_obs is not None and isinstance(self._last_obs, dict)
         n_envs = self.env.num_envs
         state_dim = int(self._last_obs["observation"].shape[-1])
         n_goals = int(self._last_obs["reached"].shape[-1])
         collection = _Collection(
-            rows=self.actuator.training_rows(n_envs, state_dim, n_goals),
+            rows=self.actuator.new_rows(n_envs, state_dim, n_goals),
             option_obs=[{} for _ in range(n_envs)],
             attempts=np.zeros(n_envs, dtype=np.int64),
             hits=np.zeros(n_envs, dtype=np.int64),
@@ -603,7 +579,7 @@ class HierarchicalAlgorithm(CheckedLoad):
             goal_index = self._choose_end_goal(row_obs, deterministic=False)
             collection.option_obs[row] = row_obs
             self.actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index].copy(), goal_index)
-        actions = self.actuator.training_actions(rows, obs["observation"], self._rng)
+        actions = self.actuator.actions(rows, obs["observation"], self._rng)
         step = self._vec_step(actions, callback)
         stop_on_new_goal = self._stop_on_new_goal
         ends = self.actuator.observe(
@@ -634,7 +610,7 @@ class HierarchicalAlgorithm(CheckedLoad):
     def _on_option_end(
         self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
     ) -> None:
-        """Hook of the step-wise path: a pursuit (option) ended on row ``end.row``.
+        """Hook of the training loop: a pursuit (option) ended on row ``end.row``.
 
         :param option_obs: the observation it began from.
         :param final_obs: the observation it ended on (the terminal one at an episode end).
@@ -645,9 +621,9 @@ class HierarchicalAlgorithm(CheckedLoad):
     def _vec_step(self, actions: np.ndarray, callback: BaseCallback) -> VecStep:
         """Step every environment with ``actions`` ``(n_envs, ...)``, with SB3's auto-reset and callbacks.
 
-        A ``DummyVecEnv``'s environments are stepped directly, as :meth:`_primitive_step` does (its
-        per-step deep copy of the infos would cost more than the point's physics); other VecEnvs
-        (``SubprocVecEnv``) through ``step``.
+        A ``DummyVecEnv``'s environments are stepped directly, with its auto-reset and the
+        ``Monitor``'s episode statistics alike (its per-step deep copy of the infos would cost more
+        than the point's physics); other VecEnvs (``SubprocVecEnv``) through ``step``.
         """
         assert self.env is not None
         n_envs = self.env.num_envs
@@ -704,44 +680,6 @@ class HierarchicalAlgorithm(CheckedLoad):
             obs, _ = env.reset()
         return obs, float(reward), done, info
 
-    @property
-    def _single_env(self) -> gym.Env:
-        if not isinstance(self.env, DummyVecEnv) or self.env.num_envs != 1:
-            raise ValueError(
-                f"{type(self).__name__} trains on one environment in a DummyVecEnv (what passing an env or an env "
-                f"id gives); got {type(self.env).__name__}"
-            )
-        return self.env.envs[0]
-
-    def _primitive_step(self, action: Any, callback: BaseCallback) -> StepResult:
-        # The hierarchy runs one environment: it is stepped directly rather than through the
-        # DummyVecEnv, whose per-step deep copy of the infos would cost more than the point's physics.
-        # Auto-reset and the Monitor's episode statistics behave as with the VecEnv.
-        new_obs, reward, terminated, truncated, info = self._single_env.step(action)
-        self.num_timesteps += 1
-        done = bool(terminated or truncated)
-        next_state = new_obs["observation"]
-        if done:
-            info["terminal_observation"] = new_obs
-            info["TimeLimit.truncated"] = bool(truncated and not terminated)
-            self._update_info_buffer([info], np.array([True]))
-            self._recent_goals_reached.append(int(info["goals_reached"]))
-            new_obs, _ = self._single_env.reset()
-        step_locals = locals()
-        # and SB3's off-policy loop's names, in a VecEnv's layout (n_envs = 1), which callbacks such
-        # as StopTrainingOnMaxEpisodes read; `done` and `info` stay for the package's own callbacks
-        step_locals.update(
-            new_obs={key: value[None] for key, value in new_obs.items()},
-            rewards=np.array([reward], dtype=np.float32),
-            dones=np.array([done]),
-            infos=[info],
-        )
-        callback.update_locals(step_locals)
-        keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
-        return StepResult(
-            new_obs, np.asarray(next_state), info["newly_reached"], done, bool(terminated), keep_training, info
-        )
-
     def _dump_logs(self) -> None:
         def record_extra() -> None:
             if self._recent_subgoal_hits:
@@ -753,7 +691,7 @@ class HierarchicalAlgorithm(CheckedLoad):
     # -------------------------------------------------------- prediction
     def initial_state(self, n_envs: int) -> np.ndarray:
         """A fresh hierarchy state for ``n_envs`` environments (no goal chosen yet)."""
-        return self.actuator.initial_state(n_envs)
+        return self.actuator.initial_state(n_envs, int(self.observation_space["reached"].n))  # type: ignore[index]
 
     def predict(  # type: ignore[override]
         self,
@@ -764,10 +702,13 @@ class HierarchicalAlgorithm(CheckedLoad):
     ) -> tuple[np.ndarray, np.ndarray]:
         """Act with the whole hierarchy, carrying its state between calls.
 
-        The state has one row per environment (layout: :meth:`GoalHierarchy.act`): the end goal
-        pursued, the actions taken by each level under its current goal and the current subgoals.
-        Pass it back with ``episode_start`` (as ``evaluate_policy`` does); the attempt and option
-        rules are the ones of training.
+        The rules are training's, on the same step-wise path: the attempts the last action ended
+        end (:meth:`GoalHierarchy.end_attempts`), rows without a pursuit get an end goal, the
+        levels without a goal get a subgoal, the bottom level acts (:meth:`GoalHierarchy.actions`);
+        nothing is stored, no subgoal is tested, and every level explores unless ``deterministic``.
+        The state is SB3's: one row per environment (:meth:`GoalHierarchy.pack_state`: the end
+        goal, each level's actions taken and subgoal, the goals reached), passed back with
+        ``episode_start`` (as ``evaluate_policy`` does), which starts a row afresh.
 
         :return: the primitive actions ``(n_envs, ...)`` (unbatched for an unbatched observation)
             and the next state.
@@ -776,26 +717,27 @@ class HierarchicalAlgorithm(CheckedLoad):
         single = batched["reached"].ndim == 1
         if single:
             batched = {key: value[None] for key, value in batched.items()}
-        n_envs = batched["reached"].shape[0]
-        state = self.initial_state(n_envs) if state is None else np.array(state, dtype=np.float64)
+        n_envs, n_goals = batched["reached"].shape
+        actuator = self.actuator
+        # sized by the observation: a rule-based end goal choice (HAC's) acts on any number of goals
+        state = actuator.initial_state(n_envs, n_goals) if state is None else np.array(state, dtype=np.float64)
         if episode_start is not None:
             starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            state[starts] = self.initial_state(int(starts.sum()))
-        actions = [
-            self.actuator.act(
-                {key: value[i] for key, value in batched.items()},
-                state[i],
-                lambda env_obs: self._choose_end_goal(env_obs, deterministic),
-                deterministic,
-                self._rng,
-                stop_on_new_goal=self._stop_on_new_goal,
-            )
-            for i in range(n_envs)
-        ]
-        action_array = np.asarray(actions, dtype=self.action_space.dtype)
+            state[starts] = actuator.initial_state(int(starts.sum()), n_goals)
+        states = batched["observation"]
+        rows, newly_reached = actuator.unpack_state(state, batched)
+        # the observation is the one the last action reached: the attempts it ended end, as in training
+        actuator.end_attempts(rows, states, newly_reached, np.zeros(n_envs, dtype=bool), self._stop_on_new_goal)
+        for row in rows.idle_rows():
+            row_obs = {key: value[row] for key, value in batched.items()}
+            goal_index = self._choose_end_goal(row_obs, deterministic)
+            actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index], goal_index)
+        rows.testing[:] = deterministic  # no exploration anywhere, or everywhere
+        actions = np.asarray(actuator.actions(rows, states, self._rng, training=False), dtype=self.action_space.dtype)
+        state = actuator.pack_state(rows, batched["reached"])
         if single:
-            return action_array[0], state
-        return action_array, state
+            return actions[0], state
+        return actions, state
 
     # ------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:

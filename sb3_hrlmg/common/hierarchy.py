@@ -2,12 +2,13 @@
 
 :class:`GoalHierarchy` holds ``n_levels`` :class:`~sb3_hrlmg.common.levels.GoalLevel` components,
 ``levels[0]`` at the bottom (primitive actions) and ``levels[-1]`` at the top (conditioned on an end
-goal). Training runs step-wise and batched over environments: :class:`TrainingRows` holds every
-level's state with one row per environment, :meth:`training_actions` gives every row's primitive
-action and :meth:`observe` stores what the step produced and ends the attempts it ended (``learn``
-calls them once per VecEnv step). Prediction applies the same rules step by step (:meth:`act`).
-:meth:`pursue` is the recursive nested attempt loop the step-wise path replaced, kept only as the
-reference of the equality test (``tests/test_vec_training.py``).
+goal). It runs step-wise and batched over environments, for training and prediction alike:
+:class:`HierarchyRows` holds every level's state with one row per environment, :meth:`~GoalHierarchy.begin`
+gives a row its end goal, :meth:`~GoalHierarchy.actions` gives every row's primitive action (the
+levels whose child has no goal propose one first) and :meth:`~GoalHierarchy.end_attempts` ends the
+attempts a step ended. Training (``learn``, once per VecEnv step) calls :meth:`~GoalHierarchy.observe`,
+which ends the attempts and stores the transitions they produced; prediction (``predict``) ends them
+only, and carries the rows between calls packed in SB3's state array (:meth:`~GoalHierarchy.pack_state`).
 
 Rules (HAC's, Levy et al. ICLR 2019), for level i pursuing goal g_i:
 
@@ -30,8 +31,8 @@ sequence per attempt, relabelled in hindsight when sampled.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -40,51 +41,8 @@ from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
 
 
-class StepResult(NamedTuple):
-    """What one primitive step returned to the hierarchy.
-
-    :param obs: the observation to act on next (after an automatic reset at an episode end).
-    :param next_state: the robot state the step reached (the terminal one at an episode end).
-    :param newly_reached: end goals reached on this step, ``(n_goals,)`` bool.
-    :param episode_done: the episode ended (terminated or truncated).
-    :param terminated: the episode terminated (all goals reached).
-    :param keep_training: False when a callback or the step budget stops training.
-    :param info: the environment's info of the step.
-    """
-
-    obs: dict[str, np.ndarray]
-    next_state: np.ndarray
-    newly_reached: np.ndarray
-    episode_done: bool
-    terminated: bool
-    keep_training: bool
-    info: dict[str, Any]
-
-
-@dataclass
-class PursuitResult:
-    """The outcome of :meth:`GoalHierarchy.pursue`.
-
-    :param obs: the observation to continue from.
-    :param last_step: the last primitive step taken.
-    :param newly_reached: end goals reached during the pursuit, ``(n_goals,)`` bool.
-    :param first_reached: the first end goal reached during the pursuit (-1 if none).
-    :param relabelled_transitions: top-level transitions rewritten by the dynamic goal test.
-    :param child_attempts: subgoals proposed by each level ``i >= 1`` (index ``i - 1``).
-    :param child_hits: how many of them the level below reached.
-    """
-
-    obs: dict[str, np.ndarray]
-    last_step: StepResult
-    newly_reached: np.ndarray
-    first_reached: int = -1
-    relabelled_transitions: int = 0
-    child_attempts: list[int] = field(default_factory=list)
-    child_hits: list[int] = field(default_factory=list)
-
-
 class PursuitEnd(NamedTuple):
-    """A pursuit (one option) that ended on one row of the step-wise training path.
+    """A pursuit (one option) that ended on one row in training.
 
     :param row: the environment row.
     :param end_goal_index: the end goal it pursued.
@@ -104,9 +62,24 @@ class PursuitEnd(NamedTuple):
     child_hits: tuple[int, ...]
 
 
+class AttemptEnds(NamedTuple):
+    """The attempts one step ended (:meth:`GoalHierarchy.end_attempts`).
+
+    :param achieved: per level, the goals achieved in the step's states, ``(n_envs, goal_dim_i)``.
+    :param reached: per level, its goal test on them, ``(n_envs,)`` bool.
+    :param ended: per level from the bottom up, the rows whose attempt ended, ``(n_envs,)`` bool; a
+        level's attempt ends only after its child's, so the levels above the last one listed ended
+        on no row.
+    """
+
+    achieved: list[np.ndarray]
+    reached: list[np.ndarray]
+    ended: list[np.ndarray]
+
+
 @dataclass
-class TrainingRows:
-    """The per-environment state of every level on the step-wise training path, one row per env.
+class HierarchyRows:
+    """The per-environment state of every level, one row per environment.
 
     Level ``i`` of row ``r`` is *active* while it pursues a goal (``goals[i][r]``). Every active level
     ``i >= 1`` whose child ``i - 1`` is active awaits the end of that child's attempt to store its
@@ -119,15 +92,17 @@ class TrainingRows:
     :param active: ``(n_levels, n_envs)`` bool: the level pursues ``goals[i]``.
     :param taken: ``(n_levels, n_envs)``: actions taken under the current goal (its limit minus the
         actions left).
-    :param testing: ``(n_levels, n_envs)`` bool: the level acts without exploration (its goal, or a
-        goal above it, is under a subgoal test).
-    :param proposal_state: ``(n_levels, n_envs, state_dim)``: the state the level last acted in.
+    :param testing: ``(n_levels, n_envs)`` bool: the level acts without exploration (in training: its
+        goal, or a goal above it, is under a subgoal test; in prediction: ``deterministic``).
+    :param proposal_state: ``(n_levels, n_envs, state_dim)``: the state the level last acted in
+        (training's pending transitions).
     :param proposal_action: per level, the buffer action it last took, ``(n_envs, buffer_action_dim_i)``.
     :param end_goal_index: ``(n_envs,)``: the end goal each row pursues (-1: none yet).
     :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached during the current pursuit.
     :param first_reached: ``(n_envs,)``: the first end goal reached during it (-1: none).
     :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
-    :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached.
+    :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached (training's
+        statistics, as the three above).
     :param subgoals_needed: some row's bottom level has no goal (its attempt ended, or the pursuit
         just began): a level above must propose before the next primitive action.
     """
@@ -231,140 +206,10 @@ class GoalHierarchy:
         assert limit is not None
         return child.goal_values(state, cells) >= child.value_of_reaching_in(limit)
 
-    # ------------------------------------------------------------ training
-    def pursue(
-        self,
-        obs: dict[str, np.ndarray],
-        end_goal: np.ndarray,
-        end_goal_index: int,
-        step: Callable[[Any], StepResult],
-        rng: np.random.Generator,
-        stop_on_new_goal: bool,
-        relabel_on_new_goal: bool,
-    ) -> PursuitResult:
-        """Pursue ``end_goal`` with the whole stack, storing every level's transitions (one environment).
-
-        The recursive reference of the step-wise path (:meth:`training_actions` / :meth:`observe`):
-        ``learn`` runs it only with ``_recursive_reference`` set, for the test that both produce
-        the same transitions and parameters.
-
-        :param obs: the current (unbatched) multi-goal observation.
-        :param end_goal: the end goal, ``(goal_dim,)``.
-        :param end_goal_index: its index among the desired goals.
-        :param step: takes a primitive action, returns a :class:`StepResult`.
-        :param rng: the exploration random generator.
-        :param stop_on_new_goal: end the pursuit when any unreached end goal is reached.
-        :param relabel_on_new_goal: then relabel the top level's transitions of this pursuit to the
-            first goal reached (the dynamic goal test), if it is not ``end_goal_index``.
-        """
-        n_goals = obs["reached"].shape[0]
-        result = PursuitResult(
-            obs=obs,
-            last_step=None,  # type: ignore[arg-type]
-            newly_reached=np.zeros(n_goals, dtype=bool),
-            child_attempts=[0] * (self.n_levels - 1),
-            child_hits=[0] * (self.n_levels - 1),
-        )
-        goal_stack: list[np.ndarray] = [end_goal] * self.n_levels
-        top = self.n_levels - 1
-        self._run_level(top, end_goal, False, goal_stack, step, rng, stop_on_new_goal, end_goal_index, result)
-        if relabel_on_new_goal and not result.newly_reached[end_goal_index] and result.first_reached >= 0:
-            goals = obs["desired_goals"]
-            # the dynamic goal test: this pursuit's top-level transitions become transitions towards
-            # the goal actually reached, with rewards recomputed by the goal test
-            result.relabelled_transitions = self.levels[top].buffer.relabel_open_sequence(goals[result.first_reached])
-        self.levels[top].buffer.end_sequence()
-        return result
-
-    def _run_level(
-        self,
-        index: int,
-        goal: np.ndarray,
-        testing: bool,
-        goal_stack: list[np.ndarray],
-        step: Callable[[Any], StepResult],
-        rng: np.random.Generator,
-        stop_on_new_goal: bool,
-        end_goal_index: int,
-        result: PursuitResult,
-    ) -> bool:
-        """Run level ``index`` towards ``goal``; return True when every level above must stop too."""
-        level = self.levels[index]
-        goal_stack[index] = goal
-        limit = self.limits[index]
-        taken = 0
-        stop_all = False
-        while limit is None or taken < limit:
-            taken += 1
-            state = result.obs["observation"].copy()
-            if index == 0:
-                action, buffer_action = level.act(state, goal, explore=not testing, rng=rng)
-                last = step(action)
-                result.last_step = last
-                result.obs = last.obs
-                if last.newly_reached.any():
-                    if result.first_reached < 0:
-                        result.first_reached = int(np.flatnonzero(last.newly_reached)[0])
-                    result.newly_reached |= last.newly_reached
-                next_state = last.next_state
-                achieved = self.projections[0](next_state)
-                goal_reached = bool(self.tests[0](achieved, goal))
-                level.store(state, goal, buffer_action, next_state, achieved, goal_reached)
-                stop_all = (
-                    last.episode_done
-                    or not last.keep_training
-                    or result.newly_reached[end_goal_index]
-                    or (stop_on_new_goal and bool(last.newly_reached.any()))
-                )
-            else:
-                subgoal, buffer_action = level.act(
-                    state,
-                    goal,
-                    explore=not testing,
-                    rng=rng,
-                    achieved_subgoal=self.projections[index - 1](state),
-                    allowed=self.reachable_cells(index, state),
-                )
-                child_testing = testing or (self.subgoal_testing and rng.random() < self.subgoal_test_rate)
-                stop_all = self._run_level(
-                    index - 1,
-                    np.asarray(subgoal),
-                    child_testing,
-                    goal_stack,
-                    step,
-                    rng,
-                    stop_on_new_goal,
-                    end_goal_index,
-                    result,
-                )
-                next_state = result.last_step.next_state
-                achieved = self.projections[index](next_state)
-                goal_reached = bool(self.tests[index](achieved, goal))
-                child_achieved = self.projections[index - 1](next_state)
-                child_hit = bool(self.tests[index - 1](child_achieved, subgoal))
-                result.child_attempts[index - 1] += 1
-                result.child_hits[index - 1] += int(child_hit)
-                stored_action = buffer_action
-                if self.hindsight_action and not child_hit:
-                    stored_action = level.subgoal_action(child_achieved)
-                level.store(state, goal, stored_action, next_state, achieved, goal_reached)
-                if child_testing and not child_hit:
-                    level.store(state, goal, buffer_action, next_state, achieved, False, penalty=self.subgoal_penalty)
-            if stop_all:
-                break
-            if goal_reached or self._higher_goal_reached(index, next_state, goal_stack):
-                break
-        if index != self.n_levels - 1:
-            level.buffer.end_sequence()
-        return stop_all
-
-    def _higher_goal_reached(self, index: int, state: np.ndarray, goal_stack: list[np.ndarray]) -> bool:
-        return any(self.reached(j, state, goal_stack[j]) for j in range(index + 1, self.n_levels))
-
-    # ------------------------------------------------- step-wise training
-    def training_rows(self, n_envs: int, state_dim: int, n_goals: int) -> TrainingRows:
-        """A fresh training state for ``n_envs`` environments: no pursuit begun."""
-        return TrainingRows(
+    # ----------------------------------------------------------- the rows
+    def new_rows(self, n_envs: int, state_dim: int, n_goals: int) -> HierarchyRows:
+        """A fresh state for ``n_envs`` environments: no pursuit begun."""
+        return HierarchyRows(
             goals=[np.zeros((n_envs, test.goal_dim)) for test in self.tests],
             active=np.zeros((self.n_levels, n_envs), dtype=bool),
             taken=np.zeros((self.n_levels, n_envs), dtype=np.int64),
@@ -378,8 +223,8 @@ class GoalHierarchy:
             child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
         )
 
-    def begin(self, rows: TrainingRows, row: int, end_goal: np.ndarray, end_goal_index: int) -> None:
-        """Begin the pursuit of ``end_goal`` (index ``end_goal_index``) on ``row`` (as :meth:`pursue` does)."""
+    def begin(self, rows: HierarchyRows, row: int, end_goal: np.ndarray, end_goal_index: int) -> None:
+        """Begin the pursuit of ``end_goal`` (index ``end_goal_index``) on ``row``: only the top level has a goal."""
         top = self.n_levels - 1
         rows.goals[top][row] = end_goal
         rows.active[:, row] = False
@@ -393,14 +238,17 @@ class GoalHierarchy:
         rows.child_hits[:, row] = 0
         rows.subgoals_needed = True
 
-    def training_actions(self, rows: TrainingRows, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def actions(
+        self, rows: HierarchyRows, states: np.ndarray, rng: np.random.Generator, training: bool = True
+    ) -> np.ndarray:
         """The primitive actions of every row (all must pursue a goal), ``states`` ``(n_envs, state_dim)``.
 
-        From the top level down, every level whose child has no goal proposes one (and draws whether
-        it is tested); then the bottom level acts. The random draws follow :meth:`_run_level`'s order
-        within a row (a level's action, its subgoal-test draw, the level below's action, ...), so one
-        row consumes ``rng`` exactly as :meth:`pursue`. Returns ``(n_envs, action_dim)`` (``(n_envs,)``
-        for discrete primitive actions).
+        From the top level down, every level whose child has no goal proposes one, then the bottom
+        level acts; a level explores unless ``rows.testing`` says otherwise. In ``training`` each
+        proposal draws whether it is tested (prediction tests nothing). Within a row the random
+        draws come in HAC's nested order (a level's action, its subgoal-test draw, the level below's
+        action, ...); across rows level by level, in row order. Returns ``(n_envs, action_dim)``
+        (``(n_envs,)`` for discrete primitive actions).
         """
         # on most steps every row's bottom level still pursues its subgoal: no level proposes
         if rows.subgoals_needed and not rows.active[-1].all():
@@ -424,7 +272,7 @@ class GoalHierarchy:
                 allowed=allowed,
             )
             testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
-            if self.subgoal_testing:
+            if training and self.subgoal_testing:
                 for k in range(proposing.size):
                     if not testing[k]:
                         testing[k] = rng.random() < self.subgoal_test_rate
@@ -442,37 +290,32 @@ class GoalHierarchy:
         rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)
         return actions
 
-    def observe(
+    def end_attempts(
         self,
-        rows: TrainingRows,
+        rows: HierarchyRows,
         next_states: np.ndarray,
         newly_reached: np.ndarray,
-        episode_done: np.ndarray,
-        keep_training: bool,
-        desired_goals: np.ndarray,
+        stop: np.ndarray,
         stop_on_new_goal: bool,
-        relabel_on_new_goal: bool,
-    ) -> list[PursuitEnd]:
-        """Store what the step of every row produced and end the attempts it ended; return the ended pursuits.
+    ) -> AttemptEnds:
+        """End the attempts a step ended on every row (training and prediction); return them.
 
         :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an
             episode end).
         :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
-        :param episode_done: ``(n_envs,)`` bool: the episode ended.
-        :param keep_training: False ends every pursuit (the budget or a callback stopped training).
-        :param desired_goals: ``(n_envs, n_goals, goal_dim)``: the episodes' end goals (the dynamic
-            goal test relabels to one of them).
+        :param stop: ``(n_envs,)`` bool: rows whose pursuit ends whatever happened (their episode
+            ended, or training stopped).
         :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
-        :param relabel_on_new_goal: then relabel its top-level transitions to the first goal reached.
 
-        The bottom level stores its transition on every row; where a level's attempt ends (its goal
-        or a goal above reached, its actions used up, the pursuit stopped) its sequence is closed and
-        the level above stores its transition with the hindsight action, and the penalty transition
-        when the attempt was a missed subgoal test, as :meth:`_run_level` does after a child returns.
+        A level's attempt ends when its goal or a goal above is reached, when the pursuit stops (its
+        end goal reached, ``stop``, or a new goal with ``stop_on_new_goal``), or when it has used up
+        its actions, but only once its child's attempt has ended (a level acts only then). An ended
+        level has no goal any more (:meth:`actions` then has the level above propose), an ended top
+        level ends the row's pursuit (:meth:`begin` gives it the next end goal).
         """
         top = self.n_levels - 1
         n_envs = len(next_states)
-        stop_all = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
+        stop_all = stop  # (n_envs,) bool
         # (np.count_nonzero for `.any()` in the per-step checks: several times cheaper on the one-row
         # arrays of one environment, where such checks are a good part of a step's bookkeeping)
         if np.count_nonzero(newly_reached):
@@ -492,7 +335,49 @@ class GoalHierarchy:
         released[top] = stop_all | reached[top]
         for i in range(top - 1, -1, -1):
             released[i] = released[i + 1] | reached[i]
+        # rows without a pursuit (prediction's fresh rows) have no attempt to end
+        ended = [self._attempt_over(0, rows, released) & rows.active[0]]
+        while np.count_nonzero(ended[-1]):
+            rows.active[len(ended) - 1, ended[-1]] = False
+            rows.subgoals_needed = True
+            if len(ended) == self.n_levels:
+                break
+            ended.append(ended[-1] & self._attempt_over(len(ended), rows, released))
+        return AttemptEnds(achieved, reached, ended)
 
+    def observe(
+        self,
+        rows: HierarchyRows,
+        next_states: np.ndarray,
+        newly_reached: np.ndarray,
+        episode_done: np.ndarray,
+        keep_training: bool,
+        desired_goals: np.ndarray,
+        stop_on_new_goal: bool,
+        relabel_on_new_goal: bool,
+    ) -> list[PursuitEnd]:
+        """Training: end the attempts the step of every row ended and store what it produced; return
+        the ended pursuits.
+
+        :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an
+            episode end).
+        :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
+        :param episode_done: ``(n_envs,)`` bool: the episode ended.
+        :param keep_training: False ends every pursuit (the budget or a callback stopped training).
+        :param desired_goals: ``(n_envs, n_goals, goal_dim)``: the episodes' end goals (the dynamic
+            goal test relabels to one of them).
+        :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
+        :param relabel_on_new_goal: then relabel its top-level transitions to the first goal reached.
+
+        The attempts end by :meth:`end_attempts`. The bottom level stores its transition on every
+        row; where a level's attempt ended its sequence is closed, and the level above stores its
+        transition with the hindsight action, and the penalty transition when the attempt was a
+        missed subgoal test.
+        """
+        top = self.n_levels - 1
+        n_envs = len(next_states)
+        stop = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
+        achieved, reached, ended = self.end_attempts(rows, next_states, newly_reached, stop, stop_on_new_goal)
         bottom = self.levels[0]
         for row in range(n_envs):
             bottom.store(
@@ -504,18 +389,13 @@ class GoalHierarchy:
                 bool(reached[0][row]),
                 row=row,
             )
-        ended = self._attempt_over(0, rows, released)  # (n_envs,) bool
         ends: list[PursuitEnd] = []
-        for index in range(self.n_levels):
-            if not np.count_nonzero(ended):
-                break  # a level acts, and so may end, only when its child's attempt ended
+        for index, level_ended in enumerate(ended):
             level = self.levels[index]
             if index > 0:
-                self._store_after_child(index, rows, np.flatnonzero(ended), next_states, reached, achieved)
-                ended = ended & self._attempt_over(index, rows, released)
-            rows.subgoals_needed = True
-            for row in map(int, np.flatnonzero(ended)):
-                rows.active[index, row] = False
+                # a level acts, and so stores, only when its child's attempt ended
+                self._store_after_child(index, rows, np.flatnonzero(ended[index - 1]), next_states, reached, achieved)
+            for row in map(int, np.flatnonzero(level_ended)):
                 if index < top:
                     level.buffer.end_sequence(row=row)
                     continue
@@ -540,7 +420,7 @@ class GoalHierarchy:
                 )
         return ends
 
-    def _goal_tests(self, rows: TrainingRows, states: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def _goal_tests(self, rows: HierarchyRows, states: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Every level's achieved goals in ``states`` ``(n_envs, state_dim)`` and its goal test on them.
 
         Returns, per level, ``(n_envs, goal_dim_i)`` and ``(n_envs,)`` bool. Levels with equal
@@ -571,7 +451,7 @@ class GoalHierarchy:
                 group.append(i)
         return groups
 
-    def _attempt_over(self, index: int, rows: TrainingRows, released: list[np.ndarray]) -> np.ndarray:
+    def _attempt_over(self, index: int, rows: HierarchyRows, released: list[np.ndarray]) -> np.ndarray:
         """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
 
         Its actions used up, or ``released[index]``: the whole pursuit stopped, or its goal or a goal
@@ -585,7 +465,7 @@ class GoalHierarchy:
     def _store_after_child(
         self,
         index: int,
-        rows: TrainingRows,
+        rows: HierarchyRows,
         child_ended: np.ndarray,
         next_states: np.ndarray,
         reached: list[np.ndarray],
@@ -622,75 +502,58 @@ class GoalHierarchy:
                 )
 
     # ----------------------------------------------------------- prediction
-    def state_size(self) -> int:
-        """Length of one row of the prediction state (see :meth:`act`)."""
-        return 2 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim
+    def state_size(self, n_goals: int) -> int:
+        """Length of one row of the prediction state over ``n_goals`` end goals (see :meth:`pack_state`)."""
+        return 1 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim + n_goals
 
-    def initial_state(self, n_envs: int) -> np.ndarray:
+    def initial_state(self, n_envs: int, n_goals: int) -> np.ndarray:
         """A fresh prediction state for ``n_envs`` environments: no end goal chosen yet."""
-        state = np.zeros((n_envs, self.state_size()), dtype=np.float64)
+        state = np.zeros((n_envs, self.state_size(n_goals)), dtype=np.float64)
         state[:, 0] = -1
         return state
 
     def _subgoal_slice(self, level: int) -> slice:
-        start = 2 + self.n_levels + level * self.goal_spec.subgoal_dim
+        """The prediction state's columns of the goal of level ``level`` (below the top)."""
+        start = 1 + self.n_levels + level * self.goal_spec.subgoal_dim
         return slice(start, start + self.goal_spec.subgoal_dim)
 
-    def act(
-        self,
-        obs: dict[str, np.ndarray],
-        row: np.ndarray,
-        choose_end_goal: Callable[[dict[str, np.ndarray]], int],
-        deterministic: bool,
-        rng: np.random.Generator,
-        stop_on_new_goal: bool,
-    ) -> Any:
-        """One primitive action from the stack, updating the prediction state ``row`` in place.
+    def _reached_slice(self) -> slice:
+        """The prediction state's columns of the end goals reached (the last ones)."""
+        return slice(1 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim, None)
 
-        ``row`` holds ``[end goal index (-1: none), goals reached when it was chosen, actions taken
-        by each level under its current goal (bottom first), the current goal of each level below
-        the top (bottom first)...]``. The rules are the ones of :meth:`pursue`.
+    def pack_state(self, rows: HierarchyRows, reached: np.ndarray) -> np.ndarray:
+        """The prediction state of ``rows``, ``(n_envs, state_size)``, with the end goals ``reached``
+        ``(n_envs, n_goals)`` at the observation acted on.
+
+        A row holds ``[end goal index (-1: none), actions taken by each level under its current goal
+        (bottom first), the goal of each level below the top (bottom first)..., reached...]``: what
+        :meth:`unpack_state` needs to go on (between two predictions every level of a row with an end
+        goal has a goal; testing and the pending transitions are training's).
         """
-        robot_state = obs["observation"]
-        reached = obs["reached"]
-        n_reached = float(np.sum(reached))
+        n_levels = self.n_levels
+        state = np.empty((rows.n_envs, self.state_size(reached.shape[1])), dtype=np.float64)
+        state[:, 0] = rows.end_goal_index
+        state[:, 1 : 1 + n_levels] = rows.taken.T
+        for level in range(n_levels - 1):
+            state[:, self._subgoal_slice(level)] = rows.goals[level]
+        state[:, self._reached_slice()] = reached
+        return state
+
+    def unpack_state(self, state: np.ndarray, obs: dict[str, np.ndarray]) -> tuple[HierarchyRows, np.ndarray]:
+        """The rows packed in ``state`` (:meth:`pack_state`) and the end goals reached since then,
+        ``(n_envs, n_goals)`` bool, at the batched observation ``obs``."""
+        n_envs, n_goals = obs["reached"].shape
         top = self.n_levels - 1
-        goal_index = int(row[0])
-        counts = row[2 : 2 + self.n_levels]  # view: updated in place
-
-        def level_goal(i: int) -> np.ndarray:
-            return obs["desired_goals"][goal_index] if i == top else row[self._subgoal_slice(i)]
-
-        # which levels' attempts are over, from the top down
-        ended = [False] * self.n_levels
-        option_over = goal_index < 0 or bool(reached[goal_index] > 0)
-        option_over = option_over or (stop_on_new_goal and n_reached != row[1])
-        ended[top] = option_over
-        for i in range(top - 1, -1, -1):
-            ended[i] = ended[i + 1] or counts[i] >= self.limits[i] or self.reached(i, robot_state, level_goal(i))  # type: ignore[operator]
-        # a level whose child needs a new goal must act; if it has no action left its attempt ends too
-        for i in range(1, self.n_levels):
-            limit = self.limits[i]
-            if ended[i - 1] and limit is not None and counts[i] >= limit:
-                ended[i] = True
-        if ended[top]:
-            goal_index = choose_end_goal(obs)
-            row[0] = goal_index
-            row[1] = n_reached
-            counts[top] = 0
-        for i in range(top - 1, -1, -1):
-            if ended[i]:
-                subgoal, _ = self.levels[i + 1].act(
-                    robot_state,
-                    level_goal(i + 1),
-                    explore=not deterministic,
-                    rng=rng,
-                    achieved_subgoal=self.projections[i](robot_state),
-                    allowed=self.reachable_cells(i + 1, robot_state),
-                )
-                row[self._subgoal_slice(i)] = subgoal
-                counts[i + 1] += 1
-                counts[i] = 0
-        action, _ = self.levels[0].act(robot_state, level_goal(0), explore=not deterministic, rng=rng)
-        counts[0] += 1
-        return action
+        rows = self.new_rows(n_envs, obs["observation"].shape[1], n_goals)
+        goal_index = state[:, 0].astype(np.int64)  # (n_envs,)
+        pursuing = np.flatnonzero(goal_index >= 0)
+        rows.end_goal_index = goal_index
+        rows.active[:, pursuing] = True
+        rows.subgoals_needed = pursuing.size < n_envs
+        rows.taken = state[:, 1 : 1 + self.n_levels].T.astype(np.int64)
+        for level in range(top):
+            rows.goals[level] = state[:, self._subgoal_slice(level)].copy()
+        rows.goals[top][pursuing] = obs["desired_goals"][pursuing, goal_index[pursuing]]
+        reached = np.asarray(obs["reached"], dtype=bool)
+        previous = state[:, self._reached_slice()] > 0
+        return rows, reached & ~previous

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hrlmg.common.base import HierarchicalAlgorithm
@@ -63,32 +62,6 @@ class HAC(HierarchicalAlgorithm):
 
     def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
         return first_unreached(obs)
-
-    def _collect_episode(self, callback: BaseCallback) -> bool:
-        assert self._last_obs is not None
-        obs = {key: value[0] for key, value in self._last_obs.items()}  # type: ignore[union-attr]
-        attempts = hits = 0
-        while True:
-            goal_index = first_unreached(obs)
-            result = self.actuator.pursue(
-                obs,
-                obs["desired_goals"][goal_index].copy(),
-                goal_index,
-                lambda action: self._primitive_step(action, callback),
-                self._rng,
-                stop_on_new_goal=False,
-                relabel_on_new_goal=False,
-            )
-            obs = result.obs
-            attempts += result.child_attempts[0]
-            hits += result.child_hits[0]
-            if result.last_step.episode_done or not result.last_step.keep_training:
-                break
-        self._last_obs = {key: value[None] for key, value in obs.items()}  # type: ignore[assignment]
-        self._episode_num += 1
-        if attempts:
-            self._recent_subgoal_hits.append(hits / attempts)
-        return result.last_step.keep_training
 
     def _train_learners(self) -> None:
         self._train_levels(self._goal_levels().values())

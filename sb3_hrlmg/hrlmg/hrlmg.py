@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv
 
@@ -36,15 +34,6 @@ class ThreeLevelBuffers(NamedTuple):
     upper: GoalSequenceBuffer
     middle: GoalSequenceBuffer
     bottom: GoalSequenceBuffer
-
-
-@dataclass
-class _EpisodeStats:
-    options: int = 0
-    attempts: int = 0
-    subgoals_reached: int = 0
-    relabelled_options: int = 0
-    relabelled_upper_transitions: int = 0
 
 
 class HRLMG(HierarchicalAlgorithm):
@@ -272,55 +261,6 @@ class HRLMG(HierarchicalAlgorithm):
         return self.option_attempts if self.option_attempts is not None else horizon
 
     # --------------------------------------------------------------- training
-    def _collect_episode(self, callback: BaseCallback) -> bool:
-        """Run one training episode through the hierarchy; return False if a callback stopped training."""
-        assert self._last_obs is not None
-        obs = {key: value[0] for key, value in self._last_obs.items()}  # type: ignore[union-attr]
-        stats = _EpisodeStats()
-        while True:
-            chosen = self._choose_goal(obs, deterministic=False)
-            obs, episode_done, keep_training = self._run_option(obs, chosen, callback, stats)
-            if episode_done or not keep_training:
-                break
-        self._last_obs = {key: value[None] for key, value in obs.items()}  # type: ignore[assignment]
-        self._episode_num += 1
-        self._total_options += stats.options
-        self._relabelled_options += stats.relabelled_options
-        self._relabelled_upper_transitions += stats.relabelled_upper_transitions
-        if stats.attempts:
-            self._recent_subgoal_hits.append(stats.subgoals_reached / stats.attempts)
-        return keep_training
-
-    def _run_option(
-        self, obs: dict[str, np.ndarray], chosen: int, callback: BaseCallback, stats: _EpisodeStats
-    ) -> tuple[dict[str, np.ndarray], bool, bool]:
-        """One option: the actuator pursues goal ``chosen`` until the option ends.
-
-        Stores the actuator's transitions (the upper level's relabelled by the dynamic goal test
-        where it applies) and the selector's transition. Returns the observation to continue from,
-        whether the episode ended and whether training goes on.
-        """
-        selector_obs = {key: value.copy() for key, value in obs.items()}
-        result = self.actuator.pursue(
-            obs,
-            obs["desired_goals"][chosen].copy(),
-            chosen,
-            lambda action: self._primitive_step(action, callback),
-            self._rng,
-            stop_on_new_goal=self.dynamic_goal_test,
-            relabel_on_new_goal=self.dynamic_goal_test,
-        )
-        step = result.last_step
-        stats.attempts += result.child_attempts[0]
-        stats.subgoals_reached += result.child_hits[0]
-        stats.relabelled_upper_transitions += result.relabelled_transitions
-        outcome = OptionOutcome(chosen, result.newly_reached, result.first_reached, bool(step.terminated))
-        final_obs = step.info["terminal_observation"] if step.episode_done else result.obs
-        relabelled = self._store_option(selector_obs, final_obs, outcome)
-        stats.options += 1
-        stats.relabelled_options += int(relabelled)
-        return result.obs, step.episode_done, step.keep_training
-
     def _store_option(
         self, selector_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], outcome: OptionOutcome
     ) -> bool:
