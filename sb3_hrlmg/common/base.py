@@ -50,7 +50,7 @@ SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="Hierarch
 
 
 class VecStep(NamedTuple):
-    """What one step of every environment returned to the step-wise training path.
+    """What one step of every environment returned to the training loop.
 
     :param obs: the batched observations to act on next (after automatic resets).
     :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an

@@ -31,6 +31,7 @@ sequence per attempt, relabelled in hindsight when sampled.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -186,10 +187,6 @@ class GoalHierarchy:
     def n_levels(self) -> int:
         return len(self.levels)
 
-    def reached(self, level: int, state: np.ndarray, goal: np.ndarray) -> bool:
-        """Whether ``state`` reaches ``goal`` under level ``level``'s goal test."""
-        return bool(self.tests[level](self.projections[level](state), goal))
-
     def reachable_cells(self, index: int, state: np.ndarray) -> np.ndarray | None:
         """Which subgoal cells level ``index`` may propose greedily from ``state``, ``(n_cells,)`` bool.
 
@@ -215,7 +212,7 @@ class GoalHierarchy:
             taken=np.zeros((self.n_levels, n_envs), dtype=np.int64),
             testing=np.zeros((self.n_levels, n_envs), dtype=bool),
             proposal_state=np.zeros((self.n_levels, n_envs, state_dim)),
-            proposal_action=[np.zeros((n_envs, int(np.prod(level.buffer.actions.shape[2:])))) for level in self.levels],
+            proposal_action=[np.zeros((n_envs, math.prod(level.buffer.actions.shape[2:]))) for level in self.levels],
             end_goal_index=np.full(n_envs, -1, dtype=np.int64),
             newly_reached=np.zeros((n_envs, n_goals), dtype=bool),
             first_reached=np.full(n_envs, -1, dtype=np.int64),
@@ -504,7 +501,7 @@ class GoalHierarchy:
     # ----------------------------------------------------------- prediction
     def state_size(self, n_goals: int) -> int:
         """Length of one row of the prediction state over ``n_goals`` end goals (see :meth:`pack_state`)."""
-        return 1 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim + n_goals
+        return self._reached_slice().start + n_goals
 
     def initial_state(self, n_envs: int, n_goals: int) -> np.ndarray:
         """A fresh prediction state for ``n_envs`` environments: no end goal chosen yet."""
@@ -514,12 +511,19 @@ class GoalHierarchy:
 
     def _subgoal_slice(self, level: int) -> slice:
         """The prediction state's columns of the goal of level ``level`` (below the top)."""
-        start = 1 + self.n_levels + level * self.goal_spec.subgoal_dim
-        return slice(start, start + self.goal_spec.subgoal_dim)
+        return self._state_columns[level]
 
     def _reached_slice(self) -> slice:
         """The prediction state's columns of the end goals reached (the last ones)."""
-        return slice(1 + self.n_levels + (self.n_levels - 1) * self.goal_spec.subgoal_dim, None)
+        return self._state_columns[-1]
+
+    @functools.cached_property
+    def _state_columns(self) -> list[slice]:
+        """The prediction state's columns of each subgoal (bottom first), then of the goals reached
+        (computed once: :meth:`predict` reads them on every call)."""
+        dim, start = self.goal_spec.subgoal_dim, 1 + self.n_levels
+        columns = [slice(start + level * dim, start + (level + 1) * dim) for level in range(self.n_levels - 1)]
+        return [*columns, slice(start + (self.n_levels - 1) * dim, None)]
 
     def pack_state(self, rows: HierarchyRows, reached: np.ndarray) -> np.ndarray:
         """The prediction state of ``rows``, ``(n_envs, state_size)``, with the end goals ``reached``
