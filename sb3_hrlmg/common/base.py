@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.hierarchy import GoalHierarchy, HierarchyRows, PursuitEnd
 from sb3_hrlmg.common.levels import GoalLevel
-from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs
+from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.policies import HierarchyPolicy
 from sb3_hrlmg.common.settings import LEGACY_SETTING_VALUES, ActuatorSettings
@@ -659,9 +659,7 @@ class HierarchicalAlgorithm(CheckedLoad):
             for row, row_obs in terminal_obs.items():
                 next_states[row] = row_obs["observation"]
             terminated = dones & ~np.array([bool(info.get("TimeLimit.truncated", False)) for info in infos])
-            self._update_info_buffer(infos, dones)
-            for row in terminal_obs:
-                self._recent_goals_reached.append(int(infos[row]["goals_reached"]))
+            record_finished_episodes(self, infos, dones, self._recent_goals_reached)
         # SB3's off-policy loop's names (new_obs, rewards, dones, infos) are locals already; the
         # first environment's `done` and `info` too, for callbacks written for one environment
         done, info = bool(dones[0]), infos[0]

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Iterable
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.utils import safe_mean
@@ -42,6 +44,20 @@ class PrefixedLogger(Logger):
     def dump(self, step: int = 0) -> None:
         # the owning algorithm dumps the shared logger once for all levels
         return None
+
+
+def record_finished_episodes(
+    model: BaseAlgorithm, infos: list[dict[str, Any]], dones: np.ndarray, goals_reached: deque[int]
+) -> None:
+    """The episode bookkeeping every algorithm of the package does when episodes end on a step.
+
+    SB3's episode and success buffers (the ``Monitor``'s ``episode`` entry and ``is_success``) and the
+    goals each finished episode reached, from the step's ``infos`` and ``dones`` ``(n_envs,)``.
+    """
+    model._update_info_buffer(infos, dones)
+    for info, done in zip(infos, dones, strict=True):
+        if done:
+            goals_reached.append(int(info["goals_reached"]))
 
 
 def dump_episode_logs(

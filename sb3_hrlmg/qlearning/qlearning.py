@@ -15,7 +15,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_hrlmg.common.conventions import env_and_policy
-from sb3_hrlmg.common.logger import dump_episode_logs
+from sb3_hrlmg.common.logger import dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.selectors import first_unreached_goal
 from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
@@ -385,8 +385,7 @@ class QLearning(CheckedLoad):
             if done:
                 info["terminal_observation"] = new_obs
                 info["TimeLimit.truncated"] = bool(truncated and not terminated)
-                self._update_info_buffer([info], np.array([True]))
-                self._recent_goals_reached.append(int(info["goals_reached"]))
+                record_finished_episodes(self, [info], np.array([True]), self._recent_goals_reached)
                 self._episode_num += 1
                 new_obs, _ = env.reset()
                 goal_cells, goal, next_agent = self._episode_start(new_obs)
