@@ -13,6 +13,7 @@ import pytest
 import sb3_hrlmg
 from sb3_hrlmg import HAC, QLearning
 from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv
+from sb3_hrlmg.common.policies import random_unreached
 from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS, first_unreached, first_unreached_goal
 from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS, GoalTest, check_multi_goal_space, goal_reward
 
@@ -32,6 +33,20 @@ def test_first_unreached_goal_single_batched_and_all_reached() -> None:
     np.testing.assert_array_equal(first_unreached_goal(MASKS.astype(np.float32)), FIRST)  # masks from a VecEnv
     assert int(first_unreached_goal(np.ones(1))) == 0  # one goal, reached
     assert REFERENCE_SELECTORS["listed"] is first_unreached
+
+
+def test_every_goal_choosing_rule_answers_the_last_goal_when_all_are_reached() -> None:
+    obs = {
+        "reached": np.ones(3),
+        "desired_goals": np.array([[0.0, 0.0], [5.0, 0.0], [9.0, 0.0]]),
+        "achieved_goal": np.zeros(2),
+    }
+    for name, rule in REFERENCE_SELECTORS.items():
+        assert rule(obs) == 2, name
+    rows = np.array([[1.0, 1.0, 1.0], [1.0, 0.0, 1.0]])
+    assert random_unreached(rows, np.random.default_rng(0)).tolist() == [2, 1]
+    obs["reached"] = np.array([1.0, 0.0, 0.0])
+    assert REFERENCE_SELECTORS["nearest"](obs) == 1  # the nearest unreached one, as before
 
 
 def test_flat_goal_env_target_follows_the_rule_to_the_terminal_step() -> None:

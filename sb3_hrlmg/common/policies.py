@@ -145,10 +145,12 @@ class MaskedDQNPolicy(DQNMultiInputPolicy):
 def random_unreached(reached: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """A uniformly random unreached goal index per row of ``reached`` ``(batch, n_goals)``.
 
-    Rows with every goal reached get index 0 (the episode is over for them).
+    Rows with every goal reached get the last goal, the package's one answer there
+    (``sb3_hrlmg.common.selectors.first_unreached_goal``; the episode is over for them).
     """
-    weights = rng.random(reached.shape) * (reached < 0.5)  # (batch, n_goals), 0 where reached
-    return np.argmax(weights, axis=1)
+    unreached = reached < 0.5  # (batch, n_goals)
+    weights = rng.random(reached.shape) * unreached  # 0 where reached
+    return np.where(unreached.any(axis=1), np.argmax(weights, axis=1), reached.shape[1] - 1)
 
 
 class MaskedDQN(DQN):

@@ -39,10 +39,13 @@ def first_unreached(obs: dict[str, np.ndarray]) -> int:
 
 
 def nearest_unreached(obs: dict[str, np.ndarray]) -> int:
-    """The unreached goal closest (Euclidean, in goal space) to the achieved goal."""
+    """The unreached goal closest (Euclidean, in goal space) to the achieved goal; the last goal when
+    all are reached (the answer of :func:`first_unreached_goal`)."""
+    unreached = np.asarray(obs["reached"]) == 0  # (n_goals,)
+    if not unreached.any():
+        return int(unreached.shape[-1] - 1)
     distances = np.linalg.norm(np.asarray(obs["desired_goals"]) - np.asarray(obs["achieved_goal"]), axis=-1)
-    distances = np.where(np.asarray(obs["reached"]) == 0, distances, np.inf)
-    return int(np.argmin(distances))
+    return int(np.argmin(np.where(unreached, distances, np.inf)))
 
 
 #: the rules by name, as HRLMG's ``selector`` argument takes them
