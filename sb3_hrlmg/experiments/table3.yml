@@ -5,8 +5,10 @@
 # The `_nearest` / `_listed` groups replace the learned selector by a fixed rule (what the learned
 # selector adds when the order matters); the `_from_n2` groups start from the actuator of the same
 # seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector.
-# Paper numbers: Table 3 as the project's issue 10 quotes it (reacher: all above 80%; four rooms:
-# around 60%, the hardest 37%); the table shows them as text beside ours.
+# Paper numbers: the text of the paper's section 5.4, which is all the paper gives of Table 3 in
+# words (checked against the paper): reacher with 2, 5 and 10 goals all above 80%; four rooms around
+# 60%, and 37% for its most goals (the text says 10 there, the table's setting is 8). The cells'
+# per-goal-count values are not in the text, so each cell carries the bound or the level it states.
 description: >-
   Table 3: HRL-MG on AntMultiGoal-v0 with 2, 5 and 10 goals and AntFourRoomsMultiGoal-v0 with 2, 5 and
   8 goals, 2 seeds each, 20 batches of 100 training episodes; heuristic-selector rows (nearest, listed)
