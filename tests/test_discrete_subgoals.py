@@ -207,6 +207,11 @@ def test_goal_values_are_the_greedy_q_values_of_the_network() -> None:
         expected = bottom.model.policy.q_net(obs).max(dim=1).values.numpy()  # type: ignore[union-attr]
     assert values.shape == (len(cells),)
     np.testing.assert_allclose(values, expected, atol=1e-4)
+    # several states in one call: one row of values per state, as one call each
+    other = env.observation_table[int(cells[0, 1]), int(cells[0, 0])]
+    batched = bottom.goal_values(np.stack([state, other]), cells)
+    assert batched.shape == (2, len(cells))
+    np.testing.assert_allclose(batched, np.stack([values, bottom.goal_values(other, cells)]))
     # the value of a goal reached on the k-th action: 0, -1, -(1 + gamma), ...
     assert [bottom.value_of_reaching_in(k) for k in (1, 2, 3)] == pytest.approx([0.0, -1.0, -1.9])
 
@@ -248,9 +253,9 @@ def test_upper_level_proposes_only_cells_the_bottom_level_can_reach(reachable: b
     reachable_index = (greedy + 1) % len(cells)
     threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
 
-    def goal_values(state: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        values = np.full(len(goals), threshold - 1.0)
-        values[reachable_index] = threshold
+    def goal_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        values = np.full((*np.shape(states)[:-1], len(goals)), threshold - 1.0)
+        values[..., reachable_index] = threshold
         return values
 
     model.bottom.goal_values = goal_values  # type: ignore[method-assign]

@@ -187,8 +187,9 @@ class GoalHierarchy:
     def n_levels(self) -> int:
         return len(self.levels)
 
-    def reachable_cells(self, index: int, state: np.ndarray) -> np.ndarray | None:
-        """Which subgoal cells level ``index`` may propose greedily from ``state``, ``(n_cells,)`` bool.
+    def reachable_cells(self, index: int, states: np.ndarray) -> np.ndarray | None:
+        """Which subgoal cells level ``index`` may propose greedily from each of ``states``
+        ``(..., state_dim)``: ``(..., n_cells)`` bool.
 
         A cell is reachable when the level below values it above the value of a goal reached on its
         last allowed action (``limits[index - 1]``): a subgoal it expects to miss is never proposed on
@@ -201,7 +202,7 @@ class GoalHierarchy:
         child = self.levels[index - 1]
         limit = self.limits[index - 1]
         assert limit is not None
-        return child.goal_values(state, cells) >= child.value_of_reaching_in(limit)
+        return child.goal_values(states, cells) >= child.value_of_reaching_in(limit)
 
     # ----------------------------------------------------------- the rows
     def new_rows(self, n_envs: int, state_dim: int, n_goals: int) -> HierarchyRows:
@@ -259,7 +260,7 @@ class GoalHierarchy:
             at = states[proposing]  # (m, state_dim)
             allowed = None
             if self.reachable_subgoals and level.subgoal_cells is not None:
-                allowed = np.stack([self.reachable_cells(index, state) for state in at])  # type: ignore[misc]
+                allowed = self.reachable_cells(index, at)  # (m, n_cells)
             subgoals, buffer_actions = level.act_rows(
                 at,
                 rows.goals[index][proposing],

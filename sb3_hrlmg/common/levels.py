@@ -13,6 +13,7 @@ next to the physics.
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -25,6 +26,7 @@ from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import polyak_update
+from threadpoolctl import ThreadpoolController
 from torch import nn
 
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
@@ -124,6 +126,23 @@ class LevelConfig:
         check_net_arch("net_arch", self.net_arch)
         if self.buffer_size < 1:
             raise ValueError(f"buffer_size must be >= 1, got {self.buffer_size}")
+
+
+_BLAS_THREADS: ThreadpoolController | None = None
+
+
+def single_thread_blas() -> AbstractContextManager[Any]:
+    """A context in which numpy's BLAS runs on one thread.
+
+    OpenBLAS splits a large matrix product over every core; on a machine whose cores the simulation
+    and the learners already keep busy, those threads wait for each other: a goal-value batch of
+    (441, 85) through the maze's 3 x 64 network took 4.4 ms so, 0.6 ms on one thread (2 cores,
+    2 other jobs). Entering the context costs about 15 microseconds.
+    """
+    global _BLAS_THREADS
+    if _BLAS_THREADS is None:
+        _BLAS_THREADS = ThreadpoolController()
+    return _BLAS_THREADS.limit(limits=1, user_api="blas")
 
 
 class _NumpyMLP:
@@ -285,14 +304,20 @@ class GoalLevel:
             axis=-1,
         )
 
-    def goal_values(self, state: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    def goal_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """The greedy value ``max_a Q(state, goal, a)`` of pursuing each of ``goals`` ``(n, goal_dim)``
-        from ``state``, shape ``(n,)``; a discrete level only (its numpy Q-network)."""
+        from each of ``states`` ``(..., state_dim)``, shape ``(..., n)``; a discrete level only (its
+        numpy Q-network). All pairs go through the network as one ``(m * n, input_dim)`` batch."""
         if not self.discrete:
             raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")
         goals = np.asarray(goals, dtype=np.float64)
-        states = np.broadcast_to(np.asarray(state, dtype=np.float64), (goals.shape[0], np.shape(state)[-1]))
-        return self._network(self._policy_input(states, goals)).max(axis=1)  # (n, n_actions) -> (n,)
+        states = np.asarray(states, dtype=np.float64)
+        rows = states.reshape(-1, states.shape[-1])  # (m, state_dim)
+        n_goals = goals.shape[0]
+        inputs = self._policy_input(np.repeat(rows, n_goals, axis=0), np.tile(goals, (rows.shape[0], 1)))
+        with single_thread_blas():
+            values = self._network(inputs).max(axis=1)  # (m * n, n_actions) -> (m * n,)
+        return values.reshape((*states.shape[:-1], n_goals))
 
     def value_of_reaching_in(self, steps: int) -> float:
         """The value of a goal reached on the ``steps``-th action: reward -1 per action before it, 0 on it."""

@@ -1,0 +1,117 @@
+"""Primitive steps/s of ``HRLMG.learn`` on the maze: the learner as it was against the fast one, in one run.
+
+The maze's environment steps in microseconds, so ``learn``'s rate there is the learners' cost. Two
+configurations are timed, each ``--repeats`` times in a rotated order (so that a change in the
+machine's load hits both alike); the rate is the median over the repeats:
+
+* ``before``: the learner as of commit 3d3c020: one environment, 40 updates of batch 1024 per level
+  after every episode, and numpy's BLAS left with all its threads (the goal-value batches of
+  ``reachable_subgoals`` then contended with the other processes for the cores);
+* ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
+  smaller updates on the maze; goal values on one BLAS thread) on ``--n-envs`` environments of a
+  ``DummyVecEnv`` stepped together.
+
+Both train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
+object with the load average beside the numbers::
+
+    python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
+
+The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
+curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import time
+from collections.abc import Iterator
+from typing import Any
+from unittest import mock
+
+from stable_baselines3.common.env_util import make_vec_env
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HRLMG
+from sb3_hrlmg.common import levels
+
+#: the learner's update settings before the maze had its own defaults
+BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
+
+
+@contextlib.contextmanager
+def blas_threads_unlimited() -> Iterator[None]:
+    """The goal values with numpy's BLAS on all its threads, as before ``levels.single_thread_blas``."""
+    with mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext):
+        yield
+
+
+def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
+    """Train one ``configuration`` for ``args.steps`` primitive steps; return its steps and seconds."""
+    before = configuration == "before"
+    n_envs = 1 if before else args.n_envs
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
+    kwargs: dict[str, Any] = {"learning_starts": args.learning_starts, "seed": args.seed}
+    if before:
+        kwargs.update(BEFORE_UPDATES)
+    model = HRLMG(env, **kwargs)
+    with blas_threads_unlimited() if before else contextlib.nullcontext():
+        start = time.perf_counter()
+        model.learn(args.steps)
+        elapsed = time.perf_counter() - start
+    return {
+        "n_envs": n_envs,
+        "gradient_steps": model.actuator_settings.gradient_steps,
+        "batch_size": model.actuator_settings.batch_size,
+        "steps": model.num_timesteps,
+        "episodes": model._episode_num,
+        "seconds": elapsed,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--m", type=int, default=5, help="the maze's size parameter (n = 11 + 2 m)")
+    parser.add_argument("--n-envs", type=int, default=8, help="environments of the 'after' configuration")
+    parser.add_argument("--steps", type=int, default=20_000, help="primitive steps per run (all envs together)")
+    parser.add_argument("--learning-starts", type=int, default=2_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
+    parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
+    args = parser.parse_args()
+
+    configurations = ["before", "after"]
+    timings: dict[str, list[dict[str, Any]]] = {name: [] for name in configurations}
+    for repeat in range(args.repeats):
+        shift = repeat % len(configurations)
+        for name in configurations[shift:] + configurations[:shift]:
+            timings[name].append(rate(name, args))
+    runs = {}
+    for name, results in timings.items():
+        rates = [result["steps"] / result["seconds"] for result in results]
+        runs[name] = {
+            **{key: results[0][key] for key in ("n_envs", "gradient_steps", "batch_size", "steps", "episodes")},
+            "steps_per_second": round(statistics.median(rates), 1),
+            "steps_per_second_per_repeat": [round(value, 1) for value in rates],
+        }
+    speedup = runs["after"]["steps_per_second"] / runs["before"]["steps_per_second"]
+    print(
+        json.dumps(
+            {
+                "benchmark": "bench_maze_learner",
+                "arguments": vars(args),
+                "cpu_count": os.cpu_count(),
+                "load_average_1min": round(os.getloadavg()[0], 2),
+                "runs": runs,
+                "speedup": round(speedup, 2),
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
