@@ -6,10 +6,11 @@ acts), the attempt ends after one primitive action that does not move the robot,
 gives the same proposal again. ``null_subgoal_redraws`` (``sb3_hrlmg.common.settings``) draws such a
 proposal again with the level's exploration.
 
-This script loads one saved model several times, with ``null_subgoal_redraws`` overridden to each of
-``--redraws``, and plays the same deterministic episodes (same seed) with each. It prints, per
-setting, the success rate, goals reached, the fall rate and the share of *stalled* episodes: failed
-ones whose robot moved less than ``--stall-distance`` in (x, y) over their last ``--stall-steps``
+This script loads one saved model several times, with ``null_subgoal_redraws`` overridden to each
+of ``--redraws`` (and ``null_subgoal_redraw_noise`` to each of ``--redraw-noise``), and plays the same
+deterministic episodes (same seed) with each. It prints, per setting, the success rate, goals
+reached, the fall rate and the share of *stalled* episodes: failed ones whose robot moved less than
+``--stall-distance`` in (x, y) over their last ``--stall-steps``
 steps without having fallen. It changes the test-time behaviour only; the model is not retrained,
 so it tells how much of the test failure the deadlock is, not what training with the rule gives.
 
@@ -17,6 +18,9 @@ Example (the published Ant model)::
 
     python benchmarks/null_subgoal_proxy.py --model models/hrlmg_ant2.zip --env AntMultiGoal-v0 \\
         --n-goals 2 --episodes 100 --redraws 0 10 --json results/null_subgoal/ant2_published.json
+    python benchmarks/null_subgoal_proxy.py --model models/hrlmg_ant2.zip --env AntMultiGoal-v0 \\
+        --n-goals 2 --episodes 100 --redraws 10 --redraw-noise exploration gaussian \\
+        --json results/null_subgoal/ant2_published_noise.json
 """
 
 from __future__ import annotations
@@ -44,16 +48,18 @@ def stalled(record: EpisodeRecord, steps: int, distance: float) -> bool:
     return float(np.linalg.norm(tail - tail[0], axis=1).max()) < distance
 
 
-def evaluate_setting(args: argparse.Namespace, redraws: int) -> dict[str, Any]:
-    """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``."""
+def evaluate_setting(args: argparse.Namespace, redraws: int, noise: str) -> dict[str, Any]:
+    """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``
+    drawn with ``null_subgoal_redraw_noise=noise``."""
     algorithm = HAC if args.algo == "hac" else HRLMG
-    model = algorithm.load(args.model, null_subgoal_redraws=redraws)
+    model = algorithm.load(args.model, null_subgoal_redraws=redraws, null_subgoal_redraw_noise=noise)
     env = gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs))
     start = time.time()
     records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
     n = len(records)
     return {
         "null_subgoal_redraws": redraws,
+        "null_subgoal_redraw_noise": noise,
         "episodes": n,
         "success_rate": sum(record.success for record in records) / n,
         "goals_reached": sum(record.goals_reached for record in records) / n,
@@ -74,6 +80,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=30_000, help="seed of the first reset (every setting: the same)")
     parser.add_argument("--redraws", type=int, nargs="+", default=[0, 10], help="null_subgoal_redraws values")
+    parser.add_argument(
+        "--redraw-noise",
+        nargs="+",
+        default=["exploration"],
+        choices=["exploration", "gaussian"],
+        help="null_subgoal_redraw_noise values, each with every --redraws value above 0",
+    )
     parser.add_argument("--stall-steps", type=int, default=200)
     parser.add_argument("--stall-distance", type=float, default=0.1, help="(x, y) distance, the env's units")
     parser.add_argument("--json", default=None, help="write the results here")
@@ -84,8 +97,11 @@ def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     results = []
-    for redraws in args.redraws:
-        result = evaluate_setting(args, redraws)
+    settings = [
+        (redraws, noise) for redraws in args.redraws for noise in (args.redraw_noise if redraws else ["exploration"])
+    ]
+    for redraws, noise in settings:
+        result = evaluate_setting(args, redraws, noise)
         results.append(result)
         print(json.dumps(result), flush=True)
     if args.json:

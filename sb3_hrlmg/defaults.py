@@ -22,8 +22,9 @@ DEFAULT_TRAINING_EPISODES = 2_000
 GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
     # null_subgoal_redraws: beyond the paper for HRL-MG (the stalls of results/null_subgoal); the HAC
     # baseline keeps every proposal, as published
-    "HRLMG": {"learning_starts": 5_000, "null_subgoal_redraws": 10},
-    "HAC": {"learning_starts": 5_000, "null_subgoal_redraws": 0},
+    # 40 updates of batch 1024 per level after every episode: HAC's values
+    "HRLMG": {"learning_starts": 5_000, "null_subgoal_redraws": 10, "gradient_steps": 40, "batch_size": 1024},
+    "HAC": {"learning_starts": 5_000, "null_subgoal_redraws": 0, "gradient_steps": 40, "batch_size": 1024},
 }
 
 #: per algorithm class and environment id: the best configuration we have measured (the README's
@@ -33,6 +34,9 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # HAC's "no updates in the first 25 episodes" (the README's Ant runs)
         "AntMultiGoal-v0": {"learning_starts": 25_000},
         "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
+        # a quarter of the updates, a quarter of the batch: the maze's 2-goal m = 5 task learns
+        # as well per step and 6x faster per second (results/README.md, "The maze learner")
+        "Maze2DMultiGoal-v0": {"gradient_steps": 10, "batch_size": 256},
     },
     "HAC": {
         "AntMultiGoal-v0": {"learning_starts": 25_000},

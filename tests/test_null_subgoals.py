@@ -73,3 +73,31 @@ def test_a_model_saved_before_the_setting_loads_as_it_was_trained() -> None:
     # models/hrlmg_point2.zip predates null_subgoal_redraws: it was trained and evaluated without redraws
     assert HRLMG.load(PUBLISHED_POINT).null_subgoal_redraws == 0
     assert HRLMG.load(PUBLISHED_POINT, null_subgoal_redraws=10).upper.config.null_subgoal_redraws == 10
+
+
+def test_gaussian_redraws_stay_near_the_policy_and_exploration_redraws_may_jump() -> None:
+    # every exploratory draw uniform (random_action_prob 1): "exploration" redraws land anywhere in the
+    # subgoal box; "gaussian" ones only ever add the policy's noise to its null proposal
+    spreads = {}
+    for noise in ("exploration", "gaussian"):
+        model = HRLMG(
+            "PointMultiGoal-v0", seed=0, null_subgoal_redraws=1, random_action_prob=1.0, null_subgoal_redraw_noise=noise
+        )
+        obs, _ = model.env.envs[0].reset(seed=1)  # type: ignore[union-attr]
+        state = obs["observation"]
+        achieved = model.actuator.projections[0](state)
+        null_output = model.upper.scale(achieved)
+        model.upper._network = lambda inputs, out=null_output: np.tile(out, (inputs.shape[0], 1))  # type: ignore[method-assign]
+        draws = [
+            model.upper.act(state, state[:2], False, np.random.default_rng(seed), achieved_subgoal=achieved)[1]
+            for seed in range(50)
+        ]
+        spreads[noise] = float(np.abs(np.array(draws) - null_output).max())
+    noise_std = ActuatorSettings().action_noise_std
+    assert spreads["gaussian"] < 5 * noise_std < spreads["exploration"]
+
+
+def test_a_model_saved_before_the_redraw_noise_loads_with_exploration_redraws() -> None:
+    assert HRLMG.load(PUBLISHED_POINT).null_subgoal_redraw_noise == "exploration"
+    with pytest.raises(ValueError, match="null_subgoal_redraw_noise must be one of"):
+        ActuatorSettings(null_subgoal_redraw_noise="uniform")

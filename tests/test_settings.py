@@ -22,6 +22,8 @@ from sb3_hrlmg.protocol import resolved_hyperparameters
 ROOT = Path(__file__).resolve().parents[1]
 #: a zip saved before ActuatorSettings existed (flat attributes `horizon`, `gamma`, ...)
 OLD_ZIP = ROOT / "models" / "hrlmg_point2.zip"
+#: the update settings every environment default lists (sb3_hrlmg.defaults.GENERIC_DEFAULTS)
+UPDATES = {"gradient_steps": 40, "batch_size": 1024}
 TINY = dict(buffer_size=2_000, batch_size=16, gradient_steps=1, learning_starts=0, net_arch=(8,))
 
 
@@ -66,6 +68,7 @@ BAD_VALUES = [
     ("one_hot_cells", 1, "None, True or False"),
     ("reachable_subgoals", 1, "None, True or False"),
     ("null_subgoal_redraws", -1, "integer >= 0"),
+    ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("her_ratio", 1.1, r"in \[0, 1\]"),
     ("goal_selection_strategy", "episode", r"one of \['future', 'final'\]"),
     ("torch_num_threads", 0, "integer >= 1, or None"),
@@ -99,40 +102,44 @@ def test_net_arch_is_kept_as_a_tuple() -> None:
     [(500, 2, 23), (500, 3, 8), (512, 3, 8), (700, 2, 27), (200, 2, 15), (3, 2, 2)],
 )
 def test_the_default_horizon_follows_hac(steps_per_goal: float, depth: int, horizon: int) -> None:
-    resolved = ActuatorSettings().resolve(point_spec(), steps_per_goal, depth, {"learning_starts": 0})
+    resolved = ActuatorSettings().resolve(point_spec(), steps_per_goal, depth, {**UPDATES, "learning_starts": 0})
     assert resolved.horizon == horizon
     assert resolved.horizon == max(2, math.ceil(steps_per_goal ** (1 / depth) - 1e-9))
 
 
 def test_resolution_fills_every_none_and_keeps_given_values() -> None:
-    resolved = ActuatorSettings().resolve(point_spec(), 200, 2, {"learning_starts": 5_000})
+    resolved = ActuatorSettings().resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 5_000})
     assert resolved.is_resolved and not ActuatorSettings().is_resolved
     assert all(getattr(resolved, name) is not None for name in RESOLVED_FIELDS)
     assert (resolved.horizon, resolved.learning_starts) == (15, 5_000)
     assert resolved.subgoal_penalty == -15.0 and resolved.critic_bound == 15.0
     given = ActuatorSettings(horizon=10, learning_starts=7, subgoal_penalty=-3.0, critic_bound=4.0)
-    kept = given.resolve(point_spec(), 200, 2, {"learning_starts": 5_000})
+    kept = given.resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 5_000})
     assert (kept.horizon, kept.learning_starts, kept.subgoal_penalty, kept.critic_bound) == (10, 7, -3.0, 4.0)
     # resolved settings resolve to themselves, also without an environment
     assert resolved.resolve(point_spec(), None, 2) == resolved
 
 
 def test_the_grid_options_follow_the_subgoal_cells() -> None:
-    point = ActuatorSettings().resolve(point_spec(), 200, 2, {"learning_starts": 0})
+    point = ActuatorSettings().resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 0})
     assert (point.discrete_subgoals, point.one_hot_cells, point.reachable_subgoals) == (False, False, False)
-    maze = ActuatorSettings().resolve(maze_spec(), 50, 2, {"learning_starts": 0})
+    maze = ActuatorSettings().resolve(maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0})
     assert (maze.discrete_subgoals, maze.one_hot_cells, maze.reachable_subgoals) == (True, True, True)
-    continuous = ActuatorSettings(discrete_subgoals=False).resolve(maze_spec(), 50, 2, {"learning_starts": 0})
+    continuous = ActuatorSettings(discrete_subgoals=False).resolve(
+        maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0}
+    )
     assert continuous.reachable_subgoals is False and continuous.one_hot_cells is True
     for name in ("discrete_subgoals", "one_hot_cells", "reachable_subgoals"):
         with pytest.raises(ValueError, match=rf"{name}=True needs an environment whose goal_spec lists subgoal_cells"):
-            ActuatorSettings(**{name: True}).resolve(point_spec(), 200, 2, {"learning_starts": 0})
+            ActuatorSettings(**{name: True}).resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 0})
 
 
 def test_what_cannot_be_resolved_says_what_to_give() -> None:
     with pytest.raises(ValueError, match="give an environment or a horizon"):
-        ActuatorSettings().resolve(point_spec(), None, 2, {"learning_starts": 0})
+        ActuatorSettings().resolve(point_spec(), None, 2, {**UPDATES, "learning_starts": 0})
     with pytest.raises(ValueError, match="learning_starts=None"):
+        ActuatorSettings(horizon=5).resolve(point_spec(), None, 2, UPDATES)
+    with pytest.raises(ValueError, match="batch_size=None"):
         ActuatorSettings(horizon=5).resolve(point_spec(), None, 2)
     with pytest.raises(ValueError, match="not resolved"):
         ActuatorSettings().level_config("ddpg")
@@ -143,6 +150,7 @@ def test_the_model_attributes_read_the_resolved_settings() -> None:
     assert model.actuator_settings.is_resolved
     assert model.subgoal_penalty == -float(model.horizon) and model.critic_bound == float(model.horizon)
     assert model.learning_starts == 5_000 and model.discrete_subgoals is False
+    assert (model.gradient_steps, model.batch_size) == (40, 1024)
     assert model.net_arch == (64, 64, 64) and model.learning_rate == 1e-3
 
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium as gym
 import pytest
 import yaml
+from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hrlmg
 from sb3_hrlmg import HAC, HRLMG
@@ -49,8 +49,10 @@ def test_entry_instantiates_and_runs(algo: str, env_id: str, entry: dict) -> Non
     assert hyperparams.pop("n_timesteps") > 0
     env_kwargs = hyperparams.pop("env_kwargs", {})
     hyperparams.pop("monitor_kwargs")  # the zoo's, for its Monitor wrapper
+    n_envs = hyperparams.pop("n_envs", 1)  # the zoo's too: environments of its VecEnv
     # a tiny run: keep the entry's arguments, shrink only what makes it slow
     hyperparams.update(learning_starts=20, batch_size=16, gradient_steps=1, buffer_size=2_000)
-    model = ALGORITHMS[algo](env=gym.make(env_id, max_episode_steps=60, **env_kwargs), seed=0, **hyperparams)
+    env = make_vec_env(env_id, n_envs=n_envs, env_kwargs={"max_episode_steps": 60, **env_kwargs})
+    model = ALGORITHMS[algo](env=env, seed=0, **hyperparams)
     model.learn(60)
-    assert model.num_timesteps == 60
+    assert model.num_timesteps >= 60 and model.env.num_envs == n_envs

@@ -91,6 +91,9 @@ class LevelConfig:
     :param null_subgoal_redraws: a level proposing continuous subgoals draws a proposal again (with
         its exploration) up to this many times while the level below has achieved it already (see
         ``GoalLevel(child_goal_test=...)``); 0 keeps every proposal.
+    :param redraw_noise: how a null proposal is drawn again: ``"exploration"`` (the level's exploration,
+        uniform with ``random_action_prob``) or ``"gaussian"`` (the policy's output plus its Gaussian noise
+        only, so a redraw stays near what the policy proposes).
     """
 
     algorithm: LevelAlgorithm | str = LevelAlgorithm.DDPG
@@ -108,9 +111,12 @@ class LevelConfig:
     bound_mode: str = "target"
     learning_starts: int = 250
     null_subgoal_redraws: int = 0
+    redraw_noise: str = "exploration"
 
     def __post_init__(self) -> None:
         self.algorithm = LevelAlgorithm(self.algorithm)
+        if self.redraw_noise not in REDRAW_NOISES:
+            raise ValueError(f"redraw_noise must be one of {REDRAW_NOISES}, got {self.redraw_noise!r}")
         for name, low, high in (
             ("random_action_prob", 0.0, 1.0),
             ("her_ratio", 0.0, 1.0),
@@ -127,6 +133,9 @@ class LevelConfig:
         if self.buffer_size < 1:
             raise ValueError(f"buffer_size must be >= 1, got {self.buffer_size}")
 
+
+#: how a null subgoal proposal is drawn again (``LevelConfig.redraw_noise``)
+REDRAW_NOISES = ("exploration", "gaussian")
 
 _BLAS_THREADS: ThreadpoolController | None = None
 
@@ -413,18 +422,20 @@ class GoalLevel:
         if redraws and self.child_goal_test is not None and achieved_subgoals is not None:
             # a proposal the level below already achieves would end its attempt after one action
             # without progress; from a still state the same deterministic proposal would follow
+            gaussian = self.config.redraw_noise == "gaussian"
             for null_row in np.flatnonzero(self.child_goal_test(achieved_subgoals, actions)):
                 for _ in range(redraws):
-                    scaled[null_row] = self._explored(outputs[null_row], rng)
+                    scaled[null_row] = self._explored(outputs[null_row], rng, uniform=not gaussian)
                     actions[null_row] = self.unscale(scaled[null_row])
                     if not self.child_goal_test(achieved_subgoals[null_row], actions[null_row]):
                         break
         return actions, scaled
 
-    def _explored(self, output: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _explored(self, output: np.ndarray, rng: np.random.Generator, uniform: bool = True) -> np.ndarray:
         """One exploratory action in ``[-1, 1]`` around the policy's ``output`` ``(action_dim,)``: uniform
-        with probability ``random_action_prob``, else the output plus Gaussian noise (clipped)."""
-        if rng.random() < self.config.random_action_prob:
+        with probability ``random_action_prob`` (only if ``uniform``), else the output plus Gaussian
+        noise (clipped)."""
+        if uniform and rng.random() < self.config.random_action_prob:
             return rng.uniform(-1.0, 1.0, size=output.shape)
         if self.config.noise_std > 0:
             noise = rng.normal(0.0, self.config.noise_std, size=output.shape)

@@ -21,7 +21,7 @@ from stable_baselines3.common.type_aliases import Schedule
 
 from sb3_hrlmg.common.buffers import GoalSelectionStrategy
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
-from sb3_hrlmg.common.levels import GoalLevel, LevelConfig, check_learning_rate, check_net_arch
+from sb3_hrlmg.common.levels import REDRAW_NOISES, GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 from sb3_hrlmg.envs.core import GoalSpec
 
 #: settings that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
@@ -31,6 +31,8 @@ GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
 #: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
 RESOLVED_FIELDS = (
     "horizon",
+    "batch_size",
+    "gradient_steps",
     "learning_starts",
     "subgoal_penalty",
     "critic_bound",
@@ -40,7 +42,7 @@ RESOLVED_FIELDS = (
 
 #: settings added after models were first saved, with the value that reproduces a model saved
 #: before the setting existed (it was trained and evaluated so)
-LEGACY_SETTING_VALUES: Mapping[str, Any] = {"null_subgoal_redraws": 0}
+LEGACY_SETTING_VALUES: Mapping[str, Any] = {"null_subgoal_redraws": 0, "null_subgoal_redraw_noise": "exploration"}
 
 
 def _is_integer(value: object) -> bool:
@@ -58,8 +60,11 @@ class ActuatorSettings:
         levels, 8 with 3, 27 for four rooms' 700.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions.
-    :param batch_size: minibatch size of the goal levels' updates.
-    :param gradient_steps: updates per goal level after every training episode.
+    :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's value in
+        ``sb3_hrlmg.defaults`` (1024, HAC's, where none is listed; 256 for HRL-MG on the maze).
+    :param gradient_steps: updates per goal level after every training episode; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults`` (40, HAC's, where none is listed; 10 for HRL-MG on
+        the maze, whose short episodes over a grid need far fewer updates per step).
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor of the goal levels.
@@ -103,6 +108,10 @@ class ActuatorSettings:
         value in ``sb3_hrlmg.defaults`` (HRL-MG 10, HAC 0, the baseline as published; 0 where none is
         listed). A model
         saved before this setting existed loads with 0, as it was trained.
+    :param null_subgoal_redraw_noise: how a null proposal is drawn again: ``"exploration"`` (the
+        level's exploration: uniform over the subgoal box with ``random_action_prob``, else Gaussian)
+        or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only: no uniform subgoals,
+        whose random torso heights and velocities made the Ant fall; ``results/README.md``).
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -112,8 +121,8 @@ class ActuatorSettings:
     horizon: int | None = None
     learning_rate: float | Schedule = 1e-3
     buffer_size: int = 500_000
-    batch_size: int = 1024
-    gradient_steps: int = 40
+    batch_size: int | None = None
+    gradient_steps: int | None = None
     learning_starts: int | None = None
     gamma: float = 0.98
     tau: float = 0.05
@@ -132,6 +141,7 @@ class ActuatorSettings:
     one_hot_cells: bool | None = None
     reachable_subgoals: bool | None = None
     null_subgoal_redraws: int | None = None
+    null_subgoal_redraw_noise: str = "exploration"
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -145,7 +155,7 @@ class ActuatorSettings:
             raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
-            if name == "horizon" and value is None:
+            if name != "buffer_size" and value is None:
                 continue
             if not isinstance(value, int | np.integer) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -157,6 +167,10 @@ class ActuatorSettings:
         if redraws is not None and (not _is_integer(redraws) or redraws < 0):
             raise ValueError(
                 f"null_subgoal_redraws must be an integer >= 0 (0: keep every proposal) or None, got {redraws!r}"
+            )
+        if self.null_subgoal_redraw_noise not in REDRAW_NOISES:
+            raise ValueError(
+                f"null_subgoal_redraw_noise must be one of {REDRAW_NOISES}, got {self.null_subgoal_redraw_noise!r}"
             )
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
@@ -259,8 +273,9 @@ class ActuatorSettings:
                 )
             # HAC's rule: H ** depth covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
             horizon = max(2, math.ceil(steps_per_goal ** (1.0 / depth) - 1e-9))
-        if settings.learning_starts is None:
-            raise ValueError("learning_starts=None has no environment default (sb3_hrlmg.defaults): give a value")
+        for name in ("batch_size", "gradient_steps", "learning_starts"):
+            if getattr(settings, name) is None:
+                raise ValueError(f"{name}=None has no environment default (sb3_hrlmg.defaults): give a value")
         redraws = settings.null_subgoal_redraws
         discrete = has_cells if settings.discrete_subgoals is None else bool(settings.discrete_subgoals)
         reachable = has_cells if settings.reachable_subgoals is None else bool(settings.reachable_subgoals)
@@ -303,6 +318,7 @@ class ActuatorSettings:
             q_bound=critic_bound,
             bound_mode=self.critic_bound_mode,
             null_subgoal_redraws=int(self.null_subgoal_redraws or 0),  # None: resolved to 0 without a default
+            redraw_noise=self.null_subgoal_redraw_noise,
         )
 
     def hierarchy(self, levels: Sequence[GoalLevel], goal_spec: GoalSpec, top_limit: int | None) -> GoalHierarchy:
