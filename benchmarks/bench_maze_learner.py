@@ -5,11 +5,11 @@ configurations are timed, each ``--repeats`` times in a rotated order (so that a
 machine's load hits both alike); the rate is the median over the repeats:
 
 * ``before``: the learner as of commit 3d3c020: one environment, 40 updates of batch 1024 per level
-  after every episode, and numpy's BLAS left with all its threads (the goal-value batches of
-  ``reachable_subgoals`` then contended with the other processes for the cores);
+  after every episode through SB3's ``DQN.train``, and numpy's BLAS left with all its threads (the
+  goal-value batches of ``reachable_subgoals`` then contended with the other processes for the cores);
 * ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
-  smaller updates on the maze; goal values on one BLAS thread) on ``--n-envs`` environments of a
-  ``DummyVecEnv`` stepped together.
+  smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``), goal
+  values on one BLAS thread, on ``--n-envs`` environments of a ``DummyVecEnv`` stepped together.
 
 Both train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
 object with the load average beside the numbers::
@@ -42,10 +42,18 @@ from sb3_hrlmg.common import levels
 BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
 
 
+def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> None:
+    level.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+
+
 @contextlib.contextmanager
-def blas_threads_unlimited() -> Iterator[None]:
-    """The goal values with numpy's BLAS on all its threads, as before ``levels.single_thread_blas``."""
-    with mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext):
+def learner_as_before() -> Iterator[None]:
+    """The learner's code paths as before: goal values with numpy's BLAS on all its threads (no
+    ``levels.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._train_dqn``."""
+    with (
+        mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext),
+        mock.patch.object(levels.GoalLevel, "_train_dqn", _sb3_dqn_update),
+    ):
         yield
 
 
@@ -58,7 +66,7 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
     if before:
         kwargs.update(BEFORE_UPDATES)
     model = HRLMG(env, **kwargs)
-    with blas_threads_unlimited() if before else contextlib.nullcontext():
+    with learner_as_before() if before else contextlib.nullcontext():
         start = time.perf_counter()
         model.learn(args.steps)
         elapsed = time.perf_counter() - start

@@ -136,3 +136,16 @@ def test_resume_refuses_mismatched_or_old_checkpoints(script: ModuleType, tmp_pa
     assert script.find_checkpoint_model(old, 0) == old / "checkpoint_seed0.zip"
     with pytest.raises(FileNotFoundError, match="no checkpoint of seed 1"):
         script.find_checkpoint_model(old, 1)
+
+
+def test_the_maze_learner_benchmark_times_both_learners(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    bench = load_script("bench_maze_learner")
+    argv = ["bench_maze_learner.py", "--m", "0", "--steps", "300", "--learning-starts", "250", "--repeats", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--n-envs", "2"])
+    bench.main()
+    report = json.loads(capsys.readouterr().out)
+    before, after = report["runs"]["before"], report["runs"]["after"]
+    assert (before["n_envs"], before["gradient_steps"], before["batch_size"]) == (1, 40, 1024)
+    # "after" is the maze's defaults today (sb3_hrlmg.defaults), on the given number of environments
+    assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 20, 256)
+    assert before["steps"] >= 300 and after["steps"] >= 300 and report["speedup"] > 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -291,3 +293,42 @@ def test_reachable_subgoals_need_a_discrete_level_below() -> None:
     with pytest.raises(ValueError, match="reachable_subgoals needs a discrete"):
         GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=True)
     GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=False)
+
+
+def _concatenate(batches: list) -> object:
+    """One ``DictReplayBufferSamples`` of several, row after row."""
+    from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+    def cat(values: list) -> object:
+        if values[0] is None:  # n-step discounts: unused here
+            return None
+        if isinstance(values[0], dict):
+            return {key: th.cat([value[key] for value in values]) for key in values[0]}
+        return th.cat(values)
+
+    return DictReplayBufferSamples(*(cat([getattr(batch, name) for batch in batches]) for name in batches[0]._fields))
+
+
+@pytest.mark.parametrize("level_name", ["bottom", "upper"])
+def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str) -> None:
+    # the same minibatches through SB3's DQN.train and through the level's batched update: same parameters
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
+    model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
+    model.learn(400)
+    level = getattr(model, level_name)
+    steps, batch_size = 3, 32
+    batches = [level.buffer.sample(batch_size) for _ in range(steps)]
+    start = copy.deepcopy((level.model.policy.state_dict(), level.model.policy.optimizer.state_dict()))
+
+    level.buffer.sample = lambda size, env=None: batches.pop(0)  # type: ignore[method-assign]
+    kept = list(batches)
+    level.model.train(gradient_steps=steps, batch_size=batch_size)
+    expected = {name: value.clone() for name, value in level.model.policy.state_dict().items()}
+
+    level.model.policy.load_state_dict(start[0])
+    level.model.policy.optimizer.load_state_dict(start[1])
+    level.buffer.sample = lambda size: _concatenate(kept)  # type: ignore[method-assign]
+    level._train_dqn(steps, batch_size)
+    for name, value in level.model.policy.state_dict().items():
+        if "q_net_target" not in name:
+            th.testing.assert_close(value, expected[name], rtol=1e-5, atol=1e-6, msg=name)

@@ -498,12 +498,56 @@ class GoalLevel:
         if gradient_steps <= 0 or self.buffer.size() < max(self.config.learning_starts, 1):
             return False
         self.model._current_progress_remaining = progress_remaining
-        self.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
         if self.discrete:
+            self._train_dqn(gradient_steps, batch_size)
             policy = self.model.policy
             polyak_update(policy.q_net.parameters(), policy.q_net_target.parameters(), self.config.tau)  # type: ignore[union-attr]
+        else:
+            self.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
         self.refresh_inference()
         return True
+
+    def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
+        """SB3's DQN update (``DQN.train``) ``gradient_steps`` times, with the phase's shared work done once.
+
+        The target network stays fixed within a training phase (it is copied after it), so every
+        minibatch's TD target is computed before the updates, in one forward pass over all of them:
+        the minibatches are drawn in one call (independent uniform draws and hindsight relabelling,
+        as SB3 draws them one at a time), their features encoded once (the extractor, one-hot cells
+        or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
+        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. On the maze
+        this costs a third of ``DQN.train``'s per-update overheads (``benchmarks/bench_maze_learner.py``).
+        """
+        model = self.model
+        assert isinstance(model, DQN)
+        policy = model.policy
+        q_net, q_net_target = policy.q_net, policy.q_net_target
+        if any(parameter.requires_grad for parameter in q_net.features_extractor.parameters()):
+            # a learned features extractor must see the gradient: SB3's own update
+            model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+            return
+        policy.set_training_mode(True)
+        model._update_learning_rate(policy.optimizer)
+        data = self.buffer.sample(gradient_steps * batch_size)
+        with th.no_grad():
+            next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
+            targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
+            features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
+        actions = data.actions.long()  # (k * b, 1)
+        losses = th.empty(gradient_steps)
+        parameters = list(policy.parameters())
+        for step in range(gradient_steps):
+            rows = slice(step * batch_size, (step + 1) * batch_size)
+            taken = th.gather(q_net.q_net(features[rows]), dim=1, index=actions[rows])  # (b, 1)
+            loss = nn.functional.smooth_l1_loss(taken, targets[rows])
+            policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(parameters, model.max_grad_norm)
+            policy.optimizer.step()
+            losses[step] = loss.detach()
+        model._n_updates += gradient_steps
+        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+        model.logger.record("train/loss", float(losses.mean()))
 
     def set_logger(self, logger: Logger) -> None:
         self.model.set_logger(PrefixedLogger(logger, self.name))
