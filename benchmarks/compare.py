@@ -1,10 +1,18 @@
 """Compare learning curves: success against training episodes with the spread over seeds, and a table.
 
-Either reads existing runs (``--runs LABEL=PATH ...``) or trains them first (``--train``): for every
-``--algo`` (``hrlmg``, ``hac``) and seed, batches of ``--batch-episodes`` training episodes, each
-followed by ``--test-episodes`` deterministic test episodes, in the package's batch protocol
-(``sb3_hrlmg.protocol.train_cell``, as ``learning_curve.py``; checkpointed after every batch):
-``OUT/<algo>/curve_seed<k>.jsonl``. Grids on Ray: ``python -m sb3_hrlmg.reproduce`` (docs/reproduce.md).
+Either reads existing runs (``--runs LABEL=PATH ...``) or trains them first (``--train``). The training is
+a thin front of the experiment runner (``python -m sb3_hrlmg.reproduce``, docs/reproduce.md): the
+arguments become an experiment with one group per ``--algo`` (``hrlmg``, ``hac``, ...), named after the
+algorithm, and one cell per seed, run by :func:`sb3_hrlmg.reproduce.run_experiment`: batches of
+``--batch-episodes`` training episodes, each followed by ``--test-episodes`` deterministic test episodes,
+in the package's batch protocol (``sb3_hrlmg.protocol.train_cell``; checkpointed after every batch, so a
+rerun skips the finished seeds and resumes the stopped ones). ``--out`` is the experiment's folder, in the
+runner's layout (its ``OUT/EXPERIMENT``; the experiment is named after the folder):
+``OUT/<algo>_s<seed>/curve_seed<seed>.jsonl`` and ``checkpoint_seed<seed>/``, and the runner's
+``OUT/table.md`` and ``table.json``. The seeds of an algorithm are then one run of the comparison, with
+the algorithm's name as its label (``HRL-MG``, ``HAC``, ``DDPG + HER``; a ``--runs`` label of that name
+takes its place). Runs trained before this layout (``OUT/<algo>/curve_seed<k>.jsonl``) are read with
+``--runs LABEL=OUT/<algo>``.
 
 A ``--runs`` path is read by what it holds (``--format`` forces one for all), see
 :func:`sb3_hrlmg.evaluation.read_curves`; every seed or run under it is one curve of its label:
@@ -22,7 +30,7 @@ Zoo and TensorBoard points are evaluations (or windows), not ``learning_curve.py
 "batch" columns number them. Where a run does not count training episodes, the x axis becomes
 ``timesteps``.
 
-Written to ``--out``: ``compare.png`` (mean over seeds, min-max band, seeds faintly),
+Written to ``--out`` as well: ``compare.png`` (mean over seeds, min-max band, seeds faintly),
 ``results.md`` (per run: final and best success, first batch at or above ``--threshold``; then per
 seed) and ``results.json`` (the same numbers).
 
@@ -45,27 +53,86 @@ from typing import Any
 import numpy as np
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.evaluation import CURVE_FORMATS, read_curves
+from sb3_hrlmg.evaluation import CURVE_FORMATS, read_curves, read_learning_curves
 from sb3_hrlmg.plotting import aggregate_curves, plot_learning_curves
-from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, train_cell
+from sb3_hrlmg.protocol import ALGORITHMS
+from sb3_hrlmg.reproduce import BACKENDS, Experiment, cell_folder, parse_experiment, run_and_tabulate
 
 ALGOS = ALGORITHMS
 Curves = dict[str, list[dict[str, Any]]]
 
 
-# ------------------------------------------------------------------- training
-def train_curve(args: argparse.Namespace, algo: str, seed: int, folder: Path, hyperparams: dict[str, Any]) -> Path:
-    """Train one seed in the package's batch protocol (``sb3_hrlmg.protocol.train_cell``: checkpointed,
-    resumable, as ``learning_curve.py``); returns the curve file."""
-    protocol = BatchProtocol(
-        batch_episodes=args.batch_episodes,
-        test_episodes=args.test_episodes,
-        max_batches=args.max_batches,
-        max_steps=args.max_steps,
-    )
-    env_kwargs = {"n_goals": args.n_goals, **json.loads(args.env_kwargs)}
-    run_args = {**vars(args), "algo": algo, "out": str(folder)}
-    return train_cell(algo, args.env, env_kwargs, hyperparams, seed, protocol, folder, run_args=run_args)
+# ------------------------------------------------------------------- training (the runner)
+def _json(text: str, option: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise SystemExit(f"{option} is not JSON: {error}") from error
+
+
+def train_experiment(args: argparse.Namespace) -> Experiment:
+    """The ``--train`` runs as a runner experiment named after ``--out``: a group per ``--algo`` (named
+    after it), a cell per seed.
+
+    :raises SystemExit: for an ``--env-kwargs`` or ``--hyperparams`` that is not JSON, or a field the
+        runner refuses (naming the group and the field).
+    """
+    hyperparams = _json(args.hyperparams, "--hyperparams")
+    env_kwargs = {"n_goals": args.n_goals, **_json(args.env_kwargs, "--env-kwargs")}
+    groups = {}
+    for algo in args.algo:
+        # {"hac": {...}, ...}: per algorithm; otherwise the same arguments for every algorithm
+        own = hyperparams.get(algo, {}) if set(hyperparams) <= set(ALGOS) else hyperparams
+        groups[algo] = {"algo": algo, "hyperparams": own, "n_envs": args.n_envs}
+    data = {
+        "description": (
+            f"compare.py --train: {', '.join(args.algo)} on {args.env} {json.dumps(env_kwargs)}, seeds "
+            f"{list(args.seeds)}, {args.max_batches} batches of {args.batch_episodes} training episodes, "
+            f"{args.test_episodes} deterministic test episodes after each."
+        ),
+        "defaults": {
+            "env": args.env,
+            "env_kwargs": env_kwargs,
+            "seeds": list(args.seeds),
+            "protocol": {
+                "batch_episodes": args.batch_episodes,
+                "test_episodes": args.test_episodes,
+                "max_batches": args.max_batches,
+                "max_steps": args.max_steps,
+            },
+        },
+        "groups": groups,
+    }
+    try:
+        return parse_experiment(args.out.resolve().name or "compare", data)
+    except ValueError as error:
+        raise SystemExit(f"error: {error}") from error
+
+
+def train_runs(args: argparse.Namespace) -> dict[str, list[Path]]:
+    """Train the ``--train`` runs through the runner into ``--out`` (the finished seeds skipped, the
+    stopped ones resumed); returns each algorithm's label and its cells' folders, where the curves are.
+
+    :raises SystemExit: when a cell failed.
+    """
+    experiment = train_experiment(args)
+    cells = experiment.cells()
+    failed = run_and_tabulate(experiment, cells, args.out, backend=args.backend, max_parallel=args.max_parallel)
+    if failed:
+        raise SystemExit(f"--train: {len(failed)} cell(s) failed: {', '.join(failed)}")
+    # the runner's layout: OUT/<group>_s<seed>/curve_seed<seed>.jsonl, one seed per cell folder
+    return {
+        group.label: [cell_folder(args.out, cell) for cell in cells if cell.group == group.name]
+        for group in experiment.groups
+    }
+
+
+def read_cells(folders: list[Path]) -> Curves:
+    """The curves of a trained run: every cell folder's ``curve_seed<seed>.jsonl``, by seed label."""
+    curves: Curves = {}
+    for folder in folders:
+        curves.update(read_learning_curves(folder))
+    return curves
 
 
 # ------------------------------------------------------------------- tables
@@ -181,7 +248,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--format", choices=CURVE_FORMATS, default="auto", help="how to read every --runs path")
     parser.add_argument("--tb-tag", default=None, help="TensorBoard scalar of the success rate")
-    parser.add_argument("--train", action="store_true", help="train the --algo runs first (into OUT/<algo>)")
+    parser.add_argument(
+        "--train", action="store_true", help="train the --algo runs first, through the runner (OUT/<algo>_s<seed>)"
+    )
     parser.add_argument("--algo", nargs="+", choices=sorted(ALGOS), default=["hrlmg"], help="algorithms to train")
     parser.add_argument("--env", default="PointMultiGoal-v0")
     parser.add_argument("--n-goals", type=int, default=2)
@@ -192,6 +261,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--max-batches", type=int, default=20)
     parser.add_argument("--max-steps", type=int, default=10**9, help="stop a seed after this many primitive steps")
     parser.add_argument("--hyperparams", default="{}", help='JSON: constructor arguments, or {"hac": {...}, ...}')
+    parser.add_argument("--n-envs", type=int, default=1, help="training environments (hrlmg and hac; a DummyVecEnv)")
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="processes", help="how the runner trains (default: processes)"
+    )
+    parser.add_argument("--max-parallel", type=int, default=1, help="seeds trained at once (default 1)")
     parser.add_argument("--threshold", type=float, default=0.9, help="success rate of the first-crossing column")
     parser.add_argument("--band", choices=["minmax", "std"], default="minmax", help="the seed spread drawn")
     parser.add_argument("--x", default="train_episodes", help="curve column on the x axis")
@@ -199,6 +273,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not args.runs and not args.train:
         parser.error("give --runs LABEL=PATH ... and/or --train")
+    if args.max_parallel < 1:
+        parser.error(f"--max-parallel must be >= 1, got {args.max_parallel}")
     return args
 
 
@@ -207,14 +283,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     os.environ.setdefault("MUJOCO_GL", "egl")
     args.out.mkdir(parents=True, exist_ok=True)
     runs = parse_runs(args.runs)
-    if args.train:
-        hyperparams = json.loads(args.hyperparams)
-        for algo in args.algo:
-            own = hyperparams.get(algo, {}) if set(hyperparams) <= set(ALGOS) else hyperparams
-            folder = args.out / algo
-            for seed in args.seeds:
-                train_curve(args, algo, seed, folder, own)
-            runs.setdefault(algo.upper() if algo == "hac" else "HRL-MG", folder)
+    # a --runs label wins over the trained run of the same name
+    trained = {label: folders for label, folders in train_runs(args).items() if label not in runs} if args.train else {}
 
     curves: dict[str, Curves] = {}
     for label, folder in runs.items():
@@ -225,6 +295,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if not read:
             raise SystemExit(f"run {label}: no success rates in {folder} (read as {args.format})")
         curves[label] = read
+    for label, folders in trained.items():
+        curves[label] = read_cells(folders)
+        if not curves[label]:
+            raise SystemExit(f"run {label}: no curve_seed*.jsonl in {', '.join(map(str, folders))}")
     stats = {label: run_statistics(run, args.threshold) for label, run in curves.items()}
 
     x = args.x
@@ -233,14 +307,27 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         x = "timesteps"
     figure = plot_learning_curves(curves, args.out / "compare.png", band=args.band, x=x)
     table = markdown_table(stats, args.threshold)
-    sources = "\n".join(f"- {label}: `{folder}`" for label, folder in runs.items())
+    sources = "\n".join(
+        [f"- {label}: `{folder}`" for label, folder in runs.items()]
+        + [f"- {label}: " + ", ".join(f"`{folder}`" for folder in folders) for label, folders in trained.items()]
+    )
     (args.out / "results.md").write_text(
         f"# Learning curves\n\n![success rate]({figure.name})\n\n"
         f"Deterministic test episodes after every batch of training episodes; mean over seeds, "
         f"{'min-max' if args.band == 'minmax' else 'one standard deviation'} band.\n\n{table}\nRuns:\n\n{sources}\n"
     )
     (args.out / "results.json").write_text(
-        json.dumps({"sources": {k: str(v) for k, v in runs.items()}, "runs": stats}, indent=1)
+        json.dumps(
+            {
+                # a --runs label's path; a trained run's cell folders
+                "sources": {
+                    **{label: str(folder) for label, folder in runs.items()},
+                    **{label: [str(folder) for folder in folders] for label, folders in trained.items()},
+                },
+                "runs": stats,
+            },
+            indent=1,
+        )
     )
     print(table)
     print(f"plot: {figure}\ntable: {args.out / 'results.md'}")

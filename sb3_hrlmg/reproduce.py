@@ -13,6 +13,7 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/<
         env: AntMultiGoal-v0
         env_kwargs: {n_goals: 2}
         hyperparams: {}        # constructor arguments (the environment's defaults where left out)
+        n_envs: 1              # training environments, a DummyVecEnv of them when more (hrlmg and hac)
         label: HRL-MG          # the name in the table (default: the algorithm's)
         paper: {success_rate: 0.8, text: "> 80%"}   # the paper's number, shown beside ours
       ant_reacher_n10_from_n2:
@@ -22,7 +23,8 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/<
 
 Every cell (``<group>_s<seed>``) is trained by :func:`sb3_hrlmg.protocol.train_cell` into
 ``OUT/EXPERIMENT/<cell>/`` (``curve_seed<seed>.jsonl``, ``checkpoint_seed<seed>/``) as one Ray task in its
-own worker process (``num_cpus=1``, ``max_calls=1``), at most ``--max-parallel`` at once. Re-running the
+own worker process (``num_cpus=1``, ``max_calls=1``), at most ``--max-parallel`` at once (``--backend
+processes``: a local process pool instead; ``inline``: one cell after another in this process). Re-running the
 command skips the finished cells and resumes the stopped ones from their last batch checkpoint. A cell
 with ``actuator_from`` starts once its source cell has finished, from its final checkpoint's model. At the
 end ``OUT/EXPERIMENT/table.md`` and ``table.json`` hold, per group, the mean ± std over seeds of the final
@@ -32,6 +34,9 @@ batch's test metrics beside the paper's numbers, and the steps and wall-clock ea
 cluster of this machine, ``--address ray://host:10001`` a remote one (then ``OUT`` must be a folder every
 node sees, and every node needs the package installed). ``--dry-run`` lists the cells and their
 estimated cost without running anything. See ``docs/reproduce.md``.
+
+``benchmarks/maze_sweep.py`` and ``benchmarks/compare.py --train`` are thin fronts of this runner: they
+build an :class:`Experiment` from their arguments and run it with :func:`run_experiment`.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ import re
 import sys
 import time
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import Future
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -60,7 +66,20 @@ from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, env_step_limit, find_c
 #: the algorithms' names in the tables
 ALGORITHM_LABELS = {"hrlmg": "HRL-MG", "hac": "HAC", "ddpg_her": "DDPG + HER", "qlearning": "Q-learning"}
 #: the fields of a group (and of ``defaults``)
-GROUP_FIELDS = ("algo", "env", "env_kwargs", "hyperparams", "seeds", "protocol", "actuator_from", "paper", "label")
+GROUP_FIELDS = (
+    "algo",
+    "env",
+    "env_kwargs",
+    "hyperparams",
+    "n_envs",
+    "seeds",
+    "protocol",
+    "actuator_from",
+    "paper",
+    "label",
+)
+#: the algorithms that train on several environments (``n_envs > 1``; see ``sb3_hrlmg.protocol.train_cell``)
+VEC_ENV_ALGORITHMS = ("hrlmg", "hac")
 #: the top-level fields of an experiment file
 EXPERIMENT_FIELDS = ("description", "defaults", "groups")
 #: the metrics of the table: the final curve row's test metrics (see ``sb3_hrlmg.evaluation.episode_metrics``)
@@ -80,7 +99,10 @@ TABLE_METRICS = (
 #: 2-core machine with the protocol's default test share, one run at a time (the README's curves:
 #: ``timesteps / wall_time_s`` of results/ant2, hac_ant2, ddpg_her_ant2, point2, hac_point2,
 #: ddpg_her_point2, hac_fourrooms1, maze_sweep*); the entries marked "guess" are scaled from a neighbour.
-#: Two runs at once on 2 cores run each at about this speed; more runs than cores do not.
+#: Two runs at once on 2 cores run each at about this speed; more runs than cores do not. A cell on
+#: ``n_envs`` environments (a DummyVecEnv) is taken to run at the same speed, counted over all of them:
+#: on the Ant, 2 and 4 environments ran at 0.97 and 0.92 times the speed of one (results/README.md,
+#: "Training on n environments").
 STEPS_PER_SECOND: dict[tuple[str, str], float] = {
     ("hrlmg", "AntMultiGoal-v0"): 420.0,
     ("hrlmg", "AntFourRoomsMultiGoal-v0"): 310.0,  # guess: HAC's four-rooms / reacher ratio
@@ -100,6 +122,9 @@ STEPS_PER_SECOND: dict[tuple[str, str], float] = {
 }
 #: the estimate where the table has no entry
 DEFAULT_STEPS_PER_SECOND = 200.0
+
+#: free cells of the smallest maze (m = 0, 11 x 11): the unit of the maze sweep's step budgets
+MAZE_BASE_FREE_CELLS = 49
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -135,6 +160,7 @@ class Cell:
     :param seed: the seed.
     :param protocol: the batch protocol.
     :param actuator_from: the cell whose final model's actuator this one starts from (HRL-MG), or ``None``.
+    :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one).
     """
 
     name: str
@@ -146,6 +172,7 @@ class Cell:
     seed: int
     protocol: BatchProtocol
     actuator_from: str | None = None
+    n_envs: int = 1
 
 
 @dataclass(frozen=True)
@@ -162,6 +189,7 @@ class CellGroup:
     :param actuator_from: a group whose cells (same seed) this group's cells start from, or ``None``.
     :param paper: the paper's number, if it has one.
     :param label: the name in the table.
+    :param n_envs: training environments of every cell.
     """
 
     name: str
@@ -174,6 +202,7 @@ class CellGroup:
     actuator_from: str | None = None
     paper: PaperReference | None = None
     label: str = ""
+    n_envs: int = 1
 
     def cell_name(self, seed: int) -> str:
         return f"{self.name}_s{seed}"
@@ -190,6 +219,7 @@ class CellGroup:
                 seed=seed,
                 protocol=self.protocol,
                 actuator_from=None if self.actuator_from is None else f"{self.actuator_from}_s{seed}",
+                n_envs=self.n_envs,
             )
             for seed in self.seeds
         ]
@@ -363,6 +393,14 @@ def parse_experiment(name: str, data: Any) -> Experiment:
             if extra or not (rate is None or isinstance(rate, int | float)):
                 raise ValueError(f"{where}: field paper takes success_rate (a number) and text, got {paper_data!r}")
             paper = PaperReference(None if rate is None else float(rate), str(paper_values.get("text", "")))
+        n_envs = values.get("n_envs", 1)
+        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+            raise ValueError(f"{where}: field n_envs must be an integer >= 1, got {n_envs!r}")
+        if n_envs > 1 and algo not in VEC_ENV_ALGORITHMS:
+            raise ValueError(
+                f"{where}: field n_envs is {n_envs}, but algo {algo!r} trains on one environment here; "
+                f"n_envs > 1 needs algo {' or '.join(VEC_ENV_ALGORITHMS)}"
+            )
         source = values.get("actuator_from")
         if source is not None:
             if algo != "hrlmg":
@@ -383,6 +421,7 @@ def parse_experiment(name: str, data: Any) -> Experiment:
                 actuator_from=source,
                 paper=paper,
                 label=str(values.get("label") or ALGORITHM_LABELS[str(algo)]),
+                n_envs=n_envs,
             )
         )
     by_name = {group.name: group for group in groups}
@@ -404,6 +443,24 @@ def with_protocol(cells: Sequence[Cell], **changes: int) -> list[Cell]:
     if not changes:
         return list(cells)
     return [replace(cell, protocol=replace(cell.protocol, **changes)) for cell in cells]
+
+
+def maze_step_budget(steps_at_m0: int, env_kwargs: Mapping[str, Any]) -> int:
+    """The maze sweep's step budget (``benchmarks/maze_sweep.py``; the ``max_steps`` of ``fig4.yml``):
+    ``steps_at_m0`` primitive steps for the :data:`MAZE_BASE_FREE_CELLS` free cells of the m = 0 maze,
+    grown with the free cells of ``Maze2DMultiGoal-v0`` built with ``env_kwargs``, so that every maze
+    gets the same budget per free cell.
+
+    :param steps_at_m0: the budget at m = 0.
+    :param env_kwargs: the maze's keyword arguments (``m``, ``n_goals``, ...).
+    :return: ``int(steps_at_m0 * free cells / 49)``.
+    """
+    env = gym.make("Maze2DMultiGoal-v0", **env_kwargs)
+    try:
+        free = len(env.unwrapped.free_cells())  # type: ignore[attr-defined]
+    finally:
+        env.close()
+    return int(steps_at_m0 * free / MAZE_BASE_FREE_CELLS)
 
 
 # ------------------------------------------------------------------- running one cell
@@ -486,6 +543,7 @@ def run_cell(cell: Cell, root: str, source_model: str | None = None) -> CellResu
         resume=True,
         actuator_from=source_model,
         run_args=json.loads(json.dumps(run_args, default=str)),
+        n_envs=cell.n_envs,
     )
     return cell_result(root, cell)
 
@@ -497,9 +555,11 @@ class CellEstimate:
 
     :param cell: the cell.
     :param step_limit: its episodes' step limit.
-    :param train_steps: training steps at most (``protocol.step_bound``).
+    :param train_steps: training steps at most (``protocol.step_bound`` on the cell's ``n_envs``
+        environments, counted over all of them).
     :param test_steps: test steps at most (batches x test episodes x step limit).
-    :param seconds: a rough wall-clock time, ``train_steps / STEPS_PER_SECOND`` (an estimate).
+    :param seconds: a rough wall-clock time, ``train_steps / STEPS_PER_SECOND`` (an estimate that
+        assumes a cell steps as fast on ``n_envs`` environments as on one, counted over all of them).
     :param status: ``new``, ``stopped at batch k`` or ``finished``.
     """
 
@@ -514,7 +574,7 @@ class CellEstimate:
 def estimate(cell: Cell, root: str | Path) -> CellEstimate:
     """The :class:`CellEstimate` of a cell (its status read from ``ROOT/<cell name>``)."""
     limit = env_step_limit(cell.env_id, cell.env_kwargs)
-    train = cell.protocol.step_bound(limit)
+    train = cell.protocol.step_bound(limit, cell.n_envs)
     batches = min(cell.protocol.max_batches, math.ceil(train / (cell.protocol.batch_episodes * limit)))
     test = batches * cell.protocol.test_episodes * limit
     rate = STEPS_PER_SECOND.get((cell.algo, cell.env_id), DEFAULT_STEPS_PER_SECOND)
@@ -538,16 +598,16 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         "",
         experiment.description,
         "",
-        "| cell | algorithm | env | env kwargs | seed | batches x episodes (tests) | step limit "
+        "| cell | algorithm | env | env kwargs | seed | envs | batches x episodes (tests) | step limit "
         "| training steps ≤ | test steps ≤ | est. wall-clock | starts from | status |",
-        "|---|---|---|---|---:|---|---:|---:|---:|---:|---|---|",
+        "|---|---|---|---|---:|---:|---|---:|---:|---:|---:|---|---|",
     ]
     for e in estimates:
         p = e.cell.protocol
         budget = f", ≤ {p.max_steps:,} steps" if p.max_steps < 10**9 else ""
         lines.append(
             f"| {e.cell.name} | {e.cell.algo} | {e.cell.env_id} | {json.dumps(dict(e.cell.env_kwargs))} "
-            f"| {e.cell.seed} "
+            f"| {e.cell.seed} | {e.cell.n_envs} "
             f"| {p.max_batches} x {p.batch_episodes} ({p.test_episodes}){budget} | {e.step_limit:,} "
             f"| {e.train_steps:,} | {e.test_steps:,} | {_hours(e.seconds)} | {e.cell.actuator_from or '-'} "
             f"| {e.status} |"
@@ -559,7 +619,8 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         f"To run: {len(todo)} of {len(estimates)} cells, ≤ {sum(e.train_steps for e in todo):,} training steps, "
         f"about {_hours(total)} of one process, about {_hours(total / max(1, min(max_parallel, len(todo) or 1)))} "
         f"with {max_parallel} at once (upper bounds: episodes that succeed end early; the wall-clock uses the rough "
-        "steps-per-second estimates of sb3_hrlmg.reproduce.STEPS_PER_SECOND).",
+        "steps-per-second estimates of sb3_hrlmg.reproduce.STEPS_PER_SECOND, and assumes a cell on n_envs "
+        "environments makes as many steps per second, counted over all of them, as on one).",
     ]
     return "\n".join(lines) + "\n"
 
@@ -593,6 +654,7 @@ class GroupSummary:
             "env": group.env_id,
             "env_kwargs": dict(group.env_kwargs),
             "hyperparams": dict(group.hyperparams),
+            "n_envs": group.n_envs,
             "n_goals": group.env_kwargs.get("n_goals"),
             "protocol": asdict(group.protocol),
             "actuator_from": group.actuator_from,
@@ -718,9 +780,10 @@ def write_table(experiment: Experiment, cells: Sequence[Cell], root: str | Path)
 
 
 # ------------------------------------------------------------------- running a grid on Ray
-#: how the cells run: "ray" (Ray tasks, the default) or "processes" (a local process pool, one process per
-#: cell, for machines without Ray or where its local instance cannot start)
-BACKENDS = ("ray", "processes")
+#: how the cells run: "ray" (Ray tasks, the default), "processes" (a local process pool, one process per
+#: cell, for machines without Ray or where its local instance cannot start) or "inline" (one cell after
+#: another in this process: no worker to start, for debugging and for the tests' tiny cells)
+BACKENDS = ("ray", "processes", "inline")
 
 
 class _RayBackend:
@@ -794,6 +857,32 @@ class _ProcessBackend:
         self.pool.shutdown()
 
 
+class _InlineBackend:
+    """Cells one after another in this process: ``submit`` trains the cell before it returns."""
+
+    def parallel(self) -> int:
+        return 1
+
+    def submit(self, cell: Cell, root: str, source_model: str | None) -> Future[CellResult]:
+        # a finished future, so that run_experiment's loop treats it as the pool's
+        future: Future[CellResult] = Future()
+        try:
+            future.set_result(run_cell(cell, root, source_model))
+        except (Exception, SystemExit) as error:  # reported by result(), as a worker's failure is
+            future.set_exception(error)
+        return future
+
+    def wait(self, handles: list[Any]) -> list[Any]:
+        return list(handles)  # all done at submit
+
+    def result(self, handle: Any) -> CellResult:
+        result: CellResult = handle.result()
+        return result
+
+    def close(self) -> None:
+        pass
+
+
 def run_experiment(
     experiment: Experiment,
     cells: Sequence[Cell],
@@ -816,7 +905,8 @@ def run_experiment(
     :param cells: the cells, in running order (:meth:`Experiment.select`).
     :param root: ``OUT/EXPERIMENT``.
     :param address: a Ray cluster (``auto``, ``ray://host:port``); ``None``: a local instance.
-    :param max_parallel: cells at once (default: the CPUs Ray sees; the machine's for ``processes``).
+    :param max_parallel: cells at once (default: the CPUs Ray sees; the machine's for ``processes``; always 1
+        for ``inline``).
     :param num_cpus: the CPUs of a local Ray instance (default: the machine's).
     :param ray_temp_dir: the local Ray instance's session folder (default: Ray's).
     :param backend: one of :data:`BACKENDS`.
@@ -842,13 +932,15 @@ def run_experiment(
     failed: dict[str, str] = {}
     if not pending:
         return results, failed
-    runner: _RayBackend | _ProcessBackend = (
-        _RayBackend(address, num_cpus, ray_temp_dir, verbose)
-        if backend == "ray"
-        else _ProcessBackend(max_parallel or num_cpus or os.cpu_count() or 1)
-    )
+    runner: _RayBackend | _ProcessBackend | _InlineBackend
+    if backend == "ray":
+        runner = _RayBackend(address, num_cpus, ray_temp_dir, verbose)
+    elif backend == "processes":
+        runner = _ProcessBackend(max_parallel or num_cpus or os.cpu_count() or 1)
+    else:
+        runner = _InlineBackend()
     try:
-        parallel = max_parallel or runner.parallel()
+        parallel = 1 if backend == "inline" else max_parallel or runner.parallel()
         in_flight: dict[Any, Cell] = {}
         begun: dict[str, float] = {}
         while pending or in_flight:
@@ -867,10 +959,11 @@ def run_experiment(
                     source_cell = next(c for c in cells if c.name == source)
                     source_model = str(find_checkpoint_model(cell_folder(root, source_cell), source_cell.seed))
                 pending.remove(cell)
-                in_flight[runner.submit(cell, str(root), source_model)] = cell
+                # before submit: the inline backend trains the cell within it
                 begun[cell.name] = time.time()
                 if verbose:
                     print(f"{experiment.name}: started {cell.name}", flush=True)
+                in_flight[runner.submit(cell, str(root), source_model)] = cell
             if not in_flight:
                 for cell in pending:  # sources that never finished
                     failed[cell.name] = f"not run: its source cell {cell.actuator_from} is not finished"
@@ -879,7 +972,7 @@ def run_experiment(
                 cell = in_flight.pop(handle)
                 try:
                     result = runner.result(handle)
-                except Exception as error:  # a failed cell does not stop the others
+                except (Exception, SystemExit) as error:  # a failed cell does not stop the others
                     failed[cell.name] = f"{type(error).__name__}: {error}"
                     if verbose:
                         print(f"{experiment.name}: {cell.name} FAILED: {error}", file=sys.stderr, flush=True)
@@ -897,6 +990,30 @@ def run_experiment(
     finally:
         runner.close()
     return results, failed
+
+
+def run_and_tabulate(
+    experiment: Experiment, cells: Sequence[Cell], root: str | Path, *, quiet: bool = False, **options: Any
+) -> dict[str, str]:
+    """Run the cells (:func:`run_experiment`), then write the table (:func:`write_table`) and print it with
+    its path, and each failed cell on stderr: the command's run, shared with the scripts that front it
+    (``benchmarks/maze_sweep.py``, ``benchmarks/compare.py --train``).
+
+    :param experiment: the experiment.
+    :param cells: the cells to run, in running order.
+    :param root: ``OUT/EXPERIMENT``.
+    :param quiet: print only the table's path (and the failures).
+    :param options: :func:`run_experiment`'s keyword arguments (``backend``, ``max_parallel``, ...).
+    :return: the errors of the cells that failed, by name.
+    """
+    _, failed = run_experiment(experiment, cells, root, verbose=not quiet, **options)
+    markdown, data = write_table(experiment, cells, root)
+    if not quiet:
+        print(markdown.read_text())
+    print(f"table: {markdown} ({data})")
+    for name, message in failed.items():
+        print(f"cell {name} failed: {message}", file=sys.stderr)
+    return failed
 
 
 # ------------------------------------------------------------------- command line
@@ -923,7 +1040,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--backend",
         choices=BACKENDS,
         default="ray",
-        help="ray: Ray tasks (default); processes: a local process pool, one process per cell (no Ray needed)",
+        help="ray: Ray tasks (default); processes: a local process pool, one process per cell (no Ray needed); "
+        "inline: one cell after another in this process",
     )
     parser.add_argument("--quiet", action="store_true", help="print only the table's path")
     args = parser.parse_args(argv)
@@ -949,29 +1067,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         parallel = args.max_parallel or args.num_cpus or os.cpu_count() or 1
         print(dry_run_text(experiment, cells, root, parallel), end="")
         return 0
-    _, failed = run_experiment(
+    failed = run_and_tabulate(
         experiment,
         cells,
         root,
+        quiet=args.quiet,
         address=args.address,
         max_parallel=args.max_parallel,
         num_cpus=args.num_cpus,
         ray_temp_dir=args.ray_temp_dir,
         backend=args.backend,
-        verbose=not args.quiet,
     )
-    markdown, data = write_table(experiment, cells, root)
-    if not args.quiet:
-        print(markdown.read_text())
-    print(f"table: {markdown} ({data})")
-    for name, message in failed.items():
-        print(f"cell {name} failed: {message}", file=sys.stderr)
     return 1 if failed else 0
 
 
 __all__ = [
+    "ALGORITHM_LABELS",
     "BACKENDS",
+    "MAZE_BASE_FREE_CELLS",
     "STEPS_PER_SECOND",
+    "VEC_ENV_ALGORITHMS",
     "Cell",
     "CellEstimate",
     "CellGroup",
@@ -979,12 +1094,15 @@ __all__ = [
     "Experiment",
     "GroupSummary",
     "PaperReference",
+    "cell_folder",
     "dry_run_text",
     "estimate",
     "experiment_names",
     "load_experiment",
+    "maze_step_budget",
     "order_cells",
     "parse_experiment",
+    "run_and_tabulate",
     "run_cell",
     "run_experiment",
     "summarize_groups",

@@ -1,14 +1,18 @@
-"""python -m sb3_hrlmg.reproduce: the experiment grids, their ordering and checks, --dry-run, and the
+"""python -m sb3_hrlmg.reproduce: the experiment grids, their ordering and checks, --dry-run, n_envs, the
 smoke experiment end to end (a stopped cell resumed, the table written) on Ray's local instance and on
-the process-pool backend."""
+the process-pool backend, and the scripts that front the runner (benchmarks/maze_sweep.py,
+benchmarks/compare.py --train) on tiny budgets."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 import gymnasium as gym
 import pytest
@@ -16,7 +20,9 @@ import pytest
 import sb3_hrlmg
 from sb3_hrlmg import reproduce
 from sb3_hrlmg.protocol import ALGORITHMS
-from sb3_hrlmg.reproduce import load_experiment, main, parse_experiment
+from sb3_hrlmg.reproduce import load_experiment, main, maze_step_budget, parse_experiment
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -> None:
@@ -46,9 +52,11 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     for group in fig4.groups:
         assert len(group.seeds) == 4 and group.protocol.test_episodes == 20
         # benchmarks/maze_sweep.py's budget: 80,000 steps per 49 free cells (10x for qlearning_10x)
-        free = len(gym.make("Maze2DMultiGoal-v0", **group.env_kwargs).unwrapped.free_cells())
         base = 800_000 if "10x" in group.name else 80_000
-        assert group.protocol.max_steps == int(base * free / 49), group.name
+        assert group.protocol.max_steps == maze_step_budget(base, group.env_kwargs), group.name
+        # HRL-MG: the maze's own defaults (sb3_hrlmg.defaults) on 8 environments
+        assert (group.n_envs, dict(group.hyperparams)) == ((8, {}) if group.algo == "hrlmg" else (1, {})), group.name
+    assert maze_step_budget(80_000, {"m": 5, "n_goals": 2}) == int(80_000 * 199 / 49)  # 21 x 21: 199 free cells
 
 
 GRID = {
@@ -77,11 +85,35 @@ def test_actuator_from_cells_run_after_their_source() -> None:
         ({"groups": {"g": {"seeds": []}}}, r"group g: field seeds must be a non-empty list"),
         ({"groups": {"g": {"actuator_from": "h"}}}, r"group g: field actuator_from is 'h'; name another group"),
         ({"groups": {"g": {"algo": "hac", "actuator_from": "h"}, "h": {}}}, r"actuator_from needs algo hrlmg"),
+        (
+            {"groups": {"g": {"algo": "ddpg_her", "n_envs": 4}}},
+            r"group g: field n_envs is 4, but algo 'ddpg_her' trains on one environment here; n_envs > 1 needs "
+            r"algo hrlmg or hac",
+        ),
+        ({"groups": {"g": {"n_envs": 0}}}, r"group g: field n_envs must be an integer >= 1, got 0"),
+        (
+            {"defaults": {**GRID["defaults"], "n_envs": True}},
+            r"group big: field n_envs must be an integer >= 1, got True",
+        ),
     ],
 )
 def test_bad_grid_fields_are_named(change: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         parse_experiment("bad", {**GRID, **change})
+
+
+def test_n_envs_reaches_train_cell_and_the_estimate(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    experiment = parse_experiment("vec", {**GRID, "groups": {"vec": {"algo": "hac", "n_envs": 3}, "one": {}}})
+    cells = {cell.name: cell for cell in experiment.cells()}
+    assert (cells["vec_s0"].n_envs, cells["one_s0"].n_envs) == (3, 1)
+    calls: list[dict[str, Any]] = []
+    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
+    reproduce.run_cell(cells["vec_s0"], str(tmp_path))
+    assert calls[0]["n_envs"] == 3 and calls[0]["run_args"]["n_envs"] == 3
+    # the dry run's bound: a batch's last step may end up to n_envs episodes at once
+    cost = reproduce.estimate(cells["vec_s0"], tmp_path)
+    assert cost.train_steps == cells["vec_s0"].protocol.step_bound(cost.step_limit, 3)
+    assert cost.train_steps > reproduce.estimate(cells["one_s0"], tmp_path).train_steps
 
 
 def test_an_unknown_experiment_lists_the_known_ones() -> None:
@@ -152,3 +184,82 @@ def test_smoke_experiment_end_to_end_on_ray(
     local_ray: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     run_smoke(tmp_path, "ray", capsys)
+
+
+# ------------------------------------------------------------------- the scripts that front the runner
+def load_script(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(f"{name}_script", ROOT / "benchmarks" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def curve(folder: Path, seed: int = 0) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in (folder / f"curve_seed{seed}.jsonl").read_text().splitlines()]
+
+
+def test_maze_sweep_builds_fig4s_cells() -> None:
+    sweep = load_script("maze_sweep")
+    argv = ["--m", "0", "5", "19", "--steps", "hrlmg=80000", "qlearning=800000", "--seeds", "0", "1", "--out", "x/fig"]
+    experiment = sweep.sweep_experiment(sweep.parse_args([*argv, "--n-envs", "8"]))
+    assert experiment.name == "fig"
+    assert [g.name for g in experiment.groups] == [f"{a}_m{m}" for m in (0, 5, 19) for a in ("hrlmg", "qlearning")]
+    fig4 = load_experiment("fig4")
+    for group in experiment.groups:  # fig4's hrlmg_m<m> and qlearning_10x_m<m>: the same budget rule and cells
+        twin = fig4.group(group.name.replace("qlearning", "qlearning_10x"))
+        assert (group.protocol, group.n_envs, group.hyperparams) == (twin.protocol, twin.n_envs, twin.hyperparams)
+        assert (group.env_kwargs, group.seeds) == (twin.env_kwargs, (0, 1)), group.name
+
+
+def test_maze_sweep_runs_through_the_runner(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sweep = load_script("maze_sweep")
+    out = tmp_path / "sweep"
+    hyperparams = {"learning_starts": 20, "batch_size": 16, "gradient_steps": 1, "buffer_size": 1000}
+    argv = [
+        "--m", "0", "--seeds", "0", "--steps", "hrlmg=60", "qlearning=60", "--eval-episodes", "1",
+        "--hyperparams", json.dumps(hyperparams), "--backend", "inline", "--out", str(out),
+    ]  # fmt: skip
+    assert sweep.main(argv) == 0
+    for cell in ("hrlmg_m0_s0", "qlearning_m0_s0"):  # the runner's layout, a cell's budget its last row
+        rows = curve(out / cell)
+        assert rows[-1]["timesteps"] == 60 and rows[-1]["run_args"]["cell"] == cell, cell
+        assert (out / cell / "checkpoint_seed0" / "state.json").is_file()
+    assert curve(out / "hrlmg_m0_s0")[-1]["hyperparams"]["batch_size"] == 16  # --hyperparams: HRL-MG's
+    table = json.loads((out / "table.json").read_text())
+    assert table["experiment"] == "sweep" and [g["group"] for g in table["groups"]] == ["hrlmg_m0", "qlearning_m0"]
+    assert all(g["finished"] == 1 and "success_rate" in g["metrics"] for g in table["groups"])
+    assert "| qlearning_m0 | Q-learning | Maze2DMultiGoal-v0 | 2 |" in capsys.readouterr().out
+    first = curve(out / "hrlmg_m0_s0")
+    assert sweep.main(argv) == 0  # finished: nothing runs
+    assert "sweep: 2 cells, 2 finished, 0 to run" in capsys.readouterr().out
+    assert curve(out / "hrlmg_m0_s0") == first
+
+
+def test_compare_train_runs_through_the_runner(tmp_path: Path) -> None:
+    compare = load_script("compare")
+    out = tmp_path / "cmp"
+    tiny = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 10000}
+    argv = [
+        "--train", "--algo", "hrlmg", "hac", "--env", "PointMultiGoal-v0", "--env-kwargs", '{"max_episode_steps": 30}',
+        "--seeds", "0", "--batch-episodes", "2", "--test-episodes", "1", "--max-batches", "2", "--n-envs", "2",
+        "--hyperparams", json.dumps({"hrlmg": tiny, "hac": tiny}), "--backend", "inline", "--out", str(out),
+    ]  # fmt: skip
+    stats = compare.main(argv)
+    assert set(stats) == {"HRL-MG", "HAC"} and all(run["batches"] == 2 for run in stats.values())
+    for cell in ("hrlmg_s0", "hac_s0"):  # the runner's layout, n_envs in every row
+        assert [(row["batch"], row["n_envs"]) for row in curve(out / cell)] == [(1, 2), (2, 2)], cell
+    table = json.loads((out / "table.json").read_text())
+    groups = [(g["group"], g["label"], g["n_envs"]) for g in table["groups"]]
+    assert groups == [("hrlmg", "HRL-MG", 2), ("hac", "HAC", 2)]
+    # the plot read the runner's curve files
+    sources = json.loads((out / "results.json").read_text())["sources"]
+    assert sources == {"HRL-MG": [str(out / "hrlmg_s0")], "HAC": [str(out / "hac_s0")]}
+    assert (out / "compare.png").is_file() and "| HAC | 1 | 2 |" in (out / "results.md").read_text()
+    with pytest.raises(SystemExit, match="field n_envs is 2, but algo 'ddpg_her'"):
+        compare.main([*argv[:2], "ddpg_her", *argv[4:]])
+    # a cell that fails (an unknown constructor argument) stops the comparison, naming it
+    bad = [*argv[:3], *argv[4:-1], str(tmp_path / "bad")]
+    bad[bad.index("--hyperparams") + 1] = '{"no_such_argument": 1}'
+    with pytest.raises(SystemExit, match=r"--train: 1 cell\(s\) failed: hrlmg_s0"):
+        compare.main(bad)

@@ -5,8 +5,10 @@
 # both algorithms; 4 seeds; the final row's 20 deterministic test episodes are the figure's point (a test
 # after every 100 training episodes gives the curve). `max_batches` is only an upper bound here: the step
 # budget ends every run. The `qlearning_10x` groups give Q-learning ten times the budget (the README
-# found it needs about that much on the small mazes). HRL-MG: its defaults with batch 256, as the
-# README's sweep. A test checks these budgets against the sweep's rule.
+# found it needs about that much on the small mazes). HRL-MG: the maze's own defaults
+# (sb3_hrlmg/defaults.py: batch 256 and 10 gradient steps) on 8 mazes stepped together (n_envs: 8, as the
+# maze's zoo config); its budget counts the steps of all 8. A test checks these budgets against the
+# sweep's rule (sb3_hrlmg.reproduce.maze_step_budget).
 description: >-
   Fig. 4: HRL-MG and Q-learning on Maze2DMultiGoal-v0 with 2 goals for m in {0, 5, 10, 15, 19}, 4 seeds,
   80,000 steps per 49 free cells (Q-learning also with 10x), 20 deterministic test episodes.
@@ -15,11 +17,11 @@ defaults:
   seeds: [0, 1, 2, 3]
   protocol: {batch_episodes: 100, test_episodes: 20, max_batches: 100000}
 groups:
-  hrlmg_m0: {algo: hrlmg, env_kwargs: {m: 0, n_goals: 2}, hyperparams: {batch_size: 256}, protocol: {max_steps: 80000}, paper: {success_rate: 1.0, text: "100%"}}
-  hrlmg_m5: {algo: hrlmg, env_kwargs: {m: 5, n_goals: 2}, hyperparams: {batch_size: 256}, protocol: {max_steps: 324897}, paper: {success_rate: 1.0, text: "100%"}}
-  hrlmg_m10: {algo: hrlmg, env_kwargs: {m: 10, n_goals: 2}, hyperparams: {batch_size: 256}, protocol: {max_steps: 733061}}
-  hrlmg_m15: {algo: hrlmg, env_kwargs: {m: 15, n_goals: 2}, hyperparams: {batch_size: 256}, protocol: {max_steps: 1304489}}
-  hrlmg_m19: {algo: hrlmg, env_kwargs: {m: 19, n_goals: 2}, hyperparams: {batch_size: 256}, protocol: {max_steps: 1879183}}
+  hrlmg_m0: {algo: hrlmg, env_kwargs: {m: 0, n_goals: 2}, n_envs: 8, protocol: {max_steps: 80000}, paper: {success_rate: 1.0, text: "100%"}}
+  hrlmg_m5: {algo: hrlmg, env_kwargs: {m: 5, n_goals: 2}, n_envs: 8, protocol: {max_steps: 324897}, paper: {success_rate: 1.0, text: "100%"}}
+  hrlmg_m10: {algo: hrlmg, env_kwargs: {m: 10, n_goals: 2}, n_envs: 8, protocol: {max_steps: 733061}}
+  hrlmg_m15: {algo: hrlmg, env_kwargs: {m: 15, n_goals: 2}, n_envs: 8, protocol: {max_steps: 1304489}}
+  hrlmg_m19: {algo: hrlmg, env_kwargs: {m: 19, n_goals: 2}, n_envs: 8, protocol: {max_steps: 1879183}}
   qlearning_m0: {algo: qlearning, env_kwargs: {m: 0, n_goals: 2}, protocol: {max_steps: 80000}, paper: {success_rate: 1.0, text: "100%"}}
   qlearning_m5: {algo: qlearning, env_kwargs: {m: 5, n_goals: 2}, protocol: {max_steps: 324897}, paper: {success_rate: 1.0, text: "100%"}}
   qlearning_m10: {algo: qlearning, env_kwargs: {m: 10, n_goals: 2}, protocol: {max_steps: 733061}}
