@@ -12,9 +12,11 @@ machine's load hits both alike); the rate is the median over the repeats:
   values on one BLAS thread, on ``--n-envs`` environments of a ``DummyVecEnv`` stepped together.
 
 Both train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
-object with the load average beside the numbers::
+object with the load average beside the numbers; ``--profile before`` (or ``after``) instead runs
+that configuration once under cProfile and prints where its time goes::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
+    python benchmarks/bench_maze_learner.py --m 5 --steps 12000 --profile before
 
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
 curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
@@ -24,8 +26,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import cProfile
 import json
 import os
+import pstats
 import statistics
 import time
 from collections.abc import Iterator
@@ -89,8 +93,14 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
+    parser.add_argument("--profile", choices=["before", "after"], default=None, help="profile one configuration")
     args = parser.parse_args()
 
+    if args.profile:
+        profiler = cProfile.Profile()
+        profiler.runcall(rate, args.profile, args)
+        pstats.Stats(profiler).sort_stats("cumulative").print_stats(40)
+        return
     configurations = ["before", "after"]
     timings: dict[str, list[dict[str, Any]]] = {name: [] for name in configurations}
     for repeat in range(args.repeats):

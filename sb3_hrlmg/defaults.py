@@ -34,9 +34,10 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # HAC's "no updates in the first 25 episodes" (the README's Ant runs)
         "AntMultiGoal-v0": {"learning_starts": 25_000},
         "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
-        # half the updates of a quarter of the batch: on the 2-goal m = 5 maze about as much
-        # success per step as 40 x 1024, at a fraction of the cost (results/README.md, "The maze learner")
-        "Maze2DMultiGoal-v0": {"gradient_steps": 20, "batch_size": 256},
+        # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
+        # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned
+        # far slower (results/README.md, "The maze learner")
+        "Maze2DMultiGoal-v0": {"batch_size": 256},
     },
     "HAC": {
         "AntMultiGoal-v0": {"learning_starts": 25_000},

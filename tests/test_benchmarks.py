@@ -147,5 +147,5 @@ def test_the_maze_learner_benchmark_times_both_learners(monkeypatch: pytest.Monk
     before, after = report["runs"]["before"], report["runs"]["after"]
     assert (before["n_envs"], before["gradient_steps"], before["batch_size"]) == (1, 40, 1024)
     # "after" is the maze's defaults today (sb3_hrlmg.defaults), on the given number of environments
-    assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 20, 256)
+    assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 40, 256)
     assert before["steps"] >= 300 and after["steps"] >= 300 and report["speedup"] > 0

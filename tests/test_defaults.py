@@ -45,11 +45,12 @@ def test_environment_defaults_apply_unless_given() -> None:
     assert HRLMG("PointMultiGoal-v0").learning_starts == GENERIC_DEFAULTS["HRLMG"]["learning_starts"]
     assert HRLMG("AntMultiGoal-v0", learning_starts=7).learning_starts == 7
     # the maze's updates are its own; HAC keeps its published ones there
-    maze = ENVIRONMENT_DEFAULTS["HRLMG"]["Maze2DMultiGoal-v0"]
+    maze = {**GENERIC_DEFAULTS["HRLMG"], **ENVIRONMENT_DEFAULTS["HRLMG"]["Maze2DMultiGoal-v0"]}
     assert (HRLMG("Maze2DMultiGoal-v0").gradient_steps, HRLMG("Maze2DMultiGoal-v0").batch_size) == (
         maze["gradient_steps"],
         maze["batch_size"],
     )
+    assert HRLMG("Maze2DMultiGoal-v0").batch_size < HRLMG("PointMultiGoal-v0").batch_size
     assert (HAC("Maze2DMultiGoal-v0").gradient_steps, HAC("Maze2DMultiGoal-v0").batch_size) == (40, 1024)
     assert HRLMG("Maze2DMultiGoal-v0", gradient_steps=3).gradient_steps == 3
     assert (

@@ -51,4 +51,4 @@ Maze2DMultiGoal-v0:
   n_envs: 8
   learning_starts: 5000
   batch_size: 256
-  gradient_steps: 20
+  gradient_steps: 40

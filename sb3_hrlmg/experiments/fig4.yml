@@ -5,9 +5,8 @@
 # both algorithms; 4 seeds; the final row's 20 deterministic test episodes are the figure's point (a test
 # after every 100 training episodes gives the curve). `max_batches` is only an upper bound here: the step
 # budget ends every run. The `qlearning_10x` groups give Q-learning ten times the budget (the README
-# found it needs about that much on the small mazes). HRL-MG: the maze's own defaults
-# (sb3_hrlmg/defaults.py: batch 256 and 10 gradient steps) on 8 mazes stepped together (n_envs: 8, as the
-# maze's zoo config); its budget counts the steps of all 8. A test checks these budgets against the
+# found it needs about that much on the small mazes). HRL-MG: its defaults on the maze
+# (sb3_hrlmg/defaults.py) on 8 mazes stepped together (n_envs: 8); its budget counts the steps of all 8. A test checks these budgets against the
 # sweep's rule (sb3_hrlmg.reproduce.maze_step_budget).
 description: >-
   Fig. 4: HRL-MG and Q-learning on Maze2DMultiGoal-v0 with 2 goals for m in {0, 5, 10, 15, 19}, 4 seeds,
