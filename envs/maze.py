@@ -5,10 +5,14 @@ Conventions
 * The grid has ``n x n`` cells, ``n = 11 + 2 m`` with ``m`` in ``[0, 19]`` (``n`` from 11 to 49).
 * A cell is ``(x, y) = (column, row)`` with integer coordinates; ``y`` grows downwards, as in the
   rendered image. Arrays over the grid (``walls``, ``local_view``) are indexed ``[y, x]``.
-* The border is wall. The interior walls are a perfect maze (one path between any two free cells)
-  carved by an iterative randomised depth-first search over the cells with two odd coordinates; the
-  layout depends only on ``maze_seed``. ``loop_fraction`` then knocks out that share of the
-  remaining walls between two such cells, which adds loops (the maze stays connected).
+* The border is wall. The interior depends on ``layout`` and only on ``maze_seed`` otherwise:
+
+  - ``"maze"`` (default): a perfect maze (one path between any two free cells) carved by an
+    iterative randomised depth-first search over the cells with two odd coordinates;
+    ``loop_fraction`` then knocks out that share of the remaining walls between two such cells,
+    which adds loops (the maze stays connected).
+  - ``"obstacles"``: an open grid with single-cell obstacles on ``obstacle_density`` of the interior
+    cells, placed so that the free cells stay connected (see :func:`generate_obstacles`).
 * Actions, ``Discrete(4)``: 0 up (``y - 1``), 1 down (``y + 1``), 2 left (``x - 1``), 3 right
   (``x + 1``), given as an integer (a Python or numpy integer, or a 0-d integer array; floats,
   strings and booleans are refused). A move into a wall leaves the agent where it is.
@@ -47,6 +51,10 @@ from sb3_hrlmg.envs.core import (
 M_RANGE = (0, 19)
 #: Cell offsets ``(dx, dy)`` of the four actions: up, down, left, right.
 ACTION_OFFSETS: tuple[tuple[int, int], ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))
+#: Interior layouts of the maze (the ``layout`` keyword).
+LAYOUTS = ("maze", "obstacles")
+#: Share of the interior cells that are obstacles with ``layout="obstacles"`` unless given.
+DEFAULT_OBSTACLE_DENSITY = 0.2
 #: Box threshold of the goal and subgoal tests: on integer cells, an exact match; a continuous
 #: subgoal counts as reached in the cell it rounds to.
 CELL_THRESHOLD = np.array([0.5, 0.5])
@@ -117,6 +125,91 @@ def generate_maze(size: int, rng: np.random.Generator, loop_fraction: float = 0.
     return walls
 
 
+def _removal_keeps_connected(free: np.ndarray, x: int, y: int) -> bool:
+    """Whether the free cells of ``free`` (bool ``[y, x]``, False on the border) stay 4-connected
+    once the free cell ``(x, y)`` becomes a wall, given that they are 4-connected now.
+
+    Local test first: if the free 4-neighbours of the cell are joined to each other through the free
+    corners of its 3 x 3 neighbourhood, every path through the cell has a detour around it, so the
+    answer is yes without a search. Only otherwise (the cell may be a bottleneck) a breadth-first
+    search from one neighbour must find the others.
+    """
+    # the 8 cells around (x, y) in cyclic order; the 4-neighbours sit at the even positions
+    ring = [(0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1)]
+    open_ring = [bool(free[y + dy, x + dx]) for dx, dy in ring]
+    neighbours = [i for i in range(0, 8, 2) if open_ring[i]]
+    if len(neighbours) <= 1:
+        return True
+    # groups of free 4-neighbours linked through a free corner (ring position between them)
+    groups = 0
+    for i in neighbours:
+        previous = (i - 2) % 8
+        if not (open_ring[previous] and open_ring[(i - 1) % 8]):
+            groups += 1
+    if groups == 0:  # all four neighbours and all four corners free: one ring
+        groups = 1
+    if groups == 1:
+        return True
+    free[y, x] = False  # search without the cell, then restore it
+    try:
+        targets = {(x + ring[i][0], y + ring[i][1]) for i in neighbours}
+        source = targets.pop()
+        seen = {source}
+        queue = deque([source])
+        while queue and targets:
+            cx, cy = queue.popleft()
+            for dx, dy in ACTION_OFFSETS:
+                nxt = (cx + dx, cy + dy)
+                if free[nxt[1], nxt[0]] and nxt not in seen:
+                    seen.add(nxt)
+                    targets.discard(nxt)
+                    queue.append(nxt)
+        return not targets
+    finally:
+        free[y, x] = True
+
+
+def generate_obstacles(size: int, rng: np.random.Generator, density: float = DEFAULT_OBSTACLE_DENSITY) -> np.ndarray:
+    """Walls of an open ``size x size`` grid with scattered single-cell obstacles, bool ``[y, x]``.
+
+    The border is wall; ``round(density * (size - 2) ** 2)`` interior cells become obstacles (at
+    most all but one). The interior cells are visited in the order of one random permutation
+    (``rng.permutation``); a cell becomes an obstacle unless that would cut the free cells in two,
+    in which case it is skipped for now. Skipped cells are retried, in the same order, while the
+    count is not reached (a cell that was a bottleneck may no longer be one); since every connected
+    set of two or more cells has a cell whose removal keeps it connected, the count is always
+    reached exactly. The free cells
+    are thus always 4-connected, and the obstacle count is exact rather than trimmed afterwards.
+
+    :param size: grid side ``n`` (at least 3).
+    :param rng: the random generator the obstacles are drawn with.
+    :param density: share of the interior cells that are obstacles, in ``[0, 1)``.
+    :return: the walls, True on the border and on the obstacles.
+    """
+    free = np.zeros((size, size), dtype=bool)
+    free[1:-1, 1:-1] = True
+    inner = size - 2
+    # at least one free cell is left (density just below 1 would round to the whole interior)
+    target = min(round(density * inner * inner), inner * inner - 1)
+    order = [int(i) for i in rng.permutation(inner * inner)]
+    placed = 0
+    while placed < target:
+        skipped = []
+        for index in order:
+            if placed == target:
+                break
+            x, y = index % inner + 1, index // inner + 1
+            if _removal_keeps_connected(free, x, y):
+                free[y, x] = False
+                placed += 1
+            else:
+                skipped.append(index)
+        if len(skipped) == len(order):  # cannot happen (see above); guards against an endless loop
+            raise RuntimeError(f"could not place {target} obstacles on a {size} x {size} grid")
+        order = skipped
+    return ~free
+
+
 class Maze2DMultiGoalEnv(gym.Env):
     """Discrete multi-goal maze of the HRL-MG paper (Yan, Luo & Xu 2024, Section 5.1).
 
@@ -150,8 +243,17 @@ class Maze2DMultiGoalEnv(gym.Env):
         view; ``n - 2`` already shows the whole grid from every free cell).
     :param maze_seed: seed of the wall layout (``np.random.default_rng(maze_seed)``), an integer
         ``>= 0``; the layout does not change with ``reset(seed=...)``.
+    :param layout: the interior, ``"maze"`` (default: the perfect maze of the paper's figure, with
+        ``loop_fraction``) or ``"obstacles"`` (an open grid with scattered single-cell obstacles at
+        ``obstacle_density``, the free cells kept connected by skipping any obstacle that would cut
+        them in two; see :func:`generate_obstacles`). Both are drawn from
+        ``np.random.default_rng(maze_seed)``; the ``"maze"`` walls are those of earlier versions.
     :param loop_fraction: share in ``[0, 1]`` of the walls left between two maze rooms that are
-        removed to add loops; 0 keeps a perfect maze.
+        removed to add loops; 0 keeps a perfect maze. Only for ``layout="maze"``: an open grid has
+        no rooms, so a non-zero value with ``"obstacles"`` is an error.
+    :param obstacle_density: share in ``[0, 1)`` of the interior cells that are obstacles, only for
+        ``layout="obstacles"``; ``None`` gives 0.2 there. Given with ``"maze"`` it is an error (the
+        maze has no obstacles to scale).
     :param max_episode_steps: step limit; ``None`` gives ``(n * n // 2) * n_goals``, i.e. a
         per-goal budget of half the number of grid cells.
     :param goal_test: ``"box"`` (per-dimension threshold) or ``"euclidean"`` (radius).
@@ -178,6 +280,8 @@ class Maze2DMultiGoalEnv(gym.Env):
         goal_test: str | GoalTestMode = "box",
         goal_threshold: float | np.ndarray | None = None,
         render_mode: str | None = None,
+        layout: str = "maze",
+        obstacle_density: float | None = None,
     ) -> None:
         super().__init__()
         self._n = self._check_size(m, size)
@@ -195,6 +299,13 @@ class Maze2DMultiGoalEnv(gym.Env):
             raise ValueError(f"loop_fraction must be a number in [0, 1], got {loop_fraction!r}")
         if not 0.0 <= float(loop_fraction) <= 1.0:
             raise ValueError(f"loop_fraction must be in [0, 1], got {loop_fraction}")
+        self.layout = self._check_layout(layout, float(loop_fraction), obstacle_density)
+        #: share of obstacles of the ``"obstacles"`` layout; None with ``"maze"``
+        self.obstacle_density: float | None = (
+            None
+            if self.layout == "maze"
+            else float(DEFAULT_OBSTACLE_DENSITY if obstacle_density is None else obstacle_density)
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.view_grid = int(view_grid)
@@ -203,7 +314,11 @@ class Maze2DMultiGoalEnv(gym.Env):
         self.render_mode = render_mode
         n = self._n
 
-        self._walls = generate_maze(n, np.random.default_rng(self.maze_seed), self.loop_fraction)
+        rng = np.random.default_rng(self.maze_seed)
+        if self.obstacle_density is None:
+            self._walls = generate_maze(n, rng, self.loop_fraction)
+        else:
+            self._walls = generate_obstacles(n, rng, self.obstacle_density)
         self._walls.setflags(write=False)
         ys, xs = np.nonzero(~self._walls)  # row-major order: cell index y * n + x increases
         self._free_cells = np.stack([xs, ys], axis=1).astype(np.int64)
@@ -213,6 +328,7 @@ class Maze2DMultiGoalEnv(gym.Env):
             raise ValueError(
                 f"n_goals must be an integer in [1, {xs.size - 1}] for this maze (its free cells minus one "
                 f"for the start), got {n_goals!r}"
+                + ("; a lower obstacle_density leaves more free cells" if self.layout == "obstacles" else "")
             )
         self._n_goals = int(n_goals)
         self._max_episode_steps = check_max_episode_steps(max_episode_steps, (n * n // 2) * self._n_goals)
@@ -275,6 +391,29 @@ class Maze2DMultiGoalEnv(gym.Env):
         self._distance_cache: dict[int, np.ndarray] = {}
         self._figure: Any = None
         self._image: Any = None
+
+    @staticmethod
+    def _check_layout(layout: Any, loop_fraction: float, obstacle_density: Any) -> str:
+        """Validate ``layout`` and the keywords that belong to one layout only; return the layout."""
+        if not isinstance(layout, str) or layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
+        if layout == "obstacles" and loop_fraction != 0.0:
+            raise ValueError(
+                f"loop_fraction must be 0 with layout='obstacles' (it removes walls between maze rooms, and an "
+                f"open grid has none; use obstacle_density), got {loop_fraction}"
+            )
+        if obstacle_density is None:
+            return layout
+        if layout == "maze":
+            raise ValueError(
+                f"obstacle_density is only for layout='obstacles' (the maze has no obstacles; use loop_fraction "
+                f"to open it up), got obstacle_density={obstacle_density!r} with layout='maze'"
+            )
+        if isinstance(obstacle_density, bool) or not isinstance(obstacle_density, int | float | np.number):
+            raise ValueError(f"obstacle_density must be a number in [0, 1), got {obstacle_density!r}")
+        if not 0.0 <= float(obstacle_density) < 1.0:
+            raise ValueError(f"obstacle_density must be in [0, 1), got {obstacle_density}")
+        return layout
 
     @staticmethod
     def _check_size(m: int | None, size: int | None) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 
 import gymnasium as gym
@@ -11,7 +12,9 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_hrlmg  # noqa: F401  (registers the ids)
-from sb3_hrlmg.envs.maze import ACTION_OFFSETS, Maze2DMultiGoalEnv
+from sb3_hrlmg import HRLMG
+from sb3_hrlmg.envs.maze import ACTION_OFFSETS, Maze2DMultiGoalEnv, generate_maze
+from sb3_hrlmg.qlearning import QLearning
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 
@@ -377,3 +380,109 @@ def test_view_grid_larger_than_the_grid_is_refused() -> None:
     x, y = whole.position
     view = whole.local_view()
     np.testing.assert_array_equal(view[9 - y : 9 - y + 11, 9 - x : 9 - x + 11], whole.walls.astype(np.int8))
+
+
+# ---------------------------------------------------------------------- layouts
+
+
+@pytest.mark.parametrize(
+    ("m", "maze_seed", "loops", "digest"),
+    [
+        # sha256 of np.packbits(walls) from the generator before `layout` existed (commit 5d552f1)
+        (0, 0, 0.0, "76beb097405ff58c"),
+        (0, 3, 0.0, "5a615ccb679cbf3c"),
+        (5, 1, 0.0, "5b8002e40ecd71d6"),
+        (8, 7, 0.3, "519bbc209f77c098"),
+        (19, 2, 0.0, "6fdc778a9203bd55"),
+    ],
+)
+def test_maze_layout_is_unchanged(m: int, maze_seed: int, loops: float, digest: str) -> None:
+    env = Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, loop_fraction=loops, layout="maze")
+    expected = generate_maze(11 + 2 * m, np.random.default_rng(maze_seed), loops)
+    np.testing.assert_array_equal(env.walls, expected)
+    np.testing.assert_array_equal(Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, loop_fraction=loops).walls, expected)
+    assert hashlib.sha256(np.packbits(env.walls).tobytes()).hexdigest()[:16] == digest
+    assert env.layout == "maze" and env.obstacle_density is None
+
+
+@pytest.mark.parametrize(
+    ("m", "maze_seed", "density"), [(0, 0, 0.2), (0, 5, 0.5), (3, 1, 0.0), (5, 2, 0.3), (8, 3, 0.7)]
+)
+def test_obstacles_layout(m: int, maze_seed: int, density: float) -> None:
+    env = Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, layout="obstacles", obstacle_density=density, n_goals=1)
+    walls, n = env.walls, env.size
+    assert walls[0].all() and walls[-1].all() and walls[:, 0].all() and walls[:, -1].all()
+    interior = walls[1:-1, 1:-1]
+    assert interior.sum() == round(density * (n - 2) ** 2)  # the count is exact, not trimmed afterwards
+    free = {tuple(int(v) for v in c) for c in env.free_cells()}
+    assert len(free) == (n - 2) ** 2 - interior.sum()
+    assert reachable_cells(walls, next(iter(free))) == free
+    np.testing.assert_array_equal(
+        Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, layout="obstacles", obstacle_density=density, n_goals=1).walls,
+        walls,
+    )
+    if density > 0.0:
+        other = Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed + 1, layout="obstacles", obstacle_density=density)
+        assert not np.array_equal(other.walls, walls)
+    # downstream tables follow the walls: subgoal cells, observation table, distances
+    spec = env.goal_spec
+    assert spec.subgoal_cells is not None
+    np.testing.assert_array_equal(spec.subgoal_cells, env.free_cells().astype(np.float64))
+    x, y = env.free_cells()[0]
+    np.testing.assert_array_equal(env.local_view(np.array([x, y])), walls[y - 1 : y + 2, x - 1 : x + 2].astype(np.int8))
+    dist = env.distances_from(np.array([x, y]))
+    assert (dist[~walls] >= 0).all() and (dist[walls] == -1).all()
+
+
+def test_obstacles_default_density_and_env_checkers() -> None:
+    env = Maze2DMultiGoalEnv(layout="obstacles")
+    assert env.obstacle_density == 0.2 and env.layout == "obstacles"
+    assert env.walls[1:-1, 1:-1].sum() == round(0.2 * 81)
+    assert env.max_episode_steps == (11 * 11 // 2) * 2  # the default limit depends on n only
+    gym_check_env(gym.make("Maze2DMultiGoal-v0", layout="obstacles", render_mode="rgb_array").unwrapped)
+    sb3_check_env(Maze2DMultiGoalEnv(layout="obstacles", n_goals=3), warn=False)
+    rendered = Maze2DMultiGoalEnv(layout="obstacles", render_mode="rgb_array")
+    rendered.reset(seed=0)
+    image = rendered.render()
+    assert image is not None and image.shape == (11 * 16, 11 * 16, 3)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"layout": "rooms"}, r"layout must be one of \['maze', 'obstacles'\]"),
+        ({"layout": None}, "layout must be"),
+        ({"layout": "obstacles", "loop_fraction": 0.3}, "loop_fraction must be 0 with layout='obstacles'"),
+        ({"layout": "obstacles", "obstacle_density": 1.0}, r"obstacle_density must be in \[0, 1\)"),
+        ({"layout": "obstacles", "obstacle_density": -0.1}, r"obstacle_density must be in \[0, 1\)"),
+        ({"layout": "obstacles", "obstacle_density": "dense"}, "obstacle_density must be a number"),
+        ({"layout": "obstacles", "obstacle_density": True}, "obstacle_density must be a number"),
+        ({"obstacle_density": 0.2}, "obstacle_density is only for layout='obstacles'"),
+        ({"layout": "obstacles", "obstacle_density": 0.99}, "n_goals.*obstacle_density"),
+    ],
+)
+def test_bad_layout_kwargs(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        Maze2DMultiGoalEnv(**kwargs)
+
+
+def test_learners_run_on_the_obstacles_layout() -> None:
+    model = HRLMG(
+        gym.make("Maze2DMultiGoal-v0", m=0, layout="obstacles"),
+        seed=0,
+        horizon=4,
+        buffer_size=2_000,
+        batch_size=16,
+        gradient_steps=1,
+        learning_starts=50,
+        net_arch=(16, 16),
+    )
+    model.learn(200)
+    assert model.num_timesteps >= 200
+    q_model = QLearning(gym.make("Maze2DMultiGoal-v0", layout="obstacles", obstacle_density=0.3), seed=0)
+    q_model.learn(2_000)
+    free = Maze2DMultiGoalEnv(layout="obstacles", obstacle_density=0.3).free_cells()
+    assert q_model.n_free_cells == len(free)
+    with pytest.raises(ValueError, match="layout, maze_seed"):  # a Q-table is tied to its layout
+        q_model.set_env(gym.make("Maze2DMultiGoal-v0"))
+        q_model.learn(10)

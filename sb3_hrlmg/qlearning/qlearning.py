@@ -87,7 +87,7 @@ class TabularPolicy(BasePolicy):
         if np.any(index < 0):
             raise ValueError(
                 "an observed cell is not a free cell of the maze this Q-table was built for "
-                "(same m, maze_seed and loop_fraction are needed)"
+                "(same m, layout, maze_seed, loop_fraction and obstacle_density are needed)"
             )
         return index
 
@@ -300,7 +300,7 @@ class QLearning(CheckedLoad):
         if not np.array_equal(self._env_cell_index, self.policy.cell_index.numpy()):
             raise ValueError(
                 "the environment's maze layout differs from the one this Q-table was built for "
-                "(same m, maze_seed and loop_fraction are needed)"
+                "(same m, layout, maze_seed, loop_fraction and obstacle_density are needed)"
             )
         return super()._setup_learn(*args, **kwargs)
 
