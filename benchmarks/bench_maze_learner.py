@@ -17,6 +17,7 @@ that configuration once under cProfile and prints where its time goes::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
     python benchmarks/bench_maze_learner.py --m 5 --steps 12000 --profile before
+    python benchmarks/bench_maze_learner.py --m 5 --goal-values 200   # one goal-value batch, BLAS free / on 1 thread
 
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
 curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
@@ -50,14 +51,16 @@ def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: in
     level.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
 
 
+def blas_unrestricted() -> contextlib.AbstractContextManager[Any]:
+    """The goal values with numpy's BLAS on all its threads, as before ``levels.single_thread_blas``."""
+    return mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext)
+
+
 @contextlib.contextmanager
 def learner_as_before() -> Iterator[None]:
     """The learner's code paths as before: goal values with numpy's BLAS on all its threads (no
     ``levels.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._train_dqn``."""
-    with (
-        mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext),
-        mock.patch.object(levels.GoalLevel, "_train_dqn", _sb3_dqn_update),
-    ):
+    with blas_unrestricted(), mock.patch.object(levels.GoalLevel, "_train_dqn", _sb3_dqn_update):
         yield
 
 
@@ -84,6 +87,31 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def time_goal_values(args: argparse.Namespace) -> dict[str, Any]:
+    """Mean milliseconds of one ``reachable_cells`` call (all free cells through the bottom level's
+    numpy network) with numpy's BLAS on all its threads and on one, in alternating rounds."""
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=1, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
+    model = HRLMG(env, seed=args.seed)
+    state = env.reset()["observation"][0]  # type: ignore[index]
+    timings: dict[str, list[float]] = {"all_threads": [], "one_thread": []}
+    for _ in range(3):
+        for name in timings:
+            with blas_unrestricted() if name == "all_threads" else contextlib.nullcontext():
+                start = time.perf_counter()
+                for _ in range(args.goal_values):
+                    model.actuator.reachable_cells(model.actuator.n_levels - 1, state)
+                timings[name].append((time.perf_counter() - start) / args.goal_values * 1e3)
+    cells = model.actuator.levels[-1].subgoal_cells
+    return {
+        "benchmark": "bench_maze_learner --goal-values",
+        "m": args.m,
+        "cells": 0 if cells is None else len(cells),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "ms_per_call_median": {name: round(statistics.median(values), 3) for name, values in timings.items()},
+        "note": args.note,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--m", type=int, default=5, help="the maze's size parameter (n = 11 + 2 m)")
@@ -93,9 +121,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
+    parser.add_argument(
+        "--goal-values", type=int, default=0, help="instead: time this many goal-value batches (one per free cell)"
+    )
     parser.add_argument("--profile", choices=["before", "after"], default=None, help="profile one configuration")
     args = parser.parse_args()
 
+    if args.goal_values:
+        print(json.dumps(time_goal_values(args), indent=2))
+        return
     if args.profile:
         profiler = cProfile.Profile()
         profiler.runcall(rate, args.profile, args)

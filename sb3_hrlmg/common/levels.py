@@ -144,9 +144,9 @@ def single_thread_blas() -> AbstractContextManager[Any]:
     """A context in which numpy's BLAS runs on one thread.
 
     OpenBLAS splits a large matrix product over every core; on a machine whose cores the simulation
-    and the learners already keep busy, those threads wait for each other: a goal-value batch of
-    (441, 85) through the maze's 3 x 64 network took 4.4 ms so, 0.6 ms on one thread (2 cores,
-    2 other jobs). Entering the context costs about 15 microseconds.
+    and the learners already keep busy, those threads wait for each other. The maze's goal-value
+    batch (199 cells through a 3 x 64 network) took 0.8-1.0 ms so and 0.3-0.5 ms on one thread, with
+    one training job beside it on 2 cores (``benchmarks/bench_maze_learner.py --goal-values``).
     """
     global _BLAS_THREADS
     if _BLAS_THREADS is None:
