@@ -78,9 +78,17 @@ def sweep_experiment(args: argparse.Namespace) -> Experiment:
         hyperparams = json.loads(args.hyperparams)
     except json.JSONDecodeError as error:
         raise SystemExit(f"--hyperparams is not JSON: {error}") from error
+    try:
+        extra_env_kwargs = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as error:
+        raise SystemExit(f"--env-kwargs is not JSON: {error}") from error
+    if not isinstance(extra_env_kwargs, dict) or {"m", "n_goals"} & set(extra_env_kwargs):
+        raise SystemExit(
+            f"--env-kwargs must be a JSON dict without m and n_goals (set by the sweep), got {args.env_kwargs}"
+        )
     groups: dict[str, dict[str, Any]] = {}
     for m in args.m:
-        env_kwargs = {"m": m, "n_goals": N_GOALS}
+        env_kwargs = {"m": m, "n_goals": N_GOALS, **extra_env_kwargs}
         for algo in args.algos:
             group: dict[str, Any] = {
                 "algo": algo,
@@ -121,6 +129,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--eval-episodes", type=int, default=20, help="deterministic test episodes per batch")
     parser.add_argument("--batch-episodes", type=int, default=100, help="training episodes between tests")
     parser.add_argument("--hyperparams", default="{}", help="JSON dict of HRLMG constructor arguments")
+    parser.add_argument(
+        "--env-kwargs",
+        default="{}",
+        help='JSON dict of further maze keywords, e.g. \'{"layout": "obstacles", "obstacle_density": 0.2}\'',
+    )
     parser.add_argument("--n-envs", type=int, default=1, help="HRL-MG's training environments (a DummyVecEnv)")
     parser.add_argument("--out", type=Path, required=True, help="the experiment's folder (cells, table.md)")
     parser.add_argument(
