@@ -210,6 +210,15 @@ def test_maze_sweep_builds_fig4s_cells() -> None:
         twin = fig4.group(group.name.replace("qlearning", "qlearning_10x"))
         assert (group.protocol, group.n_envs, group.hyperparams) == (twin.protocol, twin.n_envs, twin.hyperparams)
         assert (group.env_kwargs, group.seeds) == (twin.env_kwargs, (0, 1)), group.name
+    # another layout: its keywords reach every cell, and the budget follows its free cells
+    layout = {"layout": "obstacles", "obstacle_density": 0.2}
+    open_grid = sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", json.dumps(layout)]))
+    for group, maze_group in zip(open_grid.groups, experiment.groups, strict=True):
+        assert dict(group.env_kwargs) == {**maze_group.env_kwargs, **layout}
+        budget = {"hrlmg": 80000, "qlearning": 800000}[group.algo]
+        assert group.protocol.max_steps == maze_step_budget(budget, group.env_kwargs) > maze_group.protocol.max_steps
+    with pytest.raises(SystemExit, match="without m and n_goals"):
+        sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", '{"m": 3}']))
 
 
 def test_maze_sweep_runs_through_the_runner(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
