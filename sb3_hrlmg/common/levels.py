@@ -515,8 +515,8 @@ class GoalLevel:
         the minibatches are drawn in one call (independent uniform draws and hindsight relabelling,
         as SB3 draws them one at a time), their features encoded once (the extractor, one-hot cells
         or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
-        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. On the maze
-        this costs a third of ``DQN.train``'s per-update overheads (``benchmarks/bench_maze_learner.py``).
+        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer
+        (``benchmarks/bench_maze_learner.py --profile`` shows what the updates still cost).
         """
         model = self.model
         assert isinstance(model, DQN)
