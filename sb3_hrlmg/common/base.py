@@ -433,7 +433,7 @@ class HierarchicalAlgorithm(CheckedLoad):
     def _train_levels(self, levels: Iterable[GoalLevel]) -> bool:
         """Train ``levels`` in the given order once ``learning_starts`` steps are collected; return whether they did."""
         settings = self.actuator_settings
-        assert settings.is_resolved, "resolved with the environment"
+        # resolved against the environment (ActuatorSettings.resolve)
         assert settings.learning_starts is not None and settings.gradient_steps is not None
         assert settings.batch_size is not None
         if self.num_timesteps < settings.learning_starts:

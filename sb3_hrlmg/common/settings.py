@@ -109,8 +109,8 @@ class ActuatorSettings:
         saved before this setting existed loads with 0, as it was trained.
     :param null_subgoal_redraw_noise: how a null proposal is drawn again: ``"exploration"`` (the
         level's exploration: uniform over the subgoal box with ``random_action_prob``, else Gaussian)
-        or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only: no uniform subgoals,
-        whose random torso heights and velocities made the Ant fall; ``results/README.md``).
+        or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only, no uniform subgoals;
+        on the published Ant model it changed neither success nor falls, ``results/README.md``).
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
