@@ -104,6 +104,7 @@ def run_seed(args: argparse.Namespace, seed: int, hyperparams: dict[str, Any]) -
         run_args=vars(args),
         fault=_fault,
         n_envs=args.n_envs,
+        train_env_kwargs=json.loads(args.train_env_kwargs),
     )
 
 
@@ -113,6 +114,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--env", default="PointMultiGoal-v0")
     parser.add_argument("--n-goals", type=int, default=2)
     parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
+    parser.add_argument(
+        "--train-env-kwargs",
+        default="{}",
+        help='JSON dict of kwargs of the training environments only, e.g. \'{"terminate_on_fall": true}\'',
+    )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--batch-episodes", type=int, default=100, help="training episodes per batch")
     parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")

@@ -24,6 +24,22 @@ class _AntEnvBase(MujocoMultiGoalEnv):
     body: ClassVar[AntBody]
     default_subgoal_threshold: ClassVar[tuple[float, ...]]
 
+    def __init__(self, *args: Any, terminate_on_fall: bool = False, **kwargs: Any) -> None:
+        if not isinstance(terminate_on_fall, bool | np.bool_):
+            raise ValueError(f"terminate_on_fall must be True or False, got {terminate_on_fall!r}")
+        self.terminate_on_fall = bool(terminate_on_fall)
+        super().__init__(*args, **kwargs)
+
+    def step(  # type: ignore[override]
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.terminate_on_fall and info["fell_over"] and not terminated:
+            # a fallen ant cannot get up: the rest of the episode could only fail
+            terminated = True
+            self._needs_reset = True
+        return obs, reward, terminated, truncated, info
+
     def _build_goal_spec(self, goal_test: core.GoalTest) -> core.GoalSpec:
         (lx, ly), (hx, hy) = self.arena.interior_low, self.arena.interior_high
         goal_space = spaces.Box(np.array([lx, ly, 0.0]), np.array([hx, hy, _GOAL_Z_HIGH]), dtype=np.float64)
@@ -86,7 +102,8 @@ class AntMultiGoalEnv(_AntEnvBase):
     * Subgoal space (``goal_spec``): torso (x, y, min(z, 1), clip(vx, -3, 3), clip(vy, -3, 3)),
       with a box subgoal test whatever ``goal_test`` says (the HAC subgoal test).
     * Reward 1.0 when all goals are reached (terminated), else 0.0. No termination for falling
-      over; ``info["fell_over"]`` tells when the torso's up axis points downwards.
+      over (the paper's task) unless ``terminate_on_fall``; ``info["fell_over"]`` tells when the
+      torso's up axis points downwards.
     * ``info``: ``is_success``, ``goals_reached``, ``newly_reached`` (mask), ``fell_over``.
 
     :param n_goals: number of desired goals per episode (paper: 2, 5, 10).
@@ -99,6 +116,9 @@ class AntMultiGoalEnv(_AntEnvBase):
     :param height: height of rendered images.
     :param camera_name: rendering camera, ``"top"`` (top-down) by default.
     :param camera_id: rendering camera id (instead of ``camera_name``).
+    :param terminate_on_fall: end the episode (terminated, not successful) on the step the ant falls
+        over; beyond the paper, for training (the goal hierarchies then store the fall as a failure,
+        see ``GoalHierarchy.observe``). Default False: the paper's task.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 3}
@@ -132,7 +152,8 @@ class AntFourRoomsMultiGoalEnv(_AntEnvBase):
     * Subgoal space (``goal_spec``): torso (x, y, min(z, 1), clip(vx, -3, 3), clip(vy, -3, 3)),
       with a box subgoal test whatever ``goal_test`` says (the HAC subgoal test).
     * Reward 1.0 when all goals are reached (terminated), else 0.0. No termination for falling
-      over; ``info["fell_over"]`` tells when the torso's up axis points downwards.
+      over (the paper's task) unless ``terminate_on_fall``; ``info["fell_over"]`` tells when the
+      torso's up axis points downwards.
     * ``info``: ``is_success``, ``goals_reached``, ``newly_reached`` (mask), ``fell_over``.
 
     :param n_goals: number of desired goals per episode (paper: 2, 5, 8).
@@ -145,6 +166,9 @@ class AntFourRoomsMultiGoalEnv(_AntEnvBase):
     :param height: height of rendered images.
     :param camera_name: rendering camera, ``"top"`` (top-down) by default.
     :param camera_id: rendering camera id (instead of ``camera_name``).
+    :param terminate_on_fall: end the episode (terminated, not successful) on the step the ant falls
+        over; beyond the paper, for training (the goal hierarchies then store the fall as a failure,
+        see ``GoalHierarchy.observe``). Default False: the paper's task.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 3}

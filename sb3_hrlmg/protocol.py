@@ -268,6 +268,7 @@ def train_cell(
     run_args: Mapping[str, Any] | None = None,
     fault: Callable[[str], None] | None = None,
     n_envs: int = 1,
+    train_env_kwargs: Mapping[str, Any] | None = None,
 ) -> Path:
     """Train one seed of one cell in batches with the evaluation after each; returns the curve file.
 
@@ -288,6 +289,9 @@ def train_cell(
     :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one; see
         :func:`make_training_env`). A batch still ends after ``batch_episodes`` finished episodes,
         counted over all environments; the episodes the other environments were in go on in the next batch.
+    :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``
+        (e.g. ``{"terminate_on_fall": True}`` on the Ant); the test episodes play the task as
+        ``env_kwargs`` gives it.
     :raises SystemExit: when ``resume`` finds a checkpoint of the old layout.
     :raises ValueError: for an unknown algorithm, or ``actuator_from`` with another algorithm than HRL-MG.
     """
@@ -301,7 +305,7 @@ def train_cell(
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
     env_kwargs = dict(env_kwargs)
-    env = make_training_env(algo, env_id, env_kwargs, n_envs)
+    env = make_training_env(algo, env_id, {**env_kwargs, **(train_env_kwargs or {})}, n_envs)
     eval_env = Monitor(make_env(algo, env_id, env_kwargs))
     eval_env.reset(seed=10_000 + seed)
 

@@ -74,6 +74,16 @@ def test_a_run_on_two_environments_counts_the_episodes_of_both_and_resumes(tmp_p
         train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path / "bad", n_envs=0)
 
 
+def test_training_environment_kwargs_leave_the_test_episodes_alone(tmp_path: Path) -> None:
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1)
+    train_cell(
+        "hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path, train_env_kwargs={"max_episode_steps": 10}
+    )
+    (row,) = read_rows(tmp_path)
+    assert row["timesteps"] == 2 * 10  # the training episodes' limit
+    assert row["success_rate"] == 0.0 and row["ep_len"] == 30  # the test episodes' own
+
+
 def test_bad_protocol_fields_are_named() -> None:
     with pytest.raises(ValueError, match="batch_episodes must be an integer >= 1"):
         BatchProtocol(batch_episodes=0)

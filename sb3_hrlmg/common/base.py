@@ -58,9 +58,11 @@ class VecStep(NamedTuple):
     :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
     :param dones: ``(n_envs,)`` bool: the episode ended (terminated or truncated).
     :param finished: how many episodes ended (``dones.sum()``).
-    :param terminated: ``(n_envs,)`` bool: the episode terminated (every goal reached).
+    :param terminated: ``(n_envs,)`` bool: the episode terminated (every goal reached, or a fall).
     :param terminal_obs: the terminal observations of the rows whose episode ended, by row.
     :param keep_training: False when a callback or the step budget stops training.
+    :param failed: ``(n_envs,)`` bool: the episode terminated without success (an Ant made with
+        ``terminate_on_fall`` fell over), a state no later step can make good.
     """
 
     obs: dict[str, np.ndarray]
@@ -71,6 +73,7 @@ class VecStep(NamedTuple):
     terminated: np.ndarray
     terminal_obs: dict[int, dict[str, np.ndarray]]
     keep_training: bool
+    failed: np.ndarray
 
     def final_obs(self, row: int) -> dict[str, np.ndarray]:
         """The observation ``row``'s step reached (the terminal one at an episode end)."""
@@ -593,6 +596,7 @@ class HierarchicalAlgorithm(CheckedLoad):
             obs["desired_goals"],
             stop_on_new_goal=stop_on_new_goal,
             relabel_on_new_goal=stop_on_new_goal,
+            failed=step.failed,
         )
         collection.pursuits_ended = bool(ends)
         for end in ends:
@@ -655,19 +659,23 @@ class HierarchicalAlgorithm(CheckedLoad):
         terminated = dones
         terminal_obs: dict[int, dict[str, np.ndarray]] = {}
         finished = int(np.count_nonzero(dones))
+        failed = np.zeros(n_envs, dtype=bool)
         if finished:
             terminal_obs = {int(row): infos[row]["terminal_observation"] for row in np.flatnonzero(dones)}
             next_states = next_states.copy()
             for row, row_obs in terminal_obs.items():
                 next_states[row] = row_obs["observation"]
             terminated = dones & ~np.array([bool(info.get("TimeLimit.truncated", False)) for info in infos])
+            failed = terminated & ~np.array([bool(info.get("is_success", True)) for info in infos])
             record_finished_episodes(self, infos, dones, self._recent_goals_reached)
         # SB3's off-policy loop's names (new_obs, rewards, dones, infos) are locals already; the
         # first environment's `done` and `info` too, for callbacks written for one environment
         done, info = bool(dones[0]), infos[0]
         callback.update_locals(locals())
         keep_training = callback.on_step() and self.num_timesteps < self._total_timesteps
-        return VecStep(new_obs, next_states, newly_reached, dones, finished, terminated, terminal_obs, keep_training)
+        return VecStep(
+            new_obs, next_states, newly_reached, dones, finished, terminated, terminal_obs, keep_training, failed
+        )
 
     @staticmethod
     def _step_one(env: gym.Env, action: Any) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:

@@ -353,6 +353,7 @@ class GoalHierarchy:
         desired_goals: np.ndarray,
         stop_on_new_goal: bool,
         relabel_on_new_goal: bool,
+        failed: np.ndarray | None = None,
     ) -> list[PursuitEnd]:
         """Training: end the attempts the step of every row ended and store what it produced; return
         the ended pursuits.
@@ -366,16 +367,22 @@ class GoalHierarchy:
             goal test relabels to one of them).
         :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
         :param relabel_on_new_goal: then relabel its top-level transitions to the first goal reached.
+        :param failed: ``(n_envs,)`` bool: the episode terminated without success on the step (an
+            Ant made with ``terminate_on_fall`` fell over); ``None``: none did.
 
         The attempts end by :meth:`end_attempts`. The bottom level stores its transition on every
         row; where a level's attempt ended its sequence is closed, and the level above stores its
         transition with the hindsight action, and the penalty transition when the attempt was a
-        missed subgoal test.
+        missed subgoal test. On a ``failed`` row every level's transition of the step is a penalty
+        transition instead (reward ``subgoal_penalty``, the critics' lower bound, no bootstrap, never
+        relabelled): without it the failure would look like an ordinary step from a state whose
+        value hindsight goals make look good.
         """
         top = self.n_levels - 1
         n_envs = len(next_states)
         stop = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
         achieved, reached, ended = self.end_attempts(rows, next_states, newly_reached, stop, stop_on_new_goal)
+        failed = np.zeros(n_envs, dtype=bool) if failed is None else np.asarray(failed, dtype=bool)
         bottom = self.levels[0]
         for row in range(n_envs):
             bottom.store(
@@ -385,6 +392,7 @@ class GoalHierarchy:
                 next_states[row],
                 achieved[0][row],
                 bool(reached[0][row]),
+                penalty=self.subgoal_penalty if failed[row] else None,
                 row=row,
             )
         ends: list[PursuitEnd] = []
@@ -392,7 +400,9 @@ class GoalHierarchy:
             level = self.levels[index]
             if index > 0:
                 # a level acts, and so stores, only when its child's attempt ended
-                self._store_after_child(index, rows, np.flatnonzero(ended[index - 1]), next_states, reached, achieved)
+                self._store_after_child(
+                    index, rows, np.flatnonzero(ended[index - 1]), next_states, reached, achieved, failed
+                )
             for row in map(int, np.flatnonzero(level_ended)):
                 if index < top:
                     level.buffer.end_sequence(row=row)
@@ -468,11 +478,13 @@ class GoalHierarchy:
         next_states: np.ndarray,
         reached: list[np.ndarray],
         achieved: list[np.ndarray],
+        failed: np.ndarray,
     ) -> None:
         """Level ``index`` stores its pending transition on the rows ``child_ended`` ``(m,)``.
 
         ``reached`` and ``achieved`` hold every level's goal test ``(n_envs,)`` and achieved goal
-        ``(n_envs, goal_dim_i)`` on ``next_states``.
+        ``(n_envs, goal_dim_i)`` on ``next_states``; ``failed`` ``(n_envs,)`` the rows whose episode
+        failed on the step (penalty transitions only, see :meth:`observe`).
         """
         level = self.levels[index]
         # the child's goal is still the subgoal level `index` proposed
@@ -485,6 +497,21 @@ class GoalHierarchy:
             if self.hindsight_action and not hit:
                 stored_action = level.subgoal_action(achieved[index - 1][row])
             state, goal = rows.proposal_state[index, row], rows.goals[index][row]
+            if failed[row]:
+                # both the proposal and the subgoal it came to (the hindsight action) led there
+                actions = [buffer_action] if stored_action is buffer_action else [buffer_action, stored_action]
+                for action in actions:
+                    level.store(
+                        state,
+                        goal,
+                        action,
+                        next_states[row],
+                        achieved[index][row],
+                        False,
+                        penalty=self.subgoal_penalty,
+                        row=int(row),
+                    )
+                continue
             goal_reached = bool(reached[index][row])
             level.store(state, goal, stored_action, next_states[row], achieved[index][row], goal_reached, row=int(row))
             if rows.testing[index - 1, row] and not hit:

@@ -262,13 +262,24 @@ class HRLMG(HierarchicalAlgorithm):
 
     # --------------------------------------------------------------- training
     def _store_option(
-        self, selector_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], outcome: OptionOutcome
+        self,
+        selector_obs: dict[str, np.ndarray],
+        final_obs: dict[str, np.ndarray],
+        outcome: OptionOutcome,
+        terminated: bool | None = None,
     ) -> bool:
-        """Store the selector's transition of an option and step its schedules; return whether it was relabelled."""
+        """Store the selector's transition of an option and step its schedules; return whether it was relabelled.
+
+        ``terminated`` (no bootstrap from ``final_obs``) defaults to ``outcome.mission_done``.
+        """
         next_selector_obs = {key: np.array(value) for key, value in final_obs.items()}
         selector_buffer: OptionReplayBuffer = self.selector.replay_buffer  # type: ignore[assignment]
         _, relabelled = selector_buffer.add_option(
-            selector_obs, next_selector_obs, outcome, outcome.mission_done, self.dynamic_goal_test
+            selector_obs,
+            next_selector_obs,
+            outcome,
+            outcome.mission_done if terminated is None else terminated,
+            self.dynamic_goal_test,
         )
         self.selector.num_timesteps += 1
         self.selector._current_progress_remaining = self._current_progress_remaining
@@ -278,8 +289,10 @@ class HRLMG(HierarchicalAlgorithm):
     def _on_option_end(
         self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
     ) -> None:
-        outcome = OptionOutcome(end.end_goal_index, end.newly_reached, end.first_reached, terminated)
-        relabelled = self._store_option(option_obs, final_obs, outcome)
+        # an episode also terminates on a failure (an Ant made with terminate_on_fall fell over)
+        mission_done = terminated and bool(np.all(final_obs["reached"]))
+        outcome = OptionOutcome(end.end_goal_index, end.newly_reached, end.first_reached, mission_done)
+        relabelled = self._store_option(option_obs, final_obs, outcome, terminated)
         self._total_options += 1
         self._relabelled_options += int(relabelled)
         self._relabelled_upper_transitions += end.relabelled_transitions

@@ -1,0 +1,105 @@
+"""Falls: the Ant's ``terminate_on_fall`` option and how the goal hierarchies store a failed episode."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import sb3_hrlmg  # noqa: F401  (registers the ids)
+from sb3_hrlmg import HAC, HRLMG
+
+TINY: dict[str, Any] = dict(buffer_size=5_000, batch_size=16, gradient_steps=1, net_arch=(16,), learning_starts=10_000)
+
+
+def _upside_down(env: gym.Env) -> None:
+    """Turn the ant's torso upside down (half a turn about x) where it stands."""
+    ant = env.unwrapped
+    qpos, qvel = ant.data.qpos.copy(), ant.data.qvel.copy()
+    qpos[3:7] = (0.0, 1.0, 0.0, 0.0)  # quaternion (w, x, y, z)
+    ant.set_state(qpos, qvel)
+
+
+@pytest.mark.parametrize("env_id", ["AntMultiGoal-v0", "AntFourRoomsMultiGoal-v0"])
+def test_terminate_on_fall_ends_the_episode_unsuccessfully(env_id: str) -> None:
+    env = gym.make(env_id, terminate_on_fall=True)
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(np.zeros(8))
+    assert not terminated and not info["fell_over"]  # standing: nothing changes
+    _upside_down(env)
+    _, reward, terminated, truncated, info = env.step(np.zeros(8))
+    assert info["fell_over"] and terminated and not truncated
+    assert reward == 0.0 and not info["is_success"]
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(8))
+
+
+def test_without_the_option_a_fall_goes_on() -> None:
+    env = gym.make("AntMultiGoal-v0")
+    env.reset(seed=0)
+    _upside_down(env)
+    _, _, terminated, _, info = env.step(np.zeros(8))
+    assert info["fell_over"] and not terminated
+
+
+def test_bad_terminate_on_fall_raises() -> None:
+    with pytest.raises(ValueError, match="terminate_on_fall must be True or False"):
+        gym.make("AntMultiGoal-v0", terminate_on_fall="yes")
+
+
+class FailAt(gym.Wrapper):
+    """Terminates every episode unsuccessfully at step ``step`` (as a fallen Ant with ``terminate_on_fall``)."""
+
+    def __init__(self, env: gym.Env, step: int) -> None:
+        super().__init__(env)
+        self.fail_step, self.elapsed = step, 0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self.elapsed = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.elapsed += 1
+        if self.elapsed == self.fail_step and not terminated:
+            terminated, truncated = True, False
+            info = dict(info, is_success=False, fell_over=True)
+        return obs, reward, terminated, truncated, info
+
+
+def _failing_point_env(step: int) -> DummyVecEnv:
+    return DummyVecEnv([lambda: Monitor(FailAt(gym.make("PointMultiGoal-v0", n_goals=2), step))])
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_a_failed_episode_stores_penalties_at_every_level(algorithm: type) -> None:
+    """The failing step's transitions: reward ``subgoal_penalty``, no bootstrap, never relabelled."""
+    model = algorithm(_failing_point_env(30), seed=0, horizon=4, **TINY)
+    model.learn(30)
+    penalty = model.actuator.subgoal_penalty
+    for level in model.actuator.levels:
+        buffer = level.buffer
+        assert buffer.open_size() == 0
+        last = buffer.size() - 1
+        assert buffer.rewards[last, 0] == penalty and buffer.dones[last, 0] == 1.0
+        assert not buffer.relabel_allowed[last]
+        # the earlier transitions are ordinary ones: -1 or 0, relabelled in hindsight
+        assert set(np.unique(buffer.rewards[:last, 0][buffer.relabel_allowed[:last]])) <= {-1.0, 0.0}
+    bottom = model.actuator.levels[0].buffer
+    assert bottom.size() == 30 and int((~bottom.relabel_allowed[: bottom.size()]).sum()) == 1
+    if algorithm is HRLMG:
+        selector = model.selector.replay_buffer
+        last = selector.size() - 1
+        # a failure, not the mission accomplished: -1 and no bootstrap from the failed state
+        assert selector.rewards[last, 0] == -1.0 and selector.dones[last, 0] == 1.0
+
+
+def test_an_unfailed_episode_stores_no_failure_penalty() -> None:
+    model = HRLMG(_failing_point_env(10_000), seed=0, horizon=4, subgoal_testing=False, **TINY)
+    model.learn(60)
+    bottom = model.actuator.levels[0].buffer
+    assert bottom.relabel_allowed[: bottom.size()].all()
