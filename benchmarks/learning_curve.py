@@ -117,7 +117,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--train-env-kwargs",
         default="{}",
-        help='JSON dict of kwargs of the training environments only, e.g. \'{"terminate_on_fall": true}\'',
+        help="JSON dict of kwargs of the training environments only, e.g. '{\"terminate_on_fall\": true}'",
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--batch-episodes", type=int, default=100, help="training episodes per batch")
