@@ -103,3 +103,29 @@ def test_an_unfailed_episode_stores_no_failure_penalty() -> None:
     model.learn(60)
     bottom = model.actuator.levels[0].buffer
     assert bottom.relabel_allowed[: bottom.size()].all()
+
+
+def test_primitive_action_scale_shrinks_the_bottom_levels_actions(tmp_path) -> None:
+    env = gym.make("PointMultiGoal-v0", n_goals=2)
+    high = env.action_space.high
+    model = HRLMG(env, seed=0, horizon=4, primitive_action_scale=0.5, **dict(TINY, learning_starts=0))
+    taken: list[np.ndarray] = []
+    step = model._step_one
+    model._step_one = lambda env, action: (taken.append(np.array(action)), step(env, action))[1]  # type: ignore[method-assign]
+    model.learn(200)  # exploring: 30% uniform actions, which now stay in the smaller box too
+    taken_actions = np.stack(taken)
+    assert np.abs(taken_actions).max() <= 0.5 * high.max() + 1e-9
+    assert np.abs(taken_actions).max() > 0.4 * high.max()  # the uniform draws fill it
+    model.save(tmp_path / "model")
+    obs, _ = env.reset(seed=1)
+    full = HRLMG.load(tmp_path / "model", primitive_action_scale=1.0)
+    action, state = model.predict(obs, deterministic=True)
+    assert np.all(np.abs(action) <= 0.5 * high + 1e-9)
+    assert HRLMG.load(tmp_path / "model").actuator_settings.primitive_action_scale == 0.5
+    assert full.actuator_settings.primitive_action_scale == 1.0
+
+
+@pytest.mark.parametrize("scale", [0.0, 1.5, -0.2, True])
+def test_bad_primitive_action_scale_raises(scale: Any) -> None:
+    with pytest.raises(ValueError, match=r"primitive_action_scale must be a number in \(0, 1\]"):
+        HRLMG("PointMultiGoal-v0", primitive_action_scale=scale)

@@ -389,7 +389,7 @@ class HierarchicalAlgorithm(CheckedLoad):
         goal_spec, settings = self.goal_spec, self.actuator_settings
         top = index == n_levels - 1
         if index == 0:
-            action_space, subgoal_cells = self.action_space, None
+            action_space, subgoal_cells = self._primitive_action_space(), None
             algorithm = "dqn" if isinstance(self.action_space, spaces.Discrete) else settings.level_algorithm
         else:
             action_space, algorithm, subgoal_cells = self._subgoal_level_parts()
@@ -406,6 +406,17 @@ class HierarchicalAlgorithm(CheckedLoad):
             cell_coordinates=self._cell_coordinates(),
             child_goal_test=None if index == 0 else goal_spec.subgoal_test,
         )
+
+    def _primitive_action_space(self) -> spaces.Space:
+        """The bottom level's action space: the environment's, a ``Box`` shrunk about its centre by
+        ``primitive_action_scale``."""
+        scale = float(self.actuator_settings.primitive_action_scale)
+        space = self.action_space
+        if scale == 1.0 or not isinstance(space, spaces.Box):
+            return space
+        centre = (space.high.astype(np.float64) + space.low) / 2.0
+        half_range = (space.high.astype(np.float64) - space.low) / 2.0 * scale
+        return spaces.Box((centre - half_range).astype(space.dtype), (centre + half_range).astype(space.dtype))
 
     def _build_actuator(
         self,

@@ -111,6 +111,11 @@ class ActuatorSettings:
         level's exploration: uniform over the subgoal box with ``random_action_prob``, else Gaussian)
         or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only, no uniform subgoals;
         on the published Ant model it changed neither success nor falls, ``results/README.md``).
+    :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
+        its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
+        torques than the motors allow: the deterministic policies of the Ant runs fell over in 17-19%
+        of their test episodes, and 1-2% with their torques scaled by 0.8 at test time
+        (``benchmarks/fall_proxy.py``, ``results/README.md``).
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -141,6 +146,7 @@ class ActuatorSettings:
     reachable_subgoals: bool | None = None
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
+    primitive_action_scale: float = 1.0
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -171,6 +177,9 @@ class ActuatorSettings:
             raise ValueError(
                 f"null_subgoal_redraw_noise must be one of {REDRAW_NOISES}, got {self.null_subgoal_redraw_noise!r}"
             )
+        scale = self.primitive_action_scale
+        if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
+            raise ValueError(f"primitive_action_scale must be a number in (0, 1], got {scale!r}")
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
         # a list from a YAML config or a JSON zip: one hashable, immutable form
