@@ -119,7 +119,7 @@ def test_primitive_action_scale_shrinks_the_bottom_levels_actions(tmp_path) -> N
     model.save(tmp_path / "model")
     obs, _ = env.reset(seed=1)
     full = HRLMG.load(tmp_path / "model", primitive_action_scale=1.0)
-    action, state = model.predict(obs, deterministic=True)
+    action, _ = model.predict(obs, deterministic=True)
     assert np.all(np.abs(action) <= 0.5 * high + 1e-9)
     assert HRLMG.load(tmp_path / "model").actuator_settings.primitive_action_scale == 0.5
     assert full.actuator_settings.primitive_action_scale == 1.0

@@ -101,3 +101,43 @@ def test_a_model_saved_before_the_redraw_noise_loads_with_exploration_redraws() 
     assert HRLMG.load(PUBLISHED_POINT).null_subgoal_redraw_noise == "exploration"
     with pytest.raises(ValueError, match="null_subgoal_redraw_noise must be one of"):
         ActuatorSettings(null_subgoal_redraw_noise="uniform")
+
+
+def bottom_subgoals_of_a_still_robot(redraw_without_progress: bool, steps: int) -> list[np.ndarray]:
+    """The bottom level's subgoal at each of ``steps`` deterministic predictions, on a point whose
+    bottom level never moves it (zero actions) and whose upper level always proposes the same far subgoal."""
+    model = HRLMG(
+        "PointMultiGoal-v0", seed=0, horizon=3, learning_starts=0, redraw_without_progress=redraw_without_progress
+    )
+    bottom, upper = model.actuator.levels
+    bottom._network = lambda inputs: np.zeros((inputs.shape[0], 2))  # type: ignore[method-assign]
+    upper._network = lambda inputs: np.full((inputs.shape[0], 2), 0.5)  # type: ignore[method-assign]
+    env = model.env.envs[0]  # type: ignore[union-attr]
+    obs, _ = env.reset(seed=1)
+    state, start, subgoals = None, np.array([True]), []
+    for _ in range(steps):
+        batch = {key: np.asarray(value)[None] for key, value in obs.items()}
+        action, state = model.predict(batch, state=state, episode_start=start, deterministic=True)
+        subgoals.append(state[0, model.actuator._subgoal_slice(0)].copy())
+        obs, *_ = env.step(action[0])
+        start = np.array([False])
+    return subgoals
+
+
+def test_a_level_whose_child_made_no_progress_draws_its_next_proposal_again() -> None:
+    horizon = 3
+    kept = bottom_subgoals_of_a_still_robot(False, 2 * horizon + 1)
+    redrawn = bottom_subgoals_of_a_still_robot(True, 2 * horizon + 1)
+    # without the rule the same state gives the same proposal after every missed attempt
+    assert all(np.array_equal(kept[0], subgoal) for subgoal in kept)
+    # with it, the first proposal is the policy's, the next ones (from the unchanged state) are drawn again
+    np.testing.assert_array_equal(redrawn[0], kept[0])
+    assert all(np.array_equal(redrawn[k], redrawn[0]) for k in range(horizon))
+    assert not np.array_equal(redrawn[horizon], redrawn[0])
+    assert not np.array_equal(redrawn[2 * horizon], redrawn[horizon])
+
+
+def test_redraw_without_progress_is_off_by_default_and_for_old_models() -> None:
+    assert not HRLMG("PointMultiGoal-v0").actuator.redraw_without_progress
+    assert not HRLMG.load(PUBLISHED_POINT).redraw_without_progress
+    assert HRLMG.load(PUBLISHED_POINT, redraw_without_progress=True).actuator.redraw_without_progress

@@ -104,6 +104,9 @@ class HierarchyRows:
     :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
     :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached (training's
         statistics, as the three above).
+    :param anchors: per level ``i >= 1`` (entry ``i - 1``), the goal its child had achieved when level
+        ``i`` last proposed in the current pursuit, ``(n_envs, subgoal_dim)`` (NaN: no proposal yet):
+        a child that is still there when level ``i`` proposes again made no progress in the attempt.
     :param subgoals_needed: some row's bottom level has no goal (its attempt ended, or the pursuit
         just began): a level above must propose before the next primitive action.
     """
@@ -119,6 +122,7 @@ class HierarchyRows:
     first_reached: np.ndarray
     child_attempts: np.ndarray
     child_hits: np.ndarray
+    anchors: list[np.ndarray]
     subgoals_needed: bool = True
 
     @property
@@ -142,6 +146,11 @@ class GoalHierarchy:
     :param hindsight_action: store the achieved subgoal as the action when the child missed.
     :param reachable_subgoals: restrict the greedy proposals of levels over discrete subgoal cells
         to the cells the level below can reach by its own Q-values (it must be a discrete level).
+    :param redraw_without_progress: a level whose child is still where it was (within the child's
+        goal test) when the level last proposed draws its next proposal again, as a null proposal is
+        (``LevelConfig.null_subgoal_redraws`` times at most, the first one always): from an unchanged
+        state a deterministic hierarchy would propose the same subgoal, and a child that stood still
+        under it would stand still again.
     """
 
     def __init__(
@@ -154,6 +163,7 @@ class GoalHierarchy:
         subgoal_penalty: float = -10.0,
         hindsight_action: bool = True,
         reachable_subgoals: bool = False,
+        redraw_without_progress: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -167,6 +177,7 @@ class GoalHierarchy:
         self.subgoal_penalty = subgoal_penalty
         self.hindsight_action = hindsight_action
         self.reachable_subgoals = reachable_subgoals
+        self.redraw_without_progress = redraw_without_progress
         if reachable_subgoals:
             for child, level in zip(self.levels[:-1], self.levels[1:], strict=True):
                 if level.subgoal_cells is not None and not child.discrete:
@@ -219,6 +230,7 @@ class GoalHierarchy:
             first_reached=np.full(n_envs, -1, dtype=np.int64),
             child_attempts=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
             child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
+            anchors=[np.full((n_envs, self.goal_spec.subgoal_dim), np.nan) for _ in range(self.n_levels - 1)],
         )
 
     def begin(self, rows: HierarchyRows, row: int, end_goal: np.ndarray, end_goal_index: int) -> None:
@@ -234,6 +246,8 @@ class GoalHierarchy:
         rows.first_reached[row] = -1
         rows.child_attempts[:, row] = 0
         rows.child_hits[:, row] = 0
+        for anchor in rows.anchors:
+            anchor[row] = np.nan
         rows.subgoals_needed = True
 
     def actions(
@@ -261,13 +275,20 @@ class GoalHierarchy:
             allowed = None
             if self.reachable_subgoals and level.subgoal_cells is not None:
                 allowed = self.reachable_cells(index, at)  # (m, n_cells)
+            achieved = self.projections[index - 1](at)  # (m, subgoal_dim): where the child is
+            stuck = None
+            if self.redraw_without_progress:
+                # NaN anchors (no proposal yet in the pursuit) never pass a goal test
+                stuck = self.tests[index - 1](achieved, rows.anchors[index - 1][proposing])  # (m,)
+            rows.anchors[index - 1][proposing] = achieved
             subgoals, buffer_actions = level.act_rows(
                 at,
                 rows.goals[index][proposing],
                 ~rows.testing[index, proposing],
                 rng,
-                achieved_subgoals=self.projections[index - 1](at),
+                achieved_subgoals=achieved,
                 allowed=allowed,
+                stuck=stuck,
             )
             testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
             if training and self.subgoal_testing:
@@ -535,11 +556,16 @@ class GoalHierarchy:
         """A fresh prediction state for ``n_envs`` environments: no end goal chosen yet."""
         state = np.zeros((n_envs, self.state_size(n_goals)), dtype=np.float64)
         state[:, 0] = -1
+        state[:, self._anchor_slice()] = np.nan
         return state
 
     def _subgoal_slice(self, level: int) -> slice:
         """The prediction state's columns of the goal of level ``level`` (below the top)."""
         return self._state_columns[level]
+
+    def _anchor_slice(self) -> slice:
+        """The prediction state's columns of the anchors (``HierarchyRows.anchors``, bottom first)."""
+        return self._state_columns[-2]
 
     def _reached_slice(self) -> slice:
         """The prediction state's columns of the end goals reached (the last ones)."""
@@ -547,18 +573,21 @@ class GoalHierarchy:
 
     @functools.cached_property
     def _state_columns(self) -> list[slice]:
-        """The prediction state's columns of each subgoal (bottom first), then of the goals reached
-        (computed once: :meth:`predict` reads them on every call)."""
+        """The prediction state's columns of each subgoal (bottom first), then of all anchors, then of
+        the goals reached (computed once: :meth:`predict` reads them on every call)."""
         dim, start = self.goal_spec.subgoal_dim, 1 + self.n_levels
-        columns = [slice(start + level * dim, start + (level + 1) * dim) for level in range(self.n_levels - 1)]
-        return [*columns, slice(start + (self.n_levels - 1) * dim, None)]
+        below_top = self.n_levels - 1
+        columns = [slice(start + level * dim, start + (level + 1) * dim) for level in range(below_top)]
+        anchors = slice(start + below_top * dim, start + 2 * below_top * dim)
+        return [*columns, anchors, slice(anchors.stop, None)]
 
     def pack_state(self, rows: HierarchyRows, reached: np.ndarray) -> np.ndarray:
         """The prediction state of ``rows``, ``(n_envs, state_size)``, with the end goals ``reached``
         ``(n_envs, n_goals)`` at the observation acted on.
 
         A row holds ``[end goal index (-1: none), actions taken by each level under its current goal
-        (bottom first), the goal of each level below the top (bottom first)..., reached...]``: what
+        (bottom first), the goal of each level below the top (bottom first)..., the anchor of each
+        level above the bottom (NaN: none)..., reached...]``: what
         :meth:`unpack_state` needs to go on (between two predictions every level of a row with an end
         goal has a goal; testing and the pending transitions are training's).
         """
@@ -568,6 +597,7 @@ class GoalHierarchy:
         state[:, 1 : 1 + n_levels] = rows.taken.T
         for level in range(n_levels - 1):
             state[:, self._subgoal_slice(level)] = rows.goals[level]
+        state[:, self._anchor_slice()] = np.concatenate(rows.anchors, axis=1)
         state[:, self._reached_slice()] = reached
         return state
 
@@ -585,6 +615,8 @@ class GoalHierarchy:
         rows.taken = state[:, 1 : 1 + self.n_levels].T.astype(np.int64)
         for level in range(top):
             rows.goals[level] = state[:, self._subgoal_slice(level)].copy()
+        anchors = state[:, self._anchor_slice()]  # (n_envs, top * subgoal_dim)
+        rows.anchors = [a.copy() for a in np.split(anchors, top, axis=1)]
         rows.goals[top][pursuing] = obs["desired_goals"][pursuing, goal_index[pursuing]]
         reached = np.asarray(obs["reached"], dtype=bool)
         previous = state[:, self._reached_slice()] > 0

@@ -377,10 +377,12 @@ class GoalLevel:
         rng: np.random.Generator,
         achieved_subgoals: np.ndarray | None = None,
         allowed: np.ndarray | None = None,
+        stuck: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`act` for ``m`` rows at once (one network call): ``states`` ``(m, state_dim)``, ``goals``
         ``(m, goal_dim)``, ``explore`` ``(m,)`` bool, ``achieved_subgoals`` ``(m, subgoal_dim)``,
-        ``allowed`` ``(m, n_actions)`` bool.
+        ``allowed`` ``(m, n_actions)`` bool; ``stuck`` ``(m,)`` bool: rows whose proposal is drawn again
+        as a null one is, at least once (``GoalHierarchy(redraw_without_progress=True)``).
 
         Returns the actions in environment units ``(m, action_dim)`` (``(m,)`` indices for a discrete
         level without subgoal cells) and in the buffer's units ``(m, buffer_action_dim)``. The random
@@ -423,7 +425,10 @@ class GoalLevel:
             # a proposal the level below already achieves would end its attempt after one action
             # without progress; from a still state the same deterministic proposal would follow
             gaussian = self.config.redraw_noise == "gaussian"
-            for null_row in np.flatnonzero(self.child_goal_test(achieved_subgoals, actions)):
+            null = self.child_goal_test(achieved_subgoals, actions)  # (m,)
+            if stuck is not None:
+                null = null | stuck
+            for null_row in np.flatnonzero(null):
                 for _ in range(redraws):
                     scaled[null_row] = self._explored(outputs[null_row], rng, uniform=not gaussian)
                     actions[null_row] = self.unscale(scaled[null_row])

@@ -42,7 +42,11 @@ RESOLVED_FIELDS = (
 
 #: settings added after models were first saved, with the value that reproduces a model saved
 #: before the setting existed (it was trained and evaluated so)
-LEGACY_SETTING_VALUES: Mapping[str, Any] = {"null_subgoal_redraws": 0, "null_subgoal_redraw_noise": "exploration"}
+LEGACY_SETTING_VALUES: Mapping[str, Any] = {
+    "null_subgoal_redraws": 0,
+    "null_subgoal_redraw_noise": "exploration",
+    "redraw_without_progress": False,
+}
 
 
 def _is_integer(value: object) -> bool:
@@ -111,6 +115,11 @@ class ActuatorSettings:
         level's exploration: uniform over the subgoal box with ``random_action_prob``, else Gaussian)
         or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only, no uniform subgoals;
         on the published Ant model it changed neither success nor falls, ``results/README.md``).
+    :param redraw_without_progress: with ``null_subgoal_redraws`` > 0, a level whose child is still
+        where it was (within the child's goal test) when the level last proposed draws its next
+        proposal again, as a null proposal is (beyond the paper): the second deadlock of a deterministic
+        hierarchy, where the bottom level stands still under a subgoal 0.5-1.3 away and the upper level,
+        from the unchanged state, proposes it again (``results/README.md``). False: the proposal is kept.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of the Ant runs fell over in 17-19%
@@ -146,6 +155,7 @@ class ActuatorSettings:
     reachable_subgoals: bool | None = None
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
+    redraw_without_progress: bool = False
     primitive_action_scale: float = 1.0
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
@@ -177,6 +187,8 @@ class ActuatorSettings:
             raise ValueError(
                 f"null_subgoal_redraw_noise must be one of {REDRAW_NOISES}, got {self.null_subgoal_redraw_noise!r}"
             )
+        if not isinstance(self.redraw_without_progress, bool | np.bool_):
+            raise ValueError(f"redraw_without_progress must be True or False, got {self.redraw_without_progress!r}")
         scale = self.primitive_action_scale
         if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
             raise ValueError(f"primitive_action_scale must be a number in (0, 1], got {scale!r}")
@@ -342,4 +354,5 @@ class ActuatorSettings:
             subgoal_penalty=penalty,
             hindsight_action=self.hindsight_action,
             reachable_subgoals=bool(self.reachable_subgoals),
+            redraw_without_progress=self.redraw_without_progress,
         )
