@@ -129,3 +129,18 @@ def test_primitive_action_scale_shrinks_the_bottom_levels_actions(tmp_path) -> N
 def test_bad_primitive_action_scale_raises(scale: Any) -> None:
     with pytest.raises(ValueError, match=r"primitive_action_scale must be a number in \(0, 1\]"):
         HRLMG("PointMultiGoal-v0", primitive_action_scale=scale)
+
+
+def test_deterministic_action_scale_scales_only_deterministic_predictions() -> None:
+    env = gym.make("PointMultiGoal-v0", n_goals=2)
+    model = HRLMG(env, seed=0, horizon=4, **TINY)
+    scaled = HRLMG(env, seed=0, horizon=4, deterministic_action_scale=0.5, **TINY)
+    scaled.set_parameters(model.get_parameters())
+    obs, _ = env.reset(seed=3)
+    full_action, _ = model.predict(obs, deterministic=True)
+    half_action, _ = scaled.predict(obs, deterministic=True)
+    centre = (env.action_space.high + env.action_space.low) / 2
+    np.testing.assert_allclose(half_action - centre, 0.5 * (full_action - centre), rtol=1e-6, atol=1e-7)
+    # exploring predictions and training keep the policy's own scale: the same random stream, the same actions
+    model._rng, scaled._rng = np.random.default_rng(5), np.random.default_rng(5)
+    np.testing.assert_allclose(model.predict(obs, deterministic=False)[0], scaled.predict(obs, deterministic=False)[0])

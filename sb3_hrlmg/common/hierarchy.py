@@ -151,6 +151,9 @@ class GoalHierarchy:
         (``LevelConfig.null_subgoal_redraws`` times at most, the first one always): from an unchanged
         state a deterministic hierarchy would propose the same subgoal, and a child that stood still
         under it would stand still again.
+    :param deterministic_action_scale: in prediction, a continuous bottom level that acts without
+        exploration (``deterministic``) scales its actions about the action box's centre by this
+        factor, in (0, 1]; training is unchanged.
     """
 
     def __init__(
@@ -164,6 +167,7 @@ class GoalHierarchy:
         hindsight_action: bool = True,
         reachable_subgoals: bool = False,
         redraw_without_progress: bool = False,
+        deterministic_action_scale: float = 1.0,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -178,6 +182,7 @@ class GoalHierarchy:
         self.hindsight_action = hindsight_action
         self.reachable_subgoals = reachable_subgoals
         self.redraw_without_progress = redraw_without_progress
+        self.deterministic_action_scale = deterministic_action_scale
         if reachable_subgoals:
             for child, level in zip(self.levels[:-1], self.levels[1:], strict=True):
                 if level.subgoal_cells is not None and not child.discrete:
@@ -303,7 +308,11 @@ class GoalHierarchy:
             rows.taken[index - 1, proposing] = 0
             rows.testing[index - 1, proposing] = testing
         rows.subgoals_needed = False
-        actions, buffer_actions = self.levels[0].act_rows(states, rows.goals[0], ~rows.testing[0], rng)
+        bottom = self.levels[0]
+        actions, buffer_actions = bottom.act_rows(states, rows.goals[0], ~rows.testing[0], rng)
+        if not training and self.deterministic_action_scale != 1.0 and not bottom.discrete:
+            steady = rows.testing[0]  # (n_envs,) bool: the rows acting without exploration
+            actions[steady] = bottom.unscale(buffer_actions[steady] * self.deterministic_action_scale)
         rows.taken[0] += 1
         rows.proposal_state[0] = states
         rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)

@@ -46,6 +46,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "null_subgoal_redraws": 0,
     "null_subgoal_redraw_noise": "exploration",
     "redraw_without_progress": False,
+    "deterministic_action_scale": 1.0,
 }
 
 
@@ -125,6 +126,14 @@ class ActuatorSettings:
         torques than the motors allow: the deterministic policies of the Ant runs fell over in 17-19%
         of their test episodes, and 1-2% with their torques scaled by 0.8 at test time
         (``benchmarks/fall_proxy.py``, ``results/README.md``).
+    :param deterministic_action_scale: in prediction with ``deterministic=True`` (the protocol's test
+        episodes), a continuous bottom level scales its actions about the action box's centre by this
+        factor, in (0, 1] (beyond the paper; training is unchanged). Why: in training the bottom level
+        executes the policy's action only with its noise, and a uniform action in
+        ``random_action_prob`` of the steps, so on average about ``1 - random_action_prob`` of it;
+        the deterministic policy's full actions are stronger than anything it was trained under. On
+        the Ant the final models of three runs fell over in 15-27% of their test episodes at 1.0
+        and 3-9% at 0.8 (``benchmarks/fall_proxy.py``, ``results/README.md``). 1: the policy's actions.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -157,6 +166,7 @@ class ActuatorSettings:
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool = False
     primitive_action_scale: float = 1.0
+    deterministic_action_scale: float = 1.0
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -189,9 +199,10 @@ class ActuatorSettings:
             )
         if not isinstance(self.redraw_without_progress, bool | np.bool_):
             raise ValueError(f"redraw_without_progress must be True or False, got {self.redraw_without_progress!r}")
-        scale = self.primitive_action_scale
-        if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
-            raise ValueError(f"primitive_action_scale must be a number in (0, 1], got {scale!r}")
+        for name in ("primitive_action_scale", "deterministic_action_scale"):
+            scale = getattr(self, name)
+            if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
+                raise ValueError(f"{name} must be a number in (0, 1], got {scale!r}")
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
         # a list from a YAML config or a JSON zip: one hashable, immutable form
@@ -355,4 +366,5 @@ class ActuatorSettings:
             hindsight_action=self.hindsight_action,
             reachable_subgoals=bool(self.reachable_subgoals),
             redraw_without_progress=self.redraw_without_progress,
+            deterministic_action_scale=float(self.deterministic_action_scale),
         )
