@@ -31,8 +31,15 @@ GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
 #: results name the runs behind each entry)
 ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
     "HRLMG": {
-        # HAC's "no updates in the first 25 episodes" (the README's Ant runs)
-        "AntMultiGoal-v0": {"learning_starts": 25_000},
+        # HAC's "no updates in the first 25 episodes" (the README's Ant runs). Beyond the paper, measured
+        # on the final models of three runs (results/README.md, "The Ant's falls and stalls"): the
+        # deterministic policy's torques at 0.8 (test falls 15-27% -> 3-9%) and redraws where the
+        # bottom level stood still under a subgoal (stalls 3-17% -> 0)
+        "AntMultiGoal-v0": {
+            "learning_starts": 25_000,
+            "deterministic_action_scale": 0.8,
+            "redraw_without_progress": True,
+        },
         "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
         # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
         # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned

@@ -144,3 +144,10 @@ def test_deterministic_action_scale_scales_only_deterministic_predictions() -> N
     # exploring predictions and training keep the policy's own scale: the same random stream, the same actions
     model._rng, scaled._rng = np.random.default_rng(5), np.random.default_rng(5)
     np.testing.assert_allclose(model.predict(obs, deterministic=False)[0], scaled.predict(obs, deterministic=False)[0])
+
+
+def test_the_ant_reachers_deterministic_torques_default_to_0_8() -> None:
+    assert HRLMG("AntMultiGoal-v0").actuator.deterministic_action_scale == 0.8
+    assert HRLMG("AntMultiGoal-v0", deterministic_action_scale=1.0).actuator.deterministic_action_scale == 1.0
+    assert HRLMG("PointMultiGoal-v0").actuator.deterministic_action_scale == 1.0
+    assert HAC("AntMultiGoal-v0").actuator.deterministic_action_scale == 1.0

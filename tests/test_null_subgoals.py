@@ -137,7 +137,9 @@ def test_a_level_whose_child_made_no_progress_draws_its_next_proposal_again() ->
     assert not np.array_equal(redrawn[2 * horizon], redrawn[horizon])
 
 
-def test_redraw_without_progress_is_off_by_default_and_for_old_models() -> None:
+def test_redraw_without_progress_is_on_for_the_ant_reacher_and_off_elsewhere_and_for_old_models() -> None:
+    assert HRLMG("AntMultiGoal-v0").actuator.redraw_without_progress
+    assert not HAC("AntMultiGoal-v0").actuator.redraw_without_progress
     assert not HRLMG("PointMultiGoal-v0").actuator.redraw_without_progress
     assert not HRLMG.load(PUBLISHED_POINT).redraw_without_progress
     assert HRLMG.load(PUBLISHED_POINT, redraw_without_progress=True).actuator.redraw_without_progress

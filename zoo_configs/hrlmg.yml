@@ -10,6 +10,8 @@ AntMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 25000
+  deterministic_action_scale: 0.8
+  redraw_without_progress: true
   batch_size: 1024
   gradient_steps: 40
   buffer_size: 1000000

@@ -37,6 +37,8 @@ RESOLVED_FIELDS = (
     "subgoal_penalty",
     "critic_bound",
     "null_subgoal_redraws",
+    "redraw_without_progress",
+    "deterministic_action_scale",
     *GRID_OPTIONS,
 )
 
@@ -121,6 +123,8 @@ class ActuatorSettings:
         proposal again, as a null proposal is (beyond the paper): the second deadlock of a deterministic
         hierarchy, where the bottom level stands still under a subgoal 0.5-1.3 away and the upper level,
         from the unchanged state, proposes it again (``results/README.md``). False: the proposal is kept.
+        ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher True;
+        False where none is listed); a model saved before the setting existed loads with False.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of the Ant runs fell over in 17-19%
@@ -134,6 +138,8 @@ class ActuatorSettings:
         the deterministic policy's full actions are stronger than anything it was trained under. On
         the Ant the final models of three runs fell over in 15-27% of their test episodes at 1.0
         and 3-9% at 0.8 (``benchmarks/fall_proxy.py``, ``results/README.md``). 1: the policy's actions.
+        ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher 0.8;
+        1.0 where none is listed); a model saved before the setting existed loads with 1.0.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -164,9 +170,9 @@ class ActuatorSettings:
     reachable_subgoals: bool | None = None
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
-    redraw_without_progress: bool = False
+    redraw_without_progress: bool | None = None
     primitive_action_scale: float = 1.0
-    deterministic_action_scale: float = 1.0
+    deterministic_action_scale: float | None = None
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -197,10 +203,14 @@ class ActuatorSettings:
             raise ValueError(
                 f"null_subgoal_redraw_noise must be one of {REDRAW_NOISES}, got {self.null_subgoal_redraw_noise!r}"
             )
-        if not isinstance(self.redraw_without_progress, bool | np.bool_):
-            raise ValueError(f"redraw_without_progress must be True or False, got {self.redraw_without_progress!r}")
+        if self.redraw_without_progress is not None and not isinstance(self.redraw_without_progress, bool | np.bool_):
+            raise ValueError(
+                f"redraw_without_progress must be None, True or False, got {self.redraw_without_progress!r}"
+            )
         for name in ("primitive_action_scale", "deterministic_action_scale"):
             scale = getattr(self, name)
+            if scale is None and name == "deterministic_action_scale":
+                continue
             if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
                 raise ValueError(f"{name} must be a number in (0, 1], got {scale!r}")
         check_learning_rate("learning_rate", self.learning_rate)
@@ -319,8 +329,13 @@ class ActuatorSettings:
             discrete_subgoals=discrete,
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
-            # without a listed default, every proposal is kept (the paper's behaviour)
+            # without a listed default, every proposal is kept and the policy's actions are taken
+            # as they are (the paper's behaviour)
             null_subgoal_redraws=redraws if redraws is not None else 0,
+            redraw_without_progress=bool(settings.redraw_without_progress),
+            deterministic_action_scale=(
+                1.0 if settings.deterministic_action_scale is None else float(settings.deterministic_action_scale)
+            ),
         )
 
     # ---------------------------------------------------------- components
@@ -365,6 +380,6 @@ class ActuatorSettings:
             subgoal_penalty=penalty,
             hindsight_action=self.hindsight_action,
             reachable_subgoals=bool(self.reachable_subgoals),
-            redraw_without_progress=self.redraw_without_progress,
-            deterministic_action_scale=float(self.deterministic_action_scale),
+            redraw_without_progress=bool(self.redraw_without_progress),
+            deterministic_action_scale=float(self.deterministic_action_scale or 1.0),
         )
