@@ -9,7 +9,10 @@ fresh model on ``Maze2DMultiGoal-v0`` with 2 goals in the package's batch protoc
 primitive steps for the 49 free cells of m = 0, times (free cells / 49) for larger mazes, so both
 algorithms get the same budget per cell (:func:`sb3_hrlmg.reproduce.maze_step_budget`, the rule behind
 ``fig4.yml``'s budgets). The test episodes after the last batch are a cell's result (the paper: 20
-episodes per m, 4 seeds). ``--hyperparams`` and ``--n-envs`` apply to the HRL-MG groups.
+episodes per m, 4 seeds). ``--hyperparams`` and ``--n-envs`` apply to the HRL-MG groups;
+``--qlearning-n-envs K`` trains Q-learning with K agents side by side in numpy (``QLearning(n_agents=K)``,
+much faster per step; with large budgets give Q-learning a larger ``--batch-episodes``, since K agents
+finish episodes K times as fast and the test episodes run through the real environment).
 
 ``--out`` is the experiment's folder, in the runner's layout (the ``OUT/EXPERIMENT`` of ``python -m
 sb3_hrlmg.reproduce``; the experiment is named after the folder): ``<algo>_m<m>_s<seed>/`` per cell
@@ -97,12 +100,19 @@ def sweep_experiment(args: argparse.Namespace) -> Experiment:
             }
             if algo == "hrlmg":
                 group.update(hyperparams=hyperparams, n_envs=args.n_envs)
+            elif algo == "qlearning":
+                group.update(n_envs=args.qlearning_n_envs)
             groups[f"{algo}_m{m}"] = group
     steps = ", ".join(f"{algo} {budgets[algo]:,}" for algo in args.algos)
     description = (
         f"Maze sweep (benchmarks/maze_sweep.py): {', '.join(args.algos)} on {ENV_ID} with {N_GOALS} goals for m in "
         f"{list(args.m)}, seeds {list(args.seeds)}, steps per 49 free cells: {steps}; {args.eval_episodes} "
-        f"deterministic test episodes after every {args.batch_episodes} training episodes."
+        f"deterministic test episodes after every {args.batch_episodes} training episodes"
+        + (
+            f"; Q-learning with {args.qlearning_n_envs} agents side by side."
+            if "qlearning" in args.algos and args.qlearning_n_envs > 1
+            else "."
+        )
     )
     data = {
         "description": description,
@@ -135,6 +145,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help='JSON dict of further maze keywords, e.g. \'{"layout": "obstacles", "obstacle_density": 0.2}\'',
     )
     parser.add_argument("--n-envs", type=int, default=1, help="HRL-MG's training environments (a DummyVecEnv)")
+    parser.add_argument(
+        "--qlearning-n-envs",
+        type=int,
+        default=1,
+        help="Q-learning's agents side by side on the maze's layout in numpy (QLearning's n_agents; default 1: "
+        "the environment stepped in Python)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="the experiment's folder (cells, table.md)")
     parser.add_argument(
         "--backend", choices=BACKENDS, default="processes", help="how the runner runs the cells (default: processes)"
@@ -143,7 +160,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--dry-run", action="store_true", help="list the cells and their estimated cost, run nothing")
     parser.add_argument("--quiet", action="store_true", help="print only the table's path")
     args = parser.parse_args(argv)
-    for name in ("eval_episodes", "batch_episodes", "max_parallel"):
+    for name in ("eval_episodes", "batch_episodes", "max_parallel", "qlearning_n_envs"):
         least = 0 if name == "eval_episodes" else 1
         if getattr(args, name) < least:
             parser.error(f"--{name.replace('_', '-')} must be >= {least}, got {getattr(args, name)}")

@@ -323,6 +323,8 @@ class Maze2DMultiGoalEnv(gym.Env):
         ys, xs = np.nonzero(~self._walls)  # row-major order: cell index y * n + x increases
         self._free_cells = np.stack([xs, ys], axis=1).astype(np.int64)
         self._free_cells.setflags(write=False)
+        # the free cells' indices y * n + x, increasing (row-major order)
+        self._free_flat = ys.astype(np.int64) * n + xs.astype(np.int64)
 
         if not _is_int(n_goals) or not 1 <= n_goals <= xs.size - 1:
             raise ValueError(
@@ -389,6 +391,7 @@ class Maze2DMultiGoalEnv(gym.Env):
         self._needs_reset = True
         self._subgoal_markers = np.zeros((0, 2), dtype=np.int64)
         self._distance_cache: dict[int, np.ndarray] = {}
+        self._pair_test: np.ndarray | None = None
         self._figure: Any = None
         self._image: Any = None
 
@@ -568,44 +571,17 @@ class Maze2DMultiGoalEnv(gym.Env):
         unknown = set(options) - {"start", "goals"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; accepted: 'start', 'goals'")
-        test = self._goal_spec.goal_test
-        free = self._free_cells.astype(np.float64)
         start_cell = self._cell_index(options["start"], "options['start']") if "start" in options else None
-
-        if options.get("goals") is not None:
-            goals = self._check_goals(options["goals"])
-        else:
-            allowed = np.ones(free.shape[0], dtype=bool)
-            if start_cell is not None:  # goals the pinned start would already reach are left out
-                allowed &= ~test(free, self._cell_xy(start_cell).astype(np.float64))
-            candidates = np.flatnonzero(allowed)
-            if candidates.size < self._n_goals:
-                raise ValueError(
-                    f"only {candidates.size} free cells are outside the goal test of the start; "
-                    f"lower goal_threshold or n_goals ({self._n_goals})"
-                )
-            goals = self._free_cells[self.np_random.choice(candidates, size=self._n_goals, replace=False)]
+        pinned_goals = self._check_goals(options["goals"]) if options.get("goals") is not None else None
+        goals, hits, start_cell = self._draw_episode(self.np_random, start_cell, pinned_goals)
 
         # The goal test, applied once per episode: every free cell against every goal. The result is
         # a lookup cell index -> indices of the goals reached on that cell, so that `step` need not
         # call the test (this is the same test that relabelling uses, evaluated ahead of time).
-        hits = test(free[:, None, :], goals[None, :, :].astype(np.float64))  # (n_free, n_goals)
         goals_at: list[tuple[int, ...]] = [()] * (self._n * self._n)
         for row in np.flatnonzero(hits.any(axis=1)):
             x, y = self._free_cells[row]
             goals_at[int(y) * self._n + int(x)] = tuple(int(i) for i in np.flatnonzero(hits[row]))
-
-        if start_cell is None:
-            candidates = np.flatnonzero(~hits.any(axis=1))
-            if candidates.size == 0:
-                raise ValueError("every free cell reaches a goal under the goal test; lower goal_threshold")
-            x, y = self._free_cells[self.np_random.choice(candidates)]
-            start_cell = int(y) * self._n + int(x)
-        elif goals_at[start_cell]:
-            raise ValueError(
-                f"options['start'] {self._cell_xy(start_cell).tolist()} already reaches goal(s) "
-                f"{list(goals_at[start_cell])}; pin a start that reaches no goal"
-            )
 
         self._goals = np.asarray(goals, dtype=np.int64).copy()
         self._goals_f = self._goals.astype(np.float64)
@@ -618,6 +594,119 @@ class Maze2DMultiGoalEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._observation(), self._tracker.info(np.zeros(self._n_goals, dtype=bool))
+
+    def _draw_episode(
+        self, rng: np.random.Generator, start_cell: int | None = None, goals: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """One episode's goals and start, drawn with ``rng`` by the rules of :meth:`reset` (which calls it).
+
+        Goals: ``n_goals`` distinct free cells (``rng.choice`` without replacement), leaving out the
+        cells a pinned start would already reach; start: a free cell that reaches no goal
+        (``rng.choice``). ``start_cell`` (a cell index ``y * n + x``) and ``goals`` (checked cells
+        ``(n_goals, 2)``) pin them instead.
+
+        :return: the goals, int ``(n_goals, 2)`` rows ``(x, y)``; the goal test of every free cell
+            against every goal, bool ``(n_free, n_goals)`` (rows in :meth:`free_cells` order); the
+            start's cell index ``y * n + x``.
+        """
+        test = self._goal_spec.goal_test
+        free = self._free_cells.astype(np.float64)
+        if goals is None:
+            allowed = np.ones(free.shape[0], dtype=bool)
+            if start_cell is not None:  # goals the pinned start would already reach are left out
+                allowed &= ~test(free, self._cell_xy(start_cell).astype(np.float64))
+            candidates = np.flatnonzero(allowed)
+            if candidates.size < self._n_goals:
+                raise ValueError(
+                    f"only {candidates.size} free cells are outside the goal test of the start; "
+                    f"lower goal_threshold or n_goals ({self._n_goals})"
+                )
+            goals = self._free_cells[rng.choice(candidates, size=self._n_goals, replace=False)]
+        hits = np.asarray(test(free[:, None, :], goals[None, :, :].astype(np.float64)), dtype=bool)
+        if start_cell is None:
+            candidates = np.flatnonzero(~hits.any(axis=1))
+            if candidates.size == 0:
+                raise ValueError("every free cell reaches a goal under the goal test; lower goal_threshold")
+            x, y = self._free_cells[rng.choice(candidates)]
+            start_cell = int(y) * self._n + int(x)
+        elif hits[np.searchsorted(self._free_flat, start_cell)].any():
+            reached = np.flatnonzero(hits[np.searchsorted(self._free_flat, start_cell)]).tolist()
+            raise ValueError(
+                f"options['start'] {self._cell_xy(start_cell).tolist()} already reaches goal(s) "
+                f"{reached}; pin a start that reaches no goal"
+            )
+        return np.asarray(goals, dtype=np.int64), hits, int(start_cell)
+
+    def free_cell_goal_test(self) -> np.ndarray:
+        """The goal test between free cells, bool ``(n_free, n_free)`` indexed ``[cell, goal cell]``.
+
+        Entry ``[i, j]`` tells whether standing on free cell ``i`` reaches a goal on free cell ``j``
+        (rows of :meth:`free_cells`): the environment's goal test, evaluated once for every pair and
+        cached (read-only). With the default test it is the identity.
+        """
+        if self._pair_test is None:
+            test = self._goal_spec.goal_test
+            free = self._free_cells.astype(np.float64)
+            table = np.empty((free.shape[0], free.shape[0]), dtype=bool)
+            for lo in range(0, free.shape[0], 256):  # chunks bound the (rows, n_free, 2) temporary
+                table[lo : lo + 256] = test(free[lo : lo + 256, None, :], free[None, :, :])
+            table.setflags(write=False)
+            self._pair_test = table
+        return self._pair_test
+
+    def draw_episodes(self, count: int, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Starts and goals of ``count`` episodes at once, by :meth:`reset`'s rules.
+
+        For learners that run many episodes on this layout without stepping the environment (the
+        vectorised :class:`~sb3_hrlmg.qlearning.QLearning`). The rules are reset's: the goals are
+        ``n_goals`` distinct free cells, every ordered choice equally likely; the start is a free
+        cell that reaches none of them under the goal test (:meth:`free_cell_goal_test`), each
+        equally likely. The distribution is reset's, the random stream is not: the draws are
+        vectorised (uniform cells, rows with a repeated goal or a start that reaches a goal drawn
+        again, which keeps the distribution uniform; after 1,000 rounds the rows left are drawn
+        one by one from the allowed cells). The environment's own episode is left alone.
+
+        :param count: episodes to draw, ``>= 0``.
+        :param rng: the generator to draw with (default: the environment's ``np_random``).
+        :return: starts, int ``(count,)``, and goals, int ``(count, n_goals)`` in listed order, both
+            as free-cell numbers (rows of :meth:`free_cells`).
+        :raises ValueError: when every free cell reaches a goal of a draw (lower ``goal_threshold``).
+        """
+        if not _is_int(count) or count < 0:
+            raise ValueError(f"count must be an integer >= 0, got {count!r}")
+        rng = self.np_random if rng is None else rng
+        n_free, n_goals = self._free_cells.shape[0], self._n_goals
+        goals = rng.integers(n_free, size=(count, n_goals))
+        for _ in range(1_000):
+            ordered = np.sort(goals, axis=1)
+            repeated = np.flatnonzero((ordered[:, 1:] == ordered[:, :-1]).any(axis=1))
+            if repeated.size == 0:
+                break
+            goals[repeated] = rng.integers(n_free, size=(repeated.size, n_goals))
+        else:
+            for i in repeated.tolist():
+                goals[i] = rng.choice(n_free, size=n_goals, replace=False)
+        reach = self.free_cell_goal_test()
+        starts = rng.integers(n_free, size=count)
+        for _ in range(1_000):
+            blocked = np.flatnonzero(reach[starts[:, None], goals].any(axis=1))
+            if blocked.size == 0:
+                break
+            starts[blocked] = rng.integers(n_free, size=blocked.size)
+        else:
+            for i in blocked.tolist():
+                candidates = np.flatnonzero(~reach[:, goals[i]].any(axis=1))
+                if candidates.size == 0:
+                    raise ValueError("every free cell reaches a goal under the goal test; lower goal_threshold")
+                starts[i] = rng.choice(candidates)
+        return starts.astype(np.int64), goals.astype(np.int64)
+
+    def transition_table(self) -> np.ndarray:
+        """The cell each action leads to, int ``(n * n, 4)`` indexed ``[y * n + x, action]`` (a copy).
+
+        A move into a wall stays in place: the table :meth:`step` looks up.
+        """
+        return np.array(self._moves, dtype=np.int64)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         if self._needs_reset:

@@ -288,6 +288,8 @@ def train_cell(
     :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one; see
         :func:`make_training_env`). A batch still ends after ``batch_episodes`` finished episodes,
         counted over all environments; the episodes the other environments were in go on in the next batch.
+        For ``qlearning``, the agents :class:`~sb3_hrlmg.qlearning.QLearning` walks side by side in
+        numpy on the one training environment's layout (its ``n_agents``; counted the same way).
     :raises SystemExit: when ``resume`` finds a checkpoint of the old layout.
     :raises ValueError: for an unknown algorithm, or ``actuator_from`` with another algorithm than HRL-MG.
     """
@@ -295,13 +297,21 @@ def train_cell(
         raise ValueError(f"unknown algorithm {algo!r}: choose one of {sorted(ALGORITHMS)}")
     if actuator_from is not None and algo != "hrlmg":
         raise ValueError(f"actuator_from needs algo 'hrlmg' (a selector over an actuator), got {algo!r}")
-    if n_envs != 1 and algo not in ("hrlmg", "hac"):
-        raise ValueError(f"n_envs > 1 is for the hierarchies ('hrlmg', 'hac'); {algo!r} trains on one environment here")
+    if n_envs != 1 and algo not in ("hrlmg", "hac", "qlearning"):
+        raise ValueError(
+            f"n_envs > 1 is for the hierarchies ('hrlmg', 'hac') and 'qlearning'; {algo!r} trains on one environment here"
+        )
+    if algo == "qlearning" and hyperparams.get("n_agents", n_envs) != n_envs:
+        raise ValueError(
+            f"qlearning's n_agents is the cell's n_envs: got n_envs={n_envs} and hyperparams n_agents="
+            f"{hyperparams['n_agents']!r}; give one of them"
+        )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
     env_kwargs = dict(env_kwargs)
-    env = make_training_env(algo, env_id, env_kwargs, n_envs)
+    # Q-learning's n_envs are agents in numpy on one environment's layout (QLearning's n_agents)
+    env = make_training_env(algo, env_id, env_kwargs, 1 if algo == "qlearning" else n_envs)
     eval_env = Monitor(make_env(algo, env_id, env_kwargs))
     eval_env.reset(seed=10_000 + seed)
 
@@ -329,6 +339,8 @@ def train_cell(
         kwargs = dict(hyperparams)
         if actuator_from is not None:
             kwargs["actuator_from"] = str(actuator_from)
+        if algo == "qlearning" and n_envs != 1:
+            kwargs["n_agents"] = n_envs
         if algo == "ddpg_her":
             assert isinstance(env, gym.Env), "n_envs is 1 for ddpg_her"
             model = make_ddpg_her(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)

@@ -13,7 +13,8 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/<
         env: AntMultiGoal-v0
         env_kwargs: {n_goals: 2}
         hyperparams: {}        # constructor arguments (the environment's defaults where left out)
-        n_envs: 1              # training environments, a DummyVecEnv of them when more (hrlmg and hac)
+        n_envs: 1              # training environments, a DummyVecEnv of them when more (hrlmg and hac);
+                               # qlearning: agents side by side in numpy (QLearning's n_agents)
         label: HRL-MG          # the name in the table (default: the algorithm's)
         paper: {success_rate: 0.8, text: "> 80%"}   # the paper's number, shown beside ours
       ant_reacher_n10_from_n2:
@@ -79,7 +80,7 @@ GROUP_FIELDS = (
     "label",
 )
 #: the algorithms that train on several environments (``n_envs > 1``; see ``sb3_hrlmg.protocol.train_cell``)
-VEC_ENV_ALGORITHMS = ("hrlmg", "hac")
+VEC_ENV_ALGORITHMS = ("hrlmg", "hac", "qlearning")
 #: the top-level fields of an experiment file
 EXPERIMENT_FIELDS = ("description", "defaults", "groups")
 #: the metrics of the table: the final curve row's test metrics (see ``sb3_hrlmg.evaluation.episode_metrics``)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import time
 from collections import deque
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
@@ -18,12 +22,91 @@ from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.selectors import first_unreached_goal
+from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
+from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
 #: uniform random numbers drawn from the generator at a time while learning
 _RANDOM_CHUNK = 65_536
+#: the ``info`` of an agent whose episode goes on (read-only: one object for all of them)
+_NO_INFO: Mapping[str, Any] = MappingProxyType({})
+#: the most agents ``QLearning(n_agents=...)`` trains side by side
+MAX_AGENTS = 65_536
+
+
+@dataclass
+class _Agents:
+    """The episodes of :class:`QLearning`'s ``n_agents`` agents (free-cell numbers throughout).
+
+    :param cell: each agent's cell, int ``(K,)``.
+    :param goals: its goals in listed order, int ``(K, n_goals)``.
+    :param reached: its reached mask, bool ``(K, n_goals)``.
+    :param elapsed: the steps of its episode so far, int ``(K,)``.
+    """
+
+    cell: np.ndarray
+    goals: np.ndarray
+    reached: np.ndarray
+    elapsed: np.ndarray
+
+
+def _step_agents(
+    agents: _Agents, actions: np.ndarray, moves: np.ndarray, reach: np.ndarray, max_steps: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One step of every agent, by ``Maze2DMultiGoalEnv.step``'s rules, in place on ``agents``.
+
+    The agent moves to ``moves[cell, action]`` (a move into a wall stays); a goal is reached the
+    first time the agent stands on a cell that passes its test (``reach[cell, goal cell]``),
+    whichever goal it was heading for; the episode terminates when all goals are reached (reward 0,
+    else -1) and truncates, unterminated, at ``max_steps`` steps.
+
+    :return: ``newly`` reached goals ``(K, n_goals)``, goals reached so far ``(K,)``, ``terminated``
+        and ``truncated`` ``(K,)`` and the rewards ``(K,)``.
+    """
+    agents.cell = moves[agents.cell, actions]
+    agents.elapsed += 1
+    hit = reach[agents.cell[:, None], agents.goals]  # (K, n_goals): the goals this cell reaches
+    newly = hit & ~agents.reached
+    agents.reached |= hit
+    n_reached = agents.reached.sum(axis=1)
+    terminated = n_reached == agents.reached.shape[1]
+    truncated = ~terminated & (agents.elapsed >= max_steps)
+    return newly, n_reached, terminated, truncated, np.where(terminated, 0.0, -1.0)
+
+
+class _AgentObservations(Mapping[str, np.ndarray]):
+    """The observations of a batch of agents in the maze's ``Dict`` layout, each entry built on access.
+
+    The agents' cells, goals and reached masks are copied at construction; the entries
+    (``(batch, ...)`` arrays, as a VecEnv gives them) are looked up when read.
+    """
+
+    _KEYS = ("observation", "achieved_goal", "desired_goals", "reached")
+
+    def __init__(
+        self, rows: np.ndarray, cell_xy: np.ndarray, cell: np.ndarray, goals: np.ndarray, reached: np.ndarray
+    ) -> None:
+        self._rows, self._xy = rows, cell_xy
+        self._cell, self._goals, self._reached = cell.copy(), goals.copy(), reached.copy()
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key == "observation":
+            return self._rows[self._cell]
+        if key == "achieved_goal":
+            return self._xy[self._cell]
+        if key == "desired_goals":
+            return self._xy[self._goals]
+        if key == "reached":
+            return self._reached.astype(np.int8)
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._KEYS)
+
+    def __len__(self) -> int:
+        return len(self._KEYS)
 
 
 def maze_cell_index(size: int, free_cells: np.ndarray) -> np.ndarray:
@@ -161,6 +244,11 @@ class QLearning(CheckedLoad):
     :param gamma: discount factor in [0, 1].
     :param goal_segments: learn each stretch towards one target as its own episode (see above);
         False: plain Q-learning on the maze's reward, bootstrapping across target switches.
+    :param n_agents: agents trained side by side, an integer in ``[1, 65536]``. 1 (the default) steps the
+        environment itself, as described above. More: ``n_agents`` agents walk the environment's layout
+        in numpy, one vector step moving all of them (see :meth:`learn`), much faster per step; the
+        environment then only provides the layout, the drawing of starts and goals
+        (:meth:`Maze2DMultiGoalEnv.draw_episodes`, with its random stream) and ``predict``'s inputs.
     :param exploration_fraction: share of training over which epsilon decays, in [0, 1].
     :param exploration_initial_eps: initial epsilon, in [0, 1].
     :param exploration_final_eps: final epsilon, in [0, 1]; also the epsilon of ``predict`` with
@@ -184,6 +272,7 @@ class QLearning(CheckedLoad):
         learning_rate: float | Schedule = 1.0,
         gamma: float = 0.99,
         goal_segments: bool = True,
+        n_agents: int = 1,
         exploration_fraction: float = 0.5,
         exploration_initial_eps: float = 1.0,
         exploration_final_eps: float = 0.05,
@@ -213,6 +302,7 @@ class QLearning(CheckedLoad):
         )
         self.gamma = gamma
         self.goal_segments = goal_segments
+        self.n_agents = n_agents
         self.exploration_fraction = exploration_fraction
         self.exploration_initial_eps = exploration_initial_eps
         self.exploration_final_eps = exploration_final_eps
@@ -221,6 +311,8 @@ class QLearning(CheckedLoad):
         self.n_free_cells = 0
         self._env_cell_index: np.ndarray | None = None
         self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
+        #: the episodes of the ``n_agents > 1`` agents between ``learn`` calls (not saved)
+        self._agents: _Agents | None = None
         if self.env is not None:
             self._read_environment()
         if _init_setup_model:
@@ -254,6 +346,12 @@ class QLearning(CheckedLoad):
         for rate in rates:
             if isinstance(rate, bool) or not isinstance(rate, int | float | np.number) or not 0.0 < rate <= 1.0:
                 raise ValueError(f"learning_rate (the step size alpha) must be in (0, 1], got {rate!r}")
+        n_agents = self.n_agents
+        if isinstance(n_agents, bool) or not isinstance(n_agents, int | np.integer) or not 1 <= n_agents <= MAX_AGENTS:
+            raise ValueError(
+                f"n_agents (agents trained side by side) must be an integer in [1, {MAX_AGENTS}], got {n_agents!r}"
+            )
+        self.n_agents = int(n_agents)
         if not isinstance(self.goal_segments, bool | np.bool_):
             raise ValueError(f"goal_segments must be True or False, got {self.goal_segments!r}")
         for name in ("gamma", "exploration_fraction", "exploration_initial_eps", "exploration_final_eps"):
@@ -316,9 +414,30 @@ class QLearning(CheckedLoad):
     ) -> SelfQLearning:
         """Train for ``total_timesteps`` environment steps.
 
-        :param total_timesteps: environment steps to train for.
+        With ``n_agents`` K > 1, every vector step moves all K agents at once (numpy over the
+        agents): the environment's transition table (:meth:`Maze2DMultiGoalEnv.transition_table`),
+        its reached rule (a goal counts the first time an agent stands on a cell that passes the
+        goal's test, whichever goal it was heading for), its step limit (the maze's own, or a
+        smaller ``TimeLimit``'s; truncation bootstraps) and,
+        for every episode that ends, a new start and goals drawn by the environment's own code
+        (:meth:`Maze2DMultiGoalEnv.draw_episodes`, with its ``np_random``). The TD targets are the
+        ones above, epsilon is read once per vector step from ``num_timesteps``, and the K updates
+        are one fancy-indexed write into the table: each reads the table as it was before the step,
+        and when two agents update the same entry on the same step one of the writes wins (numpy
+        keeps the last) instead of both being applied in turn. ``num_timesteps`` grows by K per
+        vector step, so the last one may end up to K - 1 steps past ``total_timesteps``. The
+        agents' episodes go on across ``learn`` calls (``reset_num_timesteps=False``); a fresh run,
+        and a loaded model (the episodes are not saved), start new ones.
+
+        :param total_timesteps: environment steps to train for (agent steps with ``n_agents > 1``).
         :param callback: SB3 callback(s), called after every step (``locals`` hold ``new_obs``,
-            ``rewards``, ``dones`` and ``infos``, each a list over the one environment).
+            ``rewards``, ``dones`` and ``infos``, each a list over the one environment). With
+            ``n_agents`` K > 1, after every vector step, with batched ``locals`` as a VecEnv of K
+            environments gives them: ``new_obs`` (dict of ``(K, ...)`` arrays, a new episode's first
+            observation where one ended), ``rewards`` and ``dones`` ``(K,)`` and ``infos`` (K dicts;
+            only the agents whose episode ended get entries: ``is_success``, ``goals_reached``,
+            ``newly_reached``, ``TimeLimit.truncated``, ``terminal_observation`` and the Monitor's
+            ``episode``, whose ``t`` counts from the start of this ``learn`` call).
         :param log_interval: episodes between log dumps (None or 0: never).
         :param tb_log_name: TensorBoard run name.
         :param reset_num_timesteps: restart the step counter (False: continue a loaded run).
@@ -328,6 +447,10 @@ class QLearning(CheckedLoad):
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         callback.on_training_start(locals(), globals())
+        if self.n_agents > 1:
+            self._learn_agents(total_timesteps, callback, log_interval, fresh=reset_num_timesteps)
+            callback.on_training_end()
+            return self
         env = self._single_env
         policy = self.policy
         q = self.q_table
@@ -405,6 +528,120 @@ class QLearning(CheckedLoad):
         callback.on_training_end()
         return self
 
+    def _learn_agents(self, total_timesteps: int, callback: BaseCallback, log_interval: int, fresh: bool) -> None:
+        """The training loop of ``n_agents > 1`` (see :meth:`learn`)."""
+        env = self._single_env.unwrapped
+        if not isinstance(env, Maze2DMultiGoalEnv):
+            raise ValueError(
+                f"QLearning with n_agents > 1 walks Maze2DMultiGoal-v0's layout in numpy; got {type(env).__name__} "
+                "(use n_agents=1)"
+            )
+        n_agents, n_free, n = self.n_agents, self.n_free_cells, self.maze_size
+        q_rows = self.q_table.reshape(n_free * n_free, -1)  # [agent * n_free + target, action], a view
+        q_flat = q_rows.reshape(-1)
+        cell_index = self.policy.cell_index.numpy()
+        free = np.asarray(env.free_cells(), dtype=np.int64)
+        free_flat = free[:, 1] * n + free[:, 0]
+        moves = cell_index[np.asarray(env.transition_table())[free_flat]]  # [free cell, action] -> free cell
+        observation_rows = np.asarray(env.observation_table).reshape(n * n, -1)[free_flat]
+        free_xy = free.astype(np.float64)
+        reach = np.asarray(env.free_cell_goal_test())  # [cell, goal cell]: the goal test
+        max_steps = episode_step_limit(self.env)  # the maze's own, or a smaller TimeLimit's
+        gamma = float(self.gamma)
+        goal_segments = bool(self.goal_segments)
+        reached_reward, missed_reward = float(goal_reward(True)), float(goal_reward(False))
+        eps_start, eps_end = float(self.exploration_initial_eps), float(self.exploration_final_eps)
+        decay_steps = float(self.exploration_fraction) * total_timesteps
+        alpha = float(self.lr_schedule(self._current_progress_remaining))
+        agents = self._agents
+        if fresh or agents is None or agents.cell.shape[0] != n_agents:
+            starts, goals = env.draw_episodes(n_agents)
+            agents = _Agents(
+                cell=starts,
+                goals=goals,
+                reached=np.zeros(goals.shape, dtype=bool),
+                elapsed=np.zeros(n_agents, dtype=np.int64),
+            )
+        self._agents = agents
+        everyone = np.arange(n_agents)
+
+        def observations(rows: np.ndarray | slice) -> _AgentObservations:
+            """The environment's observations of the agents ``rows`` (the VecEnv batch layout)."""
+            return _AgentObservations(
+                observation_rows, free_xy, agents.cell[rows], agents.goals[rows], agents.reached[rows]
+            )
+
+        start_time = time.time()
+        eps = self.exploration_rate
+        keep_training = True
+        while keep_training and self.num_timesteps < total_timesteps:
+            elapsed = self.num_timesteps
+            eps = eps_end if elapsed >= decay_steps else eps_start + (eps_end - eps_start) * elapsed / decay_steps
+            cell, reached = agents.cell, agents.reached
+            goal = first_unreached_goal(reached)
+            target = agents.goals[everyone, goal]
+            key = cell * n_free + target
+            actions = q_rows[key].argmax(axis=1)  # greedy ties go to the lowest action
+            if eps > 0.0:
+                u = self._rng.random(n_agents)
+                explore = u < eps
+                # u / eps is uniform on [0, 1) given u < eps
+                actions = np.where(explore, (u * (4.0 / eps)).astype(np.int64), actions)
+            newly, n_reached, terminated, truncated, rewards = _step_agents(agents, actions, moves, reach, max_steps)
+            next_cell = agents.cell
+            if goal_segments:
+                # the segment towards the target ends when it is reached (reward 0), -1 on every other step
+                bootstrap = missed_reward + gamma * q_rows[next_cell * n_free + target].max(axis=1)
+                td_target = np.where(reached[everyone, goal], reached_reward, bootstrap)
+            else:
+                next_target = agents.goals[everyone, first_unreached_goal(reached)]
+                bootstrap = rewards + gamma * q_rows[next_cell * n_free + next_target].max(axis=1)
+                td_target = np.where(terminated, rewards, bootstrap)
+            entries = key * 4 + actions
+            old = q_flat[entries]
+            q_flat[entries] = old + alpha * (td_target - old)  # repeated entries: one write wins
+            self.num_timesteps += n_agents
+            dones = terminated | truncated
+            infos: list[Mapping[str, Any]] = [_NO_INFO] * n_agents
+            ended = np.flatnonzero(dones)
+            if ended.size:
+                terminal = dict(observations(ended))
+                seconds = round(time.time() - start_time, 6)
+                finished: list[dict[str, Any]] = []
+                for row, i in enumerate(ended.tolist()):
+                    info = {
+                        "is_success": bool(terminated[i]),
+                        "goals_reached": int(n_reached[i]),
+                        "newly_reached": newly[i].copy(),
+                        "TimeLimit.truncated": bool(truncated[i]),
+                        "terminal_observation": {key: value[row] for key, value in terminal.items()},
+                        "episode": {
+                            "r": float(rewards[i]) - float(agents.elapsed[i] - 1),
+                            "l": int(agents.elapsed[i]),
+                            "t": seconds,
+                        },
+                    }
+                    infos[i] = info
+                    finished.append(info)
+                record_finished_episodes(self, finished, np.ones(ended.size, dtype=bool), self._recent_goals_reached)
+                episodes_before = self._episode_num
+                self._episode_num += int(ended.size)
+                agents.cell[ended], agents.goals[ended] = env.draw_episodes(int(ended.size))
+                agents.reached[ended] = False
+                agents.elapsed[ended] = 0
+                self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+                alpha = float(self.lr_schedule(self._current_progress_remaining))
+                if log_interval and episodes_before // log_interval != self._episode_num // log_interval:
+                    self.exploration_rate = eps
+                    self._dump_logs(alpha)
+            callback.update_locals(
+                {"new_obs": observations(slice(None)), "rewards": rewards, "dones": dones, "infos": infos}
+            )
+            keep_training = callback.on_step()
+        self.exploration_rate = eps
+        if total_timesteps > 0:
+            self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+
     def _episode_start(self, obs: dict[str, np.ndarray]) -> tuple[list[int], int, int]:
         """Goal cells (free-cell numbers, listed order), the first unreached goal and the agent's cell."""
         goal_cells = self.policy.cells(obs["desired_goals"]).tolist()
@@ -443,4 +680,4 @@ class QLearning(CheckedLoad):
     # ------------------------------------------------------------ persistence
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_env_cell_index"]
+        return [*super()._excluded_save_params(), "_env_cell_index", "_agents"]
