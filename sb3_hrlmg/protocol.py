@@ -299,7 +299,8 @@ def train_cell(
         raise ValueError(f"actuator_from needs algo 'hrlmg' (a selector over an actuator), got {algo!r}")
     if n_envs != 1 and algo not in ("hrlmg", "hac", "qlearning"):
         raise ValueError(
-            f"n_envs > 1 is for the hierarchies ('hrlmg', 'hac') and 'qlearning'; {algo!r} trains on one environment here"
+            f"n_envs > 1 is for the hierarchies ('hrlmg', 'hac') and 'qlearning'; {algo!r} trains on one "
+            "environment here"
         )
     if algo == "qlearning" and hyperparams.get("n_agents", n_envs) != n_envs:
         raise ValueError(

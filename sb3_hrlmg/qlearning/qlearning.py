@@ -546,6 +546,7 @@ class QLearning(CheckedLoad):
         observation_rows = np.asarray(env.observation_table).reshape(n * n, -1)[free_flat]
         free_xy = free.astype(np.float64)
         reach = np.asarray(env.free_cell_goal_test())  # [cell, goal cell]: the goal test
+        assert self.env is not None
         max_steps = episode_step_limit(self.env)  # the maze's own, or a smaller TimeLimit's
         gamma = float(self.gamma)
         goal_segments = bool(self.goal_segments)
