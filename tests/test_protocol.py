@@ -74,6 +74,18 @@ def test_a_run_on_two_environments_counts_the_episodes_of_both_and_resumes(tmp_p
         train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path / "bad", n_envs=0)
 
 
+def test_qlearning_cells_take_n_envs_as_agents_side_by_side(tmp_path: Path) -> None:
+    maze = {"m": 0, "n_goals": 2}
+    protocol = BatchProtocol(batch_episodes=40, test_episodes=2, max_batches=2)
+    train_cell("qlearning", "Maze2DMultiGoal-v0", maze, {}, 0, protocol, tmp_path, n_envs=8)
+    rows = read_rows(tmp_path)
+    assert [row["batch"] for row in rows] == [1, 2]
+    assert all(row["n_envs"] == 8 and row["hyperparams"]["n_agents"] == 8 for row in rows)
+    assert 40 <= rows[0]["train_episodes"] < 40 + 8 and rows[-1]["timesteps"] % 8 == 0
+    with pytest.raises(ValueError, match="qlearning's n_agents is the cell's n_envs"):
+        train_cell("qlearning", "Maze2DMultiGoal-v0", maze, {"n_agents": 4}, 0, protocol, tmp_path / "x", n_envs=8)
+
+
 def test_bad_protocol_fields_are_named() -> None:
     with pytest.raises(ValueError, match="batch_episodes must be an integer >= 1"):
         BatchProtocol(batch_episodes=0)
