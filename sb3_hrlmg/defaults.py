@@ -34,9 +34,12 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # HAC's "no updates in the first 25 episodes" (the README's Ant runs). Beyond the paper, measured
         # on the final models of three runs (results/README.md, "The Ant's falls and stalls"): the
         # deterministic policy's torques at 0.8 (test falls 15-27% -> 3-9%) and redraws where the
-        # bottom level stood still under a subgoal (stalls 3-17% -> 0)
+        # bottom level stood still under a subgoal (stalls 3-17% -> 0). 80 updates per episode: a
+        # 2-goal episode is twice HAC's 1-goal one, so 80 keeps HAC's updates per primitive step
+        # (one seed: batch 10 0.98 against 0.76 with 40, results/ant2_steady_grad80, ant2_steady)
         "AntMultiGoal-v0": {
             "learning_starts": 25_000,
+            "gradient_steps": 80,
             "deterministic_action_scale": 0.8,
             "redraw_without_progress": True,
         },

@@ -13,7 +13,7 @@ AntMultiGoal-v0:
   deterministic_action_scale: 0.8
   redraw_without_progress: true
   batch_size: 1024
-  gradient_steps: 40
+  gradient_steps: 80
   buffer_size: 1000000
 
 AntFourRoomsMultiGoal-v0:

@@ -70,7 +70,8 @@ class ActuatorSettings:
     :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's value in
         ``sb3_hrlmg.defaults`` (1024, HAC's, where none is listed; 256 for HRL-MG on the maze).
     :param gradient_steps: updates per goal level after every training episode; ``None``: the
-        environment's value in ``sb3_hrlmg.defaults`` (40, HAC's).
+        environment's value in ``sb3_hrlmg.defaults`` (40, HAC's; 80 for HRL-MG on the 2-goal Ant
+        reacher's twice longer episodes).
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor of the goal levels.
