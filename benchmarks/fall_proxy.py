@@ -35,7 +35,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from null_subgoal_proxy import stalled
+from null_subgoal_proxy import proxy_metrics
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
@@ -105,19 +105,8 @@ def evaluate_setting(
     env = gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs))
     start = time.time()
     records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
-    n = len(records)
-    return {
-        "z_range": z_range,
-        "speed_cap": speed_cap,
-        "action_scale": action_scale,
-        "episodes": n,
-        "success_rate": sum(record.success for record in records) / n,
-        "goals_reached": sum(record.goals_reached for record in records) / n,
-        "fell_over_rate": sum(bool(record.fell_over) for record in records) / n,
-        "stalled_rate": sum(stalled(record, args.stall_steps, args.stall_distance) for record in records) / n,
-        "ep_len": sum(record.length for record in records) / n,
-        "wall_time_s": round(time.time() - start, 1),
-    }
+    setting = {"z_range": z_range, "speed_cap": speed_cap, "action_scale": action_scale}
+    return {**setting, **proxy_metrics(records, args, start)}
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

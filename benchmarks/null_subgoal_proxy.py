@@ -48,18 +48,10 @@ def stalled(record: EpisodeRecord, steps: int, distance: float) -> bool:
     return float(np.linalg.norm(tail - tail[0], axis=1).max()) < distance
 
 
-def evaluate_setting(args: argparse.Namespace, redraws: int, noise: str) -> dict[str, Any]:
-    """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``
-    drawn with ``null_subgoal_redraw_noise=noise``."""
-    algorithm = HAC if args.algo == "hac" else HRLMG
-    model = algorithm.load(args.model, null_subgoal_redraws=redraws, null_subgoal_redraw_noise=noise)
-    env = gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs))
-    start = time.time()
-    records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
+def proxy_metrics(records: list[EpisodeRecord], args: argparse.Namespace, start: float) -> dict[str, Any]:
+    """Success, goals reached, fall and stall rates, episode length and wall time of ``records``."""
     n = len(records)
     return {
-        "null_subgoal_redraws": redraws,
-        "null_subgoal_redraw_noise": noise,
         "episodes": n,
         "success_rate": sum(record.success for record in records) / n,
         "goals_reached": sum(record.goals_reached for record in records) / n,
@@ -68,6 +60,17 @@ def evaluate_setting(args: argparse.Namespace, redraws: int, noise: str) -> dict
         "ep_len": sum(record.length for record in records) / n,
         "wall_time_s": round(time.time() - start, 1),
     }
+
+
+def evaluate_setting(args: argparse.Namespace, redraws: int, noise: str) -> dict[str, Any]:
+    """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``
+    drawn with ``null_subgoal_redraw_noise=noise``."""
+    algorithm = HAC if args.algo == "hac" else HRLMG
+    model = algorithm.load(args.model, null_subgoal_redraws=redraws, null_subgoal_redraw_noise=noise)
+    env = gym.make(args.env, n_goals=args.n_goals, **json.loads(args.env_kwargs))
+    start = time.time()
+    records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
+    return {"null_subgoal_redraws": redraws, "null_subgoal_redraw_noise": noise, **proxy_metrics(records, args, start)}
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
