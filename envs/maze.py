@@ -13,6 +13,9 @@ Conventions
     which adds loops (the maze stays connected).
   - ``"obstacles"``: an open grid with single-cell obstacles on ``obstacle_density`` of the interior
     cells, placed so that the free cells stay connected (see :func:`generate_obstacles`).
+  - ``"room"``: the open grid with no obstacles at all (``"obstacles"`` at density 0, the same walls
+    and free cells). The layout on which tabular Q-learning follows the paper's Fig. 4 curve
+    (results/maze_calibration.md): the calibrated maze; ``"maze"`` is the harder task.
 * Actions, ``Discrete(4)``: 0 up (``y - 1``), 1 down (``y + 1``), 2 left (``x - 1``), 3 right
   (``x + 1``), given as an integer (a Python or numpy integer, or a 0-d integer array; floats,
   strings and booleans are refused). A move into a wall leaves the agent where it is.
@@ -52,7 +55,7 @@ M_RANGE = (0, 19)
 #: Cell offsets ``(dx, dy)`` of the four actions: up, down, left, right.
 ACTION_OFFSETS: tuple[tuple[int, int], ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))
 #: Interior layouts of the maze (the ``layout`` keyword).
-LAYOUTS = ("maze", "obstacles")
+LAYOUTS = ("maze", "obstacles", "room")
 #: Share of the interior cells that are obstacles with ``layout="obstacles"`` unless given.
 DEFAULT_OBSTACLE_DENSITY = 0.2
 #: Box threshold of the goal and subgoal tests: on integer cells, an exact match; a continuous
@@ -244,16 +247,17 @@ class Maze2DMultiGoalEnv(gym.Env):
     :param maze_seed: seed of the wall layout (``np.random.default_rng(maze_seed)``), an integer
         ``>= 0``; the layout does not change with ``reset(seed=...)``.
     :param layout: the interior, ``"maze"`` (default: the perfect maze of the paper's figure, with
-        ``loop_fraction``) or ``"obstacles"`` (an open grid with scattered single-cell obstacles at
+        ``loop_fraction``), ``"obstacles"`` (an open grid with scattered single-cell obstacles at
         ``obstacle_density``, the free cells kept connected by skipping any obstacle that would cut
-        them in two; see :func:`generate_obstacles`). Both are drawn from
-        ``np.random.default_rng(maze_seed)``; the ``"maze"`` walls are those of earlier versions.
+        them in two; see :func:`generate_obstacles`) or ``"room"`` (the open grid without obstacles,
+        the calibrated layout of the paper's Fig. 4: ``"obstacles"`` at density 0). They are drawn
+        from ``np.random.default_rng(maze_seed)``; the ``"maze"`` walls are those of earlier versions.
     :param loop_fraction: share in ``[0, 1]`` of the walls left between two maze rooms that are
         removed to add loops; 0 keeps a perfect maze. Only for ``layout="maze"``: an open grid has
-        no rooms, so a non-zero value with ``"obstacles"`` is an error.
+        no rooms, so a non-zero value with ``"obstacles"`` or ``"room"`` is an error.
     :param obstacle_density: share in ``[0, 1)`` of the interior cells that are obstacles, only for
-        ``layout="obstacles"``; ``None`` gives 0.2 there. Given with ``"maze"`` it is an error (the
-        maze has no obstacles to scale).
+        ``layout="obstacles"``; ``None`` gives 0.2 there (and 0 with ``"room"``). Given with ``"maze"``
+        or ``"room"`` it is an error (neither has obstacles to scale).
     :param max_episode_steps: step limit; ``None`` gives ``(n * n // 2) * n_goals``, i.e. a
         per-goal budget of half the number of grid cells.
     :param goal_test: ``"box"`` (per-dimension threshold) or ``"euclidean"`` (radius).
@@ -300,12 +304,12 @@ class Maze2DMultiGoalEnv(gym.Env):
         if not 0.0 <= float(loop_fraction) <= 1.0:
             raise ValueError(f"loop_fraction must be in [0, 1], got {loop_fraction}")
         self.layout = self._check_layout(layout, float(loop_fraction), obstacle_density)
-        #: share of obstacles of the ``"obstacles"`` layout; None with ``"maze"``
-        self.obstacle_density: float | None = (
-            None
-            if self.layout == "maze"
-            else float(DEFAULT_OBSTACLE_DENSITY if obstacle_density is None else obstacle_density)
-        )
+        #: share of obstacles of the open layouts (0 for ``"room"``); None with ``"maze"``
+        self.obstacle_density: float | None = {
+            "maze": None,
+            "room": 0.0,
+            "obstacles": float(DEFAULT_OBSTACLE_DENSITY if obstacle_density is None else obstacle_density),
+        }[self.layout]
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.view_grid = int(view_grid)
@@ -400,10 +404,10 @@ class Maze2DMultiGoalEnv(gym.Env):
         """Validate ``layout`` and the keywords that belong to one layout only; return the layout."""
         if not isinstance(layout, str) or layout not in LAYOUTS:
             raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
-        if layout == "obstacles" and loop_fraction != 0.0:
+        if layout != "maze" and loop_fraction != 0.0:
             raise ValueError(
-                f"loop_fraction must be 0 with layout='obstacles' (it removes walls between maze rooms, and an "
-                f"open grid has none; use obstacle_density), got {loop_fraction}"
+                f"loop_fraction must be 0 with layout={layout!r} (it removes walls between maze rooms, and an "
+                f"open grid has none; use layout='obstacles' with obstacle_density), got {loop_fraction}"
             )
         if obstacle_density is None:
             return layout
@@ -411,6 +415,12 @@ class Maze2DMultiGoalEnv(gym.Env):
             raise ValueError(
                 f"obstacle_density is only for layout='obstacles' (the maze has no obstacles; use loop_fraction "
                 f"to open it up), got obstacle_density={obstacle_density!r} with layout='maze'"
+            )
+        if layout == "room":
+            raise ValueError(
+                f"obstacle_density is only for layout='obstacles' (the room is the open grid without obstacles: "
+                f"use layout='obstacles' to scatter some), got obstacle_density={obstacle_density!r} with "
+                "layout='room'"
             )
         if isinstance(obstacle_density, bool) or not isinstance(obstacle_density, int | float | np.number):
             raise ValueError(f"obstacle_density must be a number in [0, 1), got {obstacle_density!r}")

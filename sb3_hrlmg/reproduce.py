@@ -12,6 +12,8 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/<
       ant_reacher_n2:
         env: AntMultiGoal-v0
         env_kwargs: {n_goals: 2}
+        train_env_kwargs: {}   # over env_kwargs for the training environments only (the tests keep
+                               # env_kwargs): e.g. {terminate_on_fall: true} on the Ant
         hyperparams: {}        # constructor arguments (the environment's defaults where left out)
         n_envs: 1              # training environments, a DummyVecEnv of them when more (hrlmg and hac);
                                # qlearning: agents side by side in numpy (QLearning's n_agents)
@@ -71,6 +73,7 @@ GROUP_FIELDS = (
     "algo",
     "env",
     "env_kwargs",
+    "train_env_kwargs",
     "hyperparams",
     "n_envs",
     "seeds",
@@ -123,6 +126,29 @@ STEPS_PER_SECOND: dict[tuple[str, str], float] = {
 }
 #: the estimate where the table has no entry
 DEFAULT_STEPS_PER_SECOND = 200.0
+#: Whole-cell speed of the learners whose ``n_envs`` are agents side by side in numpy rather than
+#: environments (Q-learning's ``n_agents``): (algorithm, environment id) -> ``(agents, steps/s)``, a cell
+#: with at least that many agents taken to run at that speed. Q-learning, 1024 agents: the calibration
+#: cells of results/maze_calibration.md (empty room and obstacles 0.2, m = 5 to 15) made 130,000 to
+#: 232,000 steps/s (``timesteps / wall_time_s``, beside other jobs); 150,000 is their lower half. Fewer
+#: agents than that keep the one-agent entry of STEPS_PER_SECOND (an estimate on the slow side).
+AGENT_STEPS_PER_SECOND: dict[tuple[str, str], tuple[int, float]] = {
+    ("qlearning", "Maze2DMultiGoal-v0"): (1024, 150_000.0),
+}
+
+
+def steps_per_second(algo: str, env_id: str, n_envs: int = 1) -> float:
+    """The ``--dry-run`` speed estimate of one cell, primitive steps per second over all its ``n_envs``.
+
+    Environments stepped together (a DummyVecEnv) are taken to run at the one-environment speed of
+    :data:`STEPS_PER_SECOND`; agents side by side in numpy (:data:`AGENT_STEPS_PER_SECOND`) at the speed
+    measured with that many agents.
+    """
+    vectorised = AGENT_STEPS_PER_SECOND.get((algo, env_id))
+    if vectorised is not None and n_envs >= vectorised[0]:
+        return vectorised[1]
+    return STEPS_PER_SECOND.get((algo, env_id), DEFAULT_STEPS_PER_SECOND)
+
 
 #: free cells of the smallest maze (m = 0, 11 x 11): the unit of the maze sweep's step budgets
 MAZE_BASE_FREE_CELLS = 49
@@ -162,6 +188,7 @@ class Cell:
     :param protocol: the batch protocol.
     :param actuator_from: the cell whose final model's actuator this one starts from (HRL-MG), or ``None``.
     :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one).
+    :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``.
     """
 
     name: str
@@ -174,6 +201,7 @@ class Cell:
     protocol: BatchProtocol
     actuator_from: str | None = None
     n_envs: int = 1
+    train_env_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -191,6 +219,7 @@ class CellGroup:
     :param paper: the paper's number, if it has one.
     :param label: the name in the table.
     :param n_envs: training environments of every cell.
+    :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``.
     """
 
     name: str
@@ -204,6 +233,7 @@ class CellGroup:
     paper: PaperReference | None = None
     label: str = ""
     n_envs: int = 1
+    train_env_kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def cell_name(self, seed: int) -> str:
         return f"{self.name}_s{seed}"
@@ -221,6 +251,7 @@ class CellGroup:
                 protocol=self.protocol,
                 actuator_from=None if self.actuator_from is None else f"{self.actuator_from}_s{seed}",
                 n_envs=self.n_envs,
+                train_env_kwargs=self.train_env_kwargs,
             )
             for seed in self.seeds
         ]
@@ -359,7 +390,7 @@ def parse_experiment(name: str, data: Any) -> Experiment:
             raise ValueError(f"{where}: a group name is a word of letters, digits, '_', '.' or '-'")
         own = _mapping(raw, where)
         values = {**defaults, **own}
-        for key in ("env_kwargs", "hyperparams", "protocol"):
+        for key in ("env_kwargs", "train_env_kwargs", "hyperparams", "protocol"):
             values[key] = {
                 **_mapping(defaults.get(key), f"{where}: {key}"),
                 **_mapping(own.get(key), f"{where}: {key}"),
@@ -423,6 +454,7 @@ def parse_experiment(name: str, data: Any) -> Experiment:
                 paper=paper,
                 label=str(values.get("label") or ALGORITHM_LABELS[str(algo)]),
                 n_envs=n_envs,
+                train_env_kwargs=values["train_env_kwargs"],
             )
         )
     by_name = {group.name: group for group in groups}
@@ -545,6 +577,7 @@ def run_cell(cell: Cell, root: str, source_model: str | None = None) -> CellResu
         actuator_from=source_model,
         run_args=json.loads(json.dumps(run_args, default=str)),
         n_envs=cell.n_envs,
+        train_env_kwargs=dict(cell.train_env_kwargs) or None,
     )
     return cell_result(root, cell)
 
@@ -559,8 +592,9 @@ class CellEstimate:
     :param train_steps: training steps at most (``protocol.step_bound`` on the cell's ``n_envs``
         environments, counted over all of them).
     :param test_steps: test steps at most (batches x test episodes x step limit).
-    :param seconds: a rough wall-clock time, ``train_steps / STEPS_PER_SECOND`` (an estimate that
-        assumes a cell steps as fast on ``n_envs`` environments as on one, counted over all of them).
+    :param seconds: a rough wall-clock time, ``train_steps`` over :func:`steps_per_second` (an estimate
+        that assumes a cell steps as fast on ``n_envs`` environments as on one, counted over all of them,
+        and Q-learning's agents at their measured speed).
     :param status: ``new``, ``stopped at batch k`` or ``finished``.
     """
 
@@ -578,7 +612,7 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
     train = cell.protocol.step_bound(limit, cell.n_envs)
     batches = min(cell.protocol.max_batches, math.ceil(train / (cell.protocol.batch_episodes * limit)))
     test = batches * cell.protocol.test_episodes * limit
-    rate = STEPS_PER_SECOND.get((cell.algo, cell.env_id), DEFAULT_STEPS_PER_SECOND)
+    rate = steps_per_second(cell.algo, cell.env_id, cell.n_envs)
     rows = cell_rows(root, cell)
     if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
         status = "finished"
@@ -606,8 +640,9 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
     for e in estimates:
         p = e.cell.protocol
         budget = f", ≤ {p.max_steps:,} steps" if p.max_steps < 10**9 else ""
+        training = f" (training: {json.dumps(dict(e.cell.train_env_kwargs))})" if e.cell.train_env_kwargs else ""
         lines.append(
-            f"| {e.cell.name} | {e.cell.algo} | {e.cell.env_id} | {json.dumps(dict(e.cell.env_kwargs))} "
+            f"| {e.cell.name} | {e.cell.algo} | {e.cell.env_id} | {json.dumps(dict(e.cell.env_kwargs))}{training} "
             f"| {e.cell.seed} | {e.cell.n_envs} "
             f"| {p.max_batches} x {p.batch_episodes} ({p.test_episodes}){budget} | {e.step_limit:,} "
             f"| {e.train_steps:,} | {e.test_steps:,} | {_hours(e.seconds)} | {e.cell.actuator_from or '-'} "
@@ -620,8 +655,9 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         f"To run: {len(todo)} of {len(estimates)} cells, ≤ {sum(e.train_steps for e in todo):,} training steps, "
         f"about {_hours(total)} of one process, about {_hours(total / max(1, min(max_parallel, len(todo) or 1)))} "
         f"with {max_parallel} at once (upper bounds: episodes that succeed end early; the wall-clock uses the rough "
-        "steps-per-second estimates of sb3_hrlmg.reproduce.STEPS_PER_SECOND, and assumes a cell on n_envs "
-        "environments makes as many steps per second, counted over all of them, as on one).",
+        "steps-per-second estimates of sb3_hrlmg.reproduce.steps_per_second, which assume a cell on n_envs "
+        "environments makes as many steps per second, counted over all of them, as on one, and Q-learning's "
+        "n_envs agents their measured speed).",
     ]
     return "\n".join(lines) + "\n"
 
@@ -654,6 +690,7 @@ class GroupSummary:
             "algo": group.algo,
             "env": group.env_id,
             "env_kwargs": dict(group.env_kwargs),
+            "train_env_kwargs": dict(group.train_env_kwargs),
             "hyperparams": dict(group.hyperparams),
             "n_envs": group.n_envs,
             "n_goals": group.env_kwargs.get("n_goals"),
@@ -1083,6 +1120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 __all__ = [
+    "AGENT_STEPS_PER_SECOND",
     "ALGORITHM_LABELS",
     "BACKENDS",
     "MAZE_BASE_FREE_CELLS",
@@ -1106,6 +1144,7 @@ __all__ = [
     "run_and_tabulate",
     "run_cell",
     "run_experiment",
+    "steps_per_second",
     "summarize_groups",
     "write_table",
 ]

@@ -447,10 +447,26 @@ def test_obstacles_default_density_and_env_checkers() -> None:
     assert image is not None and image.shape == (11 * 16, 11 * 16, 3)
 
 
+@pytest.mark.parametrize(("m", "maze_seed"), [(0, 0), (5, 0), (5, 3), (10, 1)])
+def test_room_layout_is_the_obstacles_layout_without_obstacles(m: int, maze_seed: int) -> None:
+    # the calibration (results/maze_calibration.md) ran `layout="obstacles", obstacle_density=0.0`: the
+    # named room must be that task exactly, episodes included
+    room = Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, layout="room")
+    open_grid = Maze2DMultiGoalEnv(m=m, maze_seed=maze_seed, layout="obstacles", obstacle_density=0.0)
+    assert room.layout == "room" and room.obstacle_density == 0.0
+    n = room.size
+    assert not room.walls[1:-1, 1:-1].any() and len(room.free_cells()) == (n - 2) ** 2
+    np.testing.assert_array_equal(room.walls, open_grid.walls)
+    first, second = room.reset(seed=7)[0], open_grid.reset(seed=7)[0]
+    for key in first:
+        np.testing.assert_array_equal(first[key], second[key])
+    gym_check_env(gym.make("Maze2DMultiGoal-v0", m=m, layout="room").unwrapped)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"layout": "rooms"}, r"layout must be one of \['maze', 'obstacles'\]"),
+        ({"layout": "rooms"}, r"layout must be one of \['maze', 'obstacles', 'room'\]"),
         ({"layout": None}, "layout must be"),
         ({"layout": "obstacles", "loop_fraction": 0.3}, "loop_fraction must be 0 with layout='obstacles'"),
         ({"layout": "obstacles", "obstacle_density": 1.0}, r"obstacle_density must be in \[0, 1\)"),
@@ -459,6 +475,8 @@ def test_obstacles_default_density_and_env_checkers() -> None:
         ({"layout": "obstacles", "obstacle_density": True}, "obstacle_density must be a number"),
         ({"obstacle_density": 0.2}, "obstacle_density is only for layout='obstacles'"),
         ({"layout": "obstacles", "obstacle_density": 0.99}, "n_goals.*obstacle_density"),
+        ({"layout": "room", "obstacle_density": 0.0}, "obstacle_density is only for layout='obstacles'.*'room'"),
+        ({"layout": "room", "loop_fraction": 0.5}, "loop_fraction must be 0 with layout='room'"),
     ],
 )
 def test_bad_layout_kwargs(kwargs: dict, match: str) -> None:

@@ -116,6 +116,37 @@ def test_n_envs_reaches_train_cell_and_the_estimate(monkeypatch: pytest.MonkeyPa
     assert cost.train_steps > reproduce.estimate(cells["one_s0"], tmp_path).train_steps
 
 
+def test_train_env_kwargs_reach_the_training_envs_only(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    grid = {
+        **GRID,
+        "defaults": {**GRID["defaults"], "train_env_kwargs": {"max_episode_steps": 50}},
+        "groups": {"plain": {"train_env_kwargs": {}}, "falls": {"train_env_kwargs": {"n_goals": 1}}},
+    }
+    cells = {cell.name: cell for cell in parse_experiment("train", grid).cells()}
+    # merged key by key over the defaults, like env_kwargs
+    assert dict(cells["plain_s0"].train_env_kwargs) == {"max_episode_steps": 50}
+    assert dict(cells["falls_s0"].train_env_kwargs) == {"max_episode_steps": 50, "n_goals": 1}
+    calls: list[dict[str, Any]] = []
+    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
+    reproduce.run_cell(cells["falls_s0"], str(tmp_path))
+    assert calls[0]["train_env_kwargs"] == {"max_episode_steps": 50, "n_goals": 1}
+    assert "training:" in reproduce.dry_run_text(parse_experiment("train", grid), list(cells.values()), tmp_path, 2)
+    with pytest.raises(ValueError, match="train_env_kwargs must be a mapping"):
+        parse_experiment("bad", {**GRID, "groups": {"g": {"train_env_kwargs": [1]}}})
+
+
+def test_qlearning_agents_are_estimated_at_their_measured_speed() -> None:
+    maze = "Maze2DMultiGoal-v0"
+    one = reproduce.steps_per_second("qlearning", maze, 1)
+    agents, rate = reproduce.AGENT_STEPS_PER_SECOND[("qlearning", maze)]
+    assert one == reproduce.STEPS_PER_SECOND[("qlearning", maze)]
+    assert reproduce.steps_per_second("qlearning", maze, agents) == rate > one
+    assert reproduce.steps_per_second("qlearning", maze, agents - 1) == one  # fewer agents: the slow side
+    # environments in a DummyVecEnv keep the one-environment speed
+    assert reproduce.steps_per_second("hrlmg", maze, 8) == reproduce.STEPS_PER_SECOND[("hrlmg", maze)]
+    assert reproduce.steps_per_second("hrlmg", "NoSuchEnv-v0") == reproduce.DEFAULT_STEPS_PER_SECOND
+
+
 def test_an_unknown_experiment_lists_the_known_ones() -> None:
     with pytest.raises(ValueError, match=r"unknown experiment 'table4': choose one of \[.*'table3'"):
         load_experiment("table4")
