@@ -57,6 +57,15 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
         # HRL-MG: the maze's own defaults (sb3_hrlmg.defaults) on 8 environments
         assert (group.n_envs, dict(group.hyperparams)) == ((8, {}) if group.algo == "hrlmg" else (1, {})), group.name
     assert maze_step_budget(80_000, {"m": 5, "n_goals": 2}) == int(80_000 * 199 / 49)  # 21 x 21: 199 free cells
+    # Fig. 4 on the calibrated room: one budget for both methods, Q-learning also at the calibration's 10x
+    room = load_experiment("fig4_room")
+    assert {g.env_kwargs["m"] for g in room.groups} == {0, 5, 10, 15, 19}
+    for group in room.groups:
+        assert group.env_kwargs["layout"] == "room" and len(group.seeds) == 4 and group.protocol.test_episodes == 20
+        base = 5_000_000 if "10x" in group.name else 500_000
+        assert group.protocol.max_steps == maze_step_budget(base, group.env_kwargs), group.name
+        assert group.n_envs == (8 if group.algo == "hrlmg" else 1024), group.name
+    assert maze_step_budget(5_000_000, {"m": 5, "n_goals": 2, "layout": "room"}) == int(5e6 * 361 / 49)
 
 
 GRID = {
