@@ -324,6 +324,10 @@ def train_cell(
     batch, wall_offset, rows = 0, 0.0, []
     algorithm = ALGORITHMS[algo]
     checkpoint = recover_checkpoint(out, seed) if resume else None
+    if resume and checkpoint is None and curve_finished(out, seed, protocol):
+        # a finished run whose checkpoint is gone (a fresh clone): keep its curve, train nothing
+        print(f"seed {seed}: finished already ({curve_path} reaches the protocol's end); nothing to resume", flush=True)
+        return curve_path
     if resume and checkpoint is None and _old_layout(out, seed):
         raise SystemExit(
             f"{out} holds a checkpoint of the old layout (checkpoint_seed{seed}.zip + buffers_seed{seed}.pkl), "
@@ -411,6 +415,9 @@ def train_cell(
             handle.write(json.dumps(row) + "\n")
         shown = {key: value for key, value in row.items() if key not in provenance}
         print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in shown.items()), flush=True)
+    if algo in FINAL_MODEL_ALGORITHMS:
+        # small enough to commit beside the curve: a fresh clone can still start actuator transfer from it
+        model.save(final_model_path(out, seed))
     return curve_path
 
 
@@ -424,11 +431,43 @@ def read_state(out: str | Path, seed: int) -> dict[str, Any] | None:
     return None
 
 
+#: the algorithms whose finished runs also save ``final_model_seed<seed>.zip`` (the hierarchies, whose
+#: actuators other runs start from: a few MB). Q-learning's tables grow with the maze squared (about
+#: 150 MB at m = 19 with 2 goals), too large to keep beside every curve.
+FINAL_MODEL_ALGORITHMS = ("hrlmg", "hac")
+
+
+def final_model_path(out: str | Path, seed: int) -> Path:
+    """Where a finished run keeps its final model without buffers: ``OUT/final_model_seed<seed>.zip``."""
+    return Path(out) / f"final_model_seed{seed}.zip"
+
+
+def curve_finished(out: str | Path, seed: int, protocol: BatchProtocol) -> bool:
+    """Whether the curve file in ``out`` reaches the end of ``protocol`` (all batches, or the step budget).
+
+    The curve files are what a repository keeps of a run (the checkpoints, with their replay buffers, are
+    too large to commit), so a fresh clone knows a run is finished from its curve alone.
+    """
+    path = Path(out) / f"curve_seed{seed}.jsonl"
+    if not path.is_file():
+        return False
+    last: dict[str, Any] | None = None
+    for line in path.read_text().splitlines():
+        try:
+            last = json.loads(line)
+        except json.JSONDecodeError:  # a partial last line: the run was killed while writing it
+            break
+    if not last:
+        return False
+    return int(last.get("batch", 0)) >= protocol.max_batches or int(last.get("timesteps", 0)) >= protocol.max_steps
+
+
 def is_finished(out: str | Path, seed: int, protocol: BatchProtocol) -> bool:
-    """Whether the checkpoint in ``out`` has run ``protocol`` to its end (all batches, or the step budget)."""
+    """Whether the run in ``out`` has run ``protocol`` to its end (all batches, or the step budget): by
+    its checkpoint or, where there is none (a fresh clone keeps the curves only), by its curve file."""
     state = read_state(out, seed)
     if state is None:
-        return False
+        return curve_finished(out, seed, protocol)
     return int(state["batch"]) >= protocol.max_batches or int(state["num_timesteps"]) >= protocol.max_steps
 
 
@@ -582,7 +621,12 @@ def find_checkpoint_model(out: Path, seed: int) -> Path:
             return folder / MODEL_FILE
     if _old_layout(out, seed):
         return Path(out) / f"checkpoint_seed{seed}.zip"
-    raise FileNotFoundError(f"no checkpoint of seed {seed} in {out}: expected {final / MODEL_FILE}")
+    if final_model_path(out, seed).is_file():
+        return final_model_path(out, seed)
+    raise FileNotFoundError(
+        f"no checkpoint of seed {seed} in {out}: expected {final / MODEL_FILE} (or a finished run's "
+        f"{final_model_path(out, seed).name})"
+    )
 
 
 def load_checkpoint(
@@ -620,12 +664,15 @@ def load_checkpoint(
 
 __all__ = [
     "ALGORITHMS",
+    "FINAL_MODEL_ALGORITHMS",
     "BatchProtocol",
     "StopAfterEpisodes",
     "buffer_sizes",
     "checkpoint_dir",
+    "curve_finished",
     "env_step_limit",
     "evaluate",
+    "final_model_path",
     "find_checkpoint_model",
     "is_finished",
     "load_checkpoint",

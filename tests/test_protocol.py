@@ -4,13 +4,23 @@ the test metrics beyond success."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sb3_hrlmg.evaluation import EpisodeRecord, episode_metrics, follows_nearest_order, nearest_first_order
-from sb3_hrlmg.protocol import BatchProtocol, checkpoint_dir, is_finished, train_cell
+from sb3_hrlmg.hrlmg import HRLMG
+from sb3_hrlmg.protocol import (
+    BatchProtocol,
+    checkpoint_dir,
+    curve_finished,
+    final_model_path,
+    find_checkpoint_model,
+    is_finished,
+    train_cell,
+)
 
 POINT = {"max_episode_steps": 30}
 HYPER = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 5000}
@@ -34,6 +44,27 @@ def test_planned_budget_makes_the_selector_epsilon_decay(tmp_path: Path) -> None
     state = json.loads((checkpoint_dir(tmp_path, 0) / "state.json").read_text())
     assert state["planned_timesteps"] == 180 and state["protocol"]["max_batches"] == 3
     assert is_finished(tmp_path, 0, protocol) and not is_finished(tmp_path, 0, BatchProtocol(2, 2, 4))
+
+
+def test_a_fresh_clone_knows_a_finished_run_by_its_curve(tmp_path: Path) -> None:
+    # a repository keeps the curve files and the final models, not the checkpoints (their buffers are large)
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=1, max_batches=2)
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path)
+    assert final_model_path(tmp_path, 0).is_file()
+    curve = (tmp_path / "curve_seed0.jsonl").read_text()
+    shutil.rmtree(checkpoint_dir(tmp_path, 0))
+    assert curve_finished(tmp_path, 0, protocol) and is_finished(tmp_path, 0, protocol)
+    assert not is_finished(tmp_path, 0, BatchProtocol(2, 1, 3))
+    # actuator transfer and --evaluate-only find the final model
+    assert find_checkpoint_model(tmp_path, 0) == final_model_path(tmp_path, 0)
+    assert HRLMG.load(find_checkpoint_model(tmp_path, 0)).num_timesteps > 0
+    # resuming a finished run without its checkpoint trains nothing and keeps the curve
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path, resume=True)
+    assert (tmp_path / "curve_seed0.jsonl").read_text() == curve and not checkpoint_dir(tmp_path, 0).exists()
+    # a partial last line (killed while writing) is not a finished row
+    (tmp_path / "curve_seed0.jsonl").write_text(curve.splitlines()[0] + "\n" + curve.splitlines()[1][:20])
+    assert not curve_finished(tmp_path, 0, protocol)
+    assert not curve_finished(tmp_path / "nothing", 0, protocol)
 
 
 def test_a_run_started_before_the_planned_budget_keeps_the_old_behaviour(tmp_path: Path) -> None:
