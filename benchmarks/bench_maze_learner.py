@@ -9,15 +9,23 @@ machine's load hits both alike); the rate is the median over the repeats:
   goal-value batches of ``reachable_subgoals`` then contended with the other processes for the cores);
 * ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
   smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``), goal
-  values on one BLAS thread, on ``--n-envs`` environments of a ``DummyVecEnv`` stepped together.
+  values on one BLAS thread, on ``--n-envs`` environments of a ``DummyVecEnv`` stepped together;
+* ``after_autograd``: ``after`` with the level's updates through autograd and ``Adam.step``
+  (``GoalLevel._autograd_dqn_updates``, the update as of commit 2fb4715) instead of
+  ``sb3_hrlmg.common.dqn_update.mlp_dqn_updates``.
 
-Both train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
-object with the load average beside the numbers; ``--profile before`` (or ``after``) instead runs
-that configuration once under cProfile and prints where its time goes::
+All train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
+object with the load average beside the numbers: steps per second of wall-clock and of the
+process's CPU time (on a loaded machine the latter is the steadier measure of the code's cost);
+``--configurations`` picks some of them. ``--profile before`` (or another) instead runs that
+configuration once under cProfile and prints where its time goes; ``--update-ms`` times one
+level update alone, both ways::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
+    python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3 --configurations after_autograd after
     python benchmarks/bench_maze_learner.py --m 5 --steps 12000 --profile before
     python benchmarks/bench_maze_learner.py --m 5 --goal-values 200   # one goal-value batch, BLAS free / on 1 thread
+    python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update, hand-written / autograd
 
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
 curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
@@ -37,6 +45,7 @@ from collections.abc import Iterator
 from typing import Any
 from unittest import mock
 
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
@@ -46,6 +55,8 @@ from sb3_hrlmg.common import levels
 #: the learner's update settings before the maze had its own defaults
 BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
 
+CONFIGURATIONS = ("before", "after_autograd", "after")
+
 
 def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> None:
     level.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
@@ -54,6 +65,11 @@ def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: in
 def blas_unrestricted() -> contextlib.AbstractContextManager[Any]:
     """The goal values with numpy's BLAS on all its threads, as before ``levels.single_thread_blas``."""
     return mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext)
+
+
+def autograd_updates() -> contextlib.AbstractContextManager[Any]:
+    """The levels' updates through autograd and ``Adam.step`` (``GoalLevel._autograd_dqn_updates``)."""
+    return mock.patch.object(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False)
 
 
 @contextlib.contextmanager
@@ -73,10 +89,11 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
     if before:
         kwargs.update(BEFORE_UPDATES)
     model = HRLMG(env, **kwargs)
-    with learner_as_before() if before else contextlib.nullcontext():
-        start = time.perf_counter()
+    code_paths = {"before": learner_as_before, "after_autograd": autograd_updates}.get(configuration)
+    with contextlib.nullcontext() if code_paths is None else code_paths():
+        start, start_cpu = time.perf_counter(), time.process_time()
         model.learn(args.steps)
-        elapsed = time.perf_counter() - start
+        elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - start_cpu
     return {
         "n_envs": n_envs,
         "gradient_steps": model.actuator_settings.gradient_steps,
@@ -84,6 +101,52 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
         "steps": model.num_timesteps,
         "episodes": model._episode_num,
         "seconds": elapsed,
+        "cpu_seconds": elapsed_cpu,
+    }
+
+
+def time_updates(args: argparse.Namespace) -> dict[str, Any]:
+    """CPU milliseconds per update of each level's ``_train_dqn`` (the maze's defaults: ``gradient_steps``
+    updates of ``batch_size``), hand-written (``mlp_dqn_updates``) and through autograd, in alternating
+    rounds of ``args.update_ms`` training phases; torch on one thread, as in ``learn``. A phase includes
+    its shared work (drawing the minibatches, the TD targets), as in ``learn``."""
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=args.n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
+    model = HRLMG(env, seed=args.seed, learning_starts=10**9)
+    model.learn(args.learning_starts)  # fills the buffers, no updates
+    settings = model.actuator_settings
+    gradient_steps, batch_size = settings.gradient_steps, settings.batch_size
+    assert gradient_steps is not None and batch_size is not None  # resolved from the defaults
+    threads = th.get_num_threads()
+    th.set_num_threads(settings.torch_num_threads or threads)
+    timings: dict[str, dict[str, list[float]]] = {}
+    try:
+        for name, level in model._goal_levels().items():
+            timings[name] = {"mlp": [], "autograd": []}
+            for _ in range(3):
+                for path, paths in timings[name].items():
+                    with autograd_updates() if path == "autograd" else contextlib.nullcontext():
+                        start = time.process_time()
+                        for _ in range(args.update_ms):
+                            level._train_dqn(gradient_steps, batch_size)
+                        updates = args.update_ms * gradient_steps
+                        paths.append((time.process_time() - start) / updates * 1e3)
+    finally:
+        th.set_num_threads(threads)
+    return {
+        "benchmark": "bench_maze_learner --update-ms",
+        "m": args.m,
+        "gradient_steps": gradient_steps,
+        "batch_size": batch_size,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "cpu_ms_per_update_median": {
+            name: {path: round(statistics.median(values), 3) for path, values in paths.items()}
+            for name, paths in timings.items()
+        },
+        "cpu_ms_per_update_per_round": {
+            name: {path: [round(value, 3) for value in values] for path, values in paths.items()}
+            for name, paths in timings.items()
+        },
+        "note": args.note,
     }
 
 
@@ -124,18 +187,27 @@ def main() -> None:
     parser.add_argument(
         "--goal-values", type=int, default=0, help="instead: time this many goal-value batches (one per free cell)"
     )
-    parser.add_argument("--profile", choices=["before", "after"], default=None, help="profile one configuration")
+    parser.add_argument(
+        "--update-ms", type=int, default=0, help="instead: time this many training phases of each level, both ways"
+    )
+    parser.add_argument("--profile", choices=CONFIGURATIONS, default=None, help="profile one configuration")
+    parser.add_argument(
+        "--configurations", nargs="+", choices=CONFIGURATIONS, default=list(CONFIGURATIONS), help="those to time"
+    )
     args = parser.parse_args()
 
     if args.goal_values:
         print(json.dumps(time_goal_values(args), indent=2))
+        return
+    if args.update_ms:
+        print(json.dumps(time_updates(args), indent=2))
         return
     if args.profile:
         profiler = cProfile.Profile()
         profiler.runcall(rate, args.profile, args)
         pstats.Stats(profiler).sort_stats("cumulative").print_stats(40)
         return
-    configurations = ["before", "after"]
+    configurations = list(args.configurations)
     timings: dict[str, list[dict[str, Any]]] = {name: [] for name in configurations}
     for repeat in range(args.repeats):
         shift = repeat % len(configurations)
@@ -144,12 +216,23 @@ def main() -> None:
     runs = {}
     for name, results in timings.items():
         rates = [result["steps"] / result["seconds"] for result in results]
+        cpu_rates = [result["steps"] / result["cpu_seconds"] for result in results]
         runs[name] = {
             **{key: results[0][key] for key in ("n_envs", "gradient_steps", "batch_size", "steps", "episodes")},
             "steps_per_second": round(statistics.median(rates), 1),
             "steps_per_second_per_repeat": [round(value, 1) for value in rates],
+            "steps_per_cpu_second": round(statistics.median(cpu_rates), 1),
+            "steps_per_cpu_second_per_repeat": [round(value, 1) for value in cpu_rates],
         }
-    speedup = runs["after"]["steps_per_second"] / runs["before"]["steps_per_second"]
+    # "after" against each other configuration timed, by wall-clock and by CPU time
+    speedup = {
+        f"after/{name}": {
+            "wall": round(runs["after"]["steps_per_second"] / runs[name]["steps_per_second"], 2),
+            "cpu": round(runs["after"]["steps_per_cpu_second"] / runs[name]["steps_per_cpu_second"], 2),
+        }
+        for name in configurations
+        if name != "after" and "after" in runs
+    }
     print(
         json.dumps(
             {
@@ -158,7 +241,7 @@ def main() -> None:
                 "cpu_count": os.cpu_count(),
                 "load_average_1min": round(os.getloadavg()[0], 2),
                 "runs": runs,
-                "speedup": round(speedup, 2),
+                "speedup": speedup,
             },
             indent=2,
         )

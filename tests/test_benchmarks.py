@@ -148,4 +148,18 @@ def test_the_maze_learner_benchmark_times_both_learners(monkeypatch: pytest.Monk
     assert (before["n_envs"], before["gradient_steps"], before["batch_size"]) == (1, 40, 1024)
     # "after" is the maze's defaults today (sb3_hrlmg.defaults), on the given number of environments
     assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 40, 256)
-    assert before["steps"] >= 300 and after["steps"] >= 300 and report["speedup"] > 0
+    # "after_autograd": "after" with the levels' updates through autograd
+    assert report["runs"]["after_autograd"]["gradient_steps"] == after["gradient_steps"]
+    assert before["steps"] >= 300 and after["steps"] >= 300
+    assert report["speedup"]["after/before"]["wall"] > 0 and report["speedup"]["after/after_autograd"]["cpu"] > 0
+
+
+def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    bench = load_script("bench_maze_learner")
+    argv = ["bench_maze_learner.py", "--m", "0", "--learning-starts", "300", "--n-envs", "2", "--update-ms", "1"]
+    monkeypatch.setattr(sys, "argv", argv)
+    bench.main()
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["cpu_ms_per_update_median"]) == {"bottom", "upper"}
+    for timings in report["cpu_ms_per_update_median"].values():
+        assert set(timings) == {"mlp", "autograd"} and all(value > 0 for value in timings.values())

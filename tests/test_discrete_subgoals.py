@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -12,6 +13,8 @@ from gymnasium import spaces
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.common import levels
+from sb3_hrlmg.common.dqn_update import supports_mlp_dqn_updates
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
@@ -309,26 +312,67 @@ def _concatenate(batches: list) -> object:
     return DictReplayBufferSamples(*(cat([getattr(batch, name) for batch in batches]) for name in batches[0]._fields))
 
 
+@pytest.mark.parametrize("path", ["mlp", "autograd"])
 @pytest.mark.parametrize("level_name", ["bottom", "upper"])
-def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str) -> None:
-    # the same minibatches through SB3's DQN.train and through the level's batched update: same parameters
+def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the same minibatches through SB3's DQN.train and through the level's batched update, in two
+    # phases (Adam's lazy initialisation, then its saved moments): the same parameters and optimizer
+    # state, bit for bit, on the hand-written path (mlp_dqn_updates) and on autograd's
     env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
     model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
     model.learn(400)
     level = getattr(model, level_name)
+    policy = level.model.policy
+    assert supports_mlp_dqn_updates(policy.q_net.q_net, policy.optimizer)
+    if path == "autograd":
+        monkeypatch.setattr(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False)
     steps, batch_size = 3, 32
-    batches = [level.buffer.sample(batch_size) for _ in range(steps)]
-    start = copy.deepcopy((level.model.policy.state_dict(), level.model.policy.optimizer.state_dict()))
+    phases = [[level.buffer.sample(batch_size) for _ in range(steps)] for _ in range(2)]
+    start = copy.deepcopy((policy.state_dict(), policy.optimizer.state_dict()))
 
-    level.buffer.sample = lambda size, env=None: batches.pop(0)  # type: ignore[method-assign]
-    kept = list(batches)
-    level.model.train(gradient_steps=steps, batch_size=batch_size)
-    expected = {name: value.clone() for name, value in level.model.policy.state_dict().items()}
+    queue = [batch for phase in phases for batch in phase]
+    level.buffer.sample = lambda size, env=None: queue.pop(0)  # type: ignore[method-assign]
+    for _ in phases:
+        level.model.train(gradient_steps=steps, batch_size=batch_size)
+    expected = copy.deepcopy((policy.state_dict(), policy.optimizer.state_dict()))
 
-    level.model.policy.load_state_dict(start[0])
-    level.model.policy.optimizer.load_state_dict(start[1])
-    level.buffer.sample = lambda size: _concatenate(kept)  # type: ignore[method-assign]
-    level._train_dqn(steps, batch_size)
-    for name, value in level.model.policy.state_dict().items():
+    policy.load_state_dict(start[0])
+    policy.optimizer.load_state_dict(start[1])
+    phase_queue = list(phases)
+    level.buffer.sample = lambda size: _concatenate(phase_queue.pop(0))  # type: ignore[method-assign]
+    for _ in phases:
+        level._train_dqn(steps, batch_size)
+    for name, value in policy.state_dict().items():
         if "q_net_target" not in name:
-            th.testing.assert_close(value, expected[name], rtol=1e-5, atol=1e-6, msg=name)
+            th.testing.assert_close(value, expected[0][name], rtol=0.0, atol=0.0, msg=name)
+    state = policy.optimizer.state_dict()["state"]
+    assert state.keys() == expected[1]["state"].keys()
+    for index, moments in state.items():
+        assert moments.keys() == expected[1]["state"][index].keys()
+        for key, value in moments.items():
+            th.testing.assert_close(value, expected[1]["state"][index][key], rtol=0.0, atol=0.0, msg=f"{index}.{key}")
+
+
+def test_the_maze_levels_optimizer_state_survives_save_load_and_resumes(tmp_path: Path) -> None:
+    # the hand-written update writes Adam's state as Adam.step would: it saves, loads, and training goes on
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
+    model = HRLMG(env, seed=0, learning_starts=200, buffer_size=5_000, gradient_steps=4, batch_size=32)
+    model.learn(500)
+    assert model.bottom.model._n_updates > 0
+    model.save(tmp_path / "model")
+    loaded = HRLMG.load(tmp_path / "model", env=gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60))
+    for name in ("bottom", "upper"):
+        mine, theirs = getattr(model, name).model.policy.optimizer, getattr(loaded, name).model.policy.optimizer
+        saved, restored = mine.state_dict()["state"], theirs.state_dict()["state"]
+        assert saved.keys() == restored.keys() and len(saved) == 8  # 4 linear layers: weights and biases
+        for index, moments in saved.items():
+            assert set(moments) == {"step", "exp_avg", "exp_avg_sq"}
+            for key, value in moments.items():
+                assert th.equal(value, restored[index][key]), f"{name}: {index}.{key}"
+        assert supports_mlp_dqn_updates(getattr(loaded, name).model.policy.q_net.q_net, theirs)
+    steps = float(next(iter(loaded.bottom.model.policy.optimizer.state.values()))["step"])
+    loaded.learn(200, reset_num_timesteps=False)
+    new_updates = loaded.bottom.model._n_updates - model.bottom.model._n_updates
+    assert new_updates > 0
+    state = loaded.bottom.model.policy.optimizer.state
+    assert {float(moments["step"]) for moments in state.values()} == {steps + new_updates}

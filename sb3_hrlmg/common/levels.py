@@ -30,6 +30,7 @@ from threadpoolctl import ThreadpoolController
 from torch import nn
 
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
+from sb3_hrlmg.common.dqn_update import mlp_dqn_updates, supports_mlp_dqn_updates
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
@@ -520,8 +521,12 @@ class GoalLevel:
         the minibatches are drawn in one call (independent uniform draws and hindsight relabelling,
         as SB3 draws them one at a time), their features encoded once (the extractor, one-hot cells
         or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
-        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer
-        (``benchmarks/bench_maze_learner.py --profile`` shows what the updates still cost).
+        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. For SB3's
+        ReLU MLP under Adam (the levels' networks) :func:`~sb3_hrlmg.common.dqn_update.mlp_dqn_updates`
+        computes them without autograd's and the optimizer's per-call overhead (the same numbers; on
+        the m = 5 maze 1.7 and 2.5 ms of CPU per update of the bottom and upper level, the phase's
+        sampling included, against 2.8 and 3.8 ms: ``benchmarks/bench_maze_learner.py --update-ms``);
+        other networks or optimizers take autograd's path.
         """
         model = self.model
         assert isinstance(model, DQN)
@@ -539,6 +544,31 @@ class GoalLevel:
             targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
             features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
         actions = data.actions.long()  # (k * b, 1)
+        if supports_mlp_dqn_updates(q_net.q_net, policy.optimizer):
+            losses = mlp_dqn_updates(
+                q_net.q_net,
+                policy.optimizer,  # type: ignore[arg-type]
+                features,
+                actions,
+                targets,
+                batch_size,
+                model.max_grad_norm,
+            )
+        else:
+            losses = self._autograd_dqn_updates(features, actions, targets, gradient_steps, batch_size)
+        model._n_updates += gradient_steps
+        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+        model.logger.record("train/loss", float(losses.mean()))
+
+    def _autograd_dqn_updates(
+        self, features: th.Tensor, actions: th.Tensor, targets: th.Tensor, gradient_steps: int, batch_size: int
+    ) -> th.Tensor:
+        """``DQN.train``'s updates through autograd and the optimizer on the rows of ``features``
+        ``(k * b, n_features)``, ``actions`` and ``targets`` ``(k * b, 1)``; their losses ``(k,)``."""
+        model = self.model
+        assert isinstance(model, DQN)
+        policy = model.policy
+        q_net = policy.q_net
         losses = th.empty(gradient_steps)
         parameters = list(policy.parameters())
         for step in range(gradient_steps):
@@ -550,9 +580,7 @@ class GoalLevel:
             th.nn.utils.clip_grad_norm_(parameters, model.max_grad_norm)
             policy.optimizer.step()
             losses[step] = loss.detach()
-        model._n_updates += gradient_steps
-        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
-        model.logger.record("train/loss", float(losses.mean()))
+        return losses
 
     def set_logger(self, logger: Logger) -> None:
         self.model.set_logger(PrefixedLogger(logger, self.name))

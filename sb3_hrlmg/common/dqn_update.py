@@ -1,0 +1,182 @@
+"""SB3's DQN gradient steps on a goal level's MLP, without autograd's and the optimizer's per-call overhead.
+
+A maze level's update is small (a 3 x 64 MLP on a batch of 256), so its cost on a CPU is torch's
+per-call overhead, not arithmetic: the autograd graph and engine, ``nn.Module`` calls,
+``clip_grad_norm_``'s grouping of the gradients and ``Adam.step``'s loop over eight parameters took
+about 2.3 ms per update (``benchmarks/bench_maze_learner.py --profile after``). :func:`mlp_dqn_updates`
+computes the same thing in fewer, larger calls:
+
+* the gradient by hand, with the operations autograd runs for ``Linear`` (``addmm``) and ``ReLU``
+  layers, the gather and the Huber loss (so the same floating-point results);
+* the parameters, their gradients and Adam's moments as views of one flat buffer each, so that the
+  gradient-norm clipping multiplies one tensor and Adam's step (torch's own functional ``adam``) is
+  one tensor's step: Adam and the clipping's scaling are elementwise, hence the same numbers as per
+  parameter.
+
+The parameters and the optimizer's state are copied into the buffers once per training phase and
+back after it; the parameters' ``.grad`` stay ``None``, and module or optimizer hooks are not called
+(the levels' networks have none). ``tests/test_discrete_subgoals.py`` checks that the result equals SB3's ``DQN.train``
+on the same minibatches; :func:`supports_mlp_dqn_updates` names the networks and optimizers it handles
+(the others take the autograd path, ``GoalLevel._train_dqn``).
+"""
+
+from __future__ import annotations
+
+import torch as th
+from torch import nn
+from torch.optim.adam import adam as functional_adam
+
+
+def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
+    """The ``Linear`` layers of SB3's MLP ``Linear, ReLU, Linear, ..., ReLU, Linear`` (``create_mlp``
+    with ``nn.ReLU`` and biases), or ``None`` for any other network."""
+    if not isinstance(network, nn.Sequential) or len(network) % 2 != 1:
+        return None
+    layers = list(network)
+    linears = layers[0::2]
+    if not all(type(layer) is nn.Linear and layer.bias is not None for layer in linears):
+        return None
+    if not all(type(layer) is nn.ReLU for layer in layers[1::2]):
+        return None
+    return linears  # type: ignore[return-value]
+
+
+def supports_mlp_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) -> bool:
+    """Whether :func:`mlp_dqn_updates` computes ``optimizer``'s updates of ``network``.
+
+    ``network`` must be SB3's ReLU MLP with biases whose parameters (all trainable, of one dtype and
+    device) are the trainable parameters of ``optimizer``, a plain ``th.optim.Adam`` (one parameter
+    group, no AMSGrad, no fused, capturable, differentiable or decoupled weight decay variant) whose
+    state is empty or at the same step for every parameter.
+    """
+    linears = _mlp_layers(network)
+    if linears is None or type(optimizer) is not th.optim.Adam or len(optimizer.param_groups) != 1:
+        return False
+    group = optimizer.param_groups[0]
+    if any(group.get(flag) for flag in ("amsgrad", "fused", "capturable", "differentiable", "decoupled_weight_decay")):
+        return False
+    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
+    if not all(parameter.requires_grad for parameter in parameters):
+        return False
+    if len({(parameter.dtype, parameter.device) for parameter in parameters}) != 1:
+        return False
+    # parameters of the optimizer outside the network (a frozen features extractor's) get no gradient
+    trainable = {id(parameter) for parameter in group["params"] if parameter.requires_grad}
+    if trainable != {id(parameter) for parameter in parameters}:
+        return False
+    states = [optimizer.state.get(parameter, {}) for parameter in parameters]
+    if not any(states):
+        return True
+    if not all(set(state) == {"step", "exp_avg", "exp_avg_sq"} for state in states):
+        return False
+    return len({float(state["step"]) for state in states}) == 1
+
+
+def mlp_dqn_updates(
+    network: nn.Sequential,
+    optimizer: th.optim.Adam,
+    features: th.Tensor,
+    actions: th.Tensor,
+    targets: th.Tensor,
+    batch_size: int,
+    max_grad_norm: float,
+) -> th.Tensor:
+    """SB3's DQN update of ``network`` on the consecutive minibatches of ``batch_size`` rows; their losses.
+
+    Each update is ``DQN.train``'s: the Huber loss of the taken actions' Q-values against ``targets``,
+    the gradient's norm clipped to ``max_grad_norm`` (``clip_grad_norm_``), one step of ``optimizer``.
+    The caller checks :func:`supports_mlp_dqn_updates` first.
+
+    :param network: the Q-network's MLP (``QNetwork.q_net``), from features to Q-values.
+    :param optimizer: its Adam optimizer; its state is read and written as ``Adam.step`` would.
+    :param features: ``(k * b, n_features)``: the minibatches' features, one after the other.
+    :param actions: ``(k * b, 1)`` (int64): the taken actions.
+    :param targets: ``(k * b, 1)``: the TD targets.
+    :param batch_size: ``b``; ``k`` is the number of rows over it.
+    :param max_grad_norm: the gradient-norm clipping threshold.
+    :return: ``(k,)``: each update's loss (before its step).
+    """
+    linears = _mlp_layers(network)
+    assert linears is not None
+    group = optimizer.param_groups[0]
+    beta1, beta2 = group["betas"]
+    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
+    sizes = [parameter.numel() for parameter in parameters]
+    states = [optimizer.state[parameter] for parameter in parameters]
+    fresh = not states[0]  # Adam's lazy initialisation: zero moments, step 0
+    optimizer.zero_grad(set_to_none=True)  # the updates never write .grad; leave none stale
+    n_updates = features.shape[0] // batch_size
+    losses = th.empty(n_updates)
+    with th.no_grad():
+        # (n_params,) each: parameters, gradient, Adam's first and second moments; (): Adam's step count
+        flat_parameters = th.cat([parameter.reshape(-1) for parameter in parameters])
+        flat_gradient = th.empty_like(flat_parameters)
+        if fresh:
+            flat_exp_avg = th.zeros_like(flat_parameters)
+            flat_exp_avg_sq = th.zeros_like(flat_parameters)
+            scalar_dtype = th.float64 if th.get_default_dtype() == th.float64 else th.float32
+            step = th.tensor(0.0, dtype=scalar_dtype)
+        else:
+            flat_exp_avg = th.cat([state["exp_avg"].reshape(-1) for state in states])
+            flat_exp_avg_sq = th.cat([state["exp_avg_sq"].reshape(-1) for state in states])
+            step = states[0]["step"].clone()
+        parameter_views = [view.view_as(p) for view, p in zip(flat_parameters.split(sizes), parameters, strict=True)]
+        gradient_views = [view.view_as(p) for view, p in zip(flat_gradient.split(sizes), parameters, strict=True)]
+        weights, biases = parameter_views[0::2], parameter_views[1::2]  # (out, in), (out,) per layer
+        weight_grads, bias_grads = gradient_views[0::2], gradient_views[1::2]
+        # (k * b, n_actions): the taken action of each row (the gather's backward puts the gradient there)
+        taken_mask = th.zeros(actions.shape[0], linears[-1].out_features, dtype=th.bool, device=actions.device)
+        taken_mask.scatter_(1, actions, True)
+        for update in range(n_updates):
+            rows = slice(update * batch_size, (update + 1) * batch_size)
+            # forward, keeping every layer's input: (b, n_features), then (b, hidden) after each ReLU
+            inputs = [features[rows]]
+            for layer, (weight, bias) in enumerate(zip(weights, biases, strict=True)):
+                output = th.addmm(bias, inputs[-1], weight.t())  # F.linear's op on a 2-d input
+                if layer < len(weights) - 1:
+                    inputs.append(th.relu(output))
+            taken = th.gather(output, dim=1, index=actions[rows])  # (b, 1)
+            losses[update] = nn.functional.smooth_l1_loss(taken, targets[rows])
+            # d mean(Huber) / d taken: clamp(q - target, -1, 1) / b (smooth_l1_loss's backward, beta 1)
+            gradient = (taken - targets[rows]).clamp_(-1.0, 1.0).mul_(1.0 / batch_size)  # (b, 1)
+            gradient = th.where(taken_mask[rows], gradient, 0.0)  # (b, n_actions)
+            for layer in range(len(weights) - 1, -1, -1):
+                # addmm's backward: weight (out, in) = g^T x, bias (out,) = sum_b g, input (b, in) = g W
+                th.mm(gradient.t(), inputs[layer], out=weight_grads[layer])
+                th.sum(gradient, dim=0, out=bias_grads[layer])
+                if layer > 0:
+                    # ReLU's backward, on its output
+                    gradient = th.ops.aten.threshold_backward(gradient.mm(weights[layer]), inputs[layer], 0)
+            # clip_grad_norm_: the norm of the parameters' norms, then one scaling of every gradient
+            norms = th._foreach_norm(gradient_views, 2.0)
+            total_norm = th.linalg.vector_norm(th.stack(norms), 2.0)
+            flat_gradient.mul_(th.clamp(max_grad_norm / (total_norm + 1e-6), max=1.0))
+            functional_adam(
+                [flat_parameters],
+                [flat_gradient],
+                [flat_exp_avg],
+                [flat_exp_avg_sq],
+                [],
+                [step],
+                foreach=False,
+                amsgrad=False,
+                beta1=beta1,
+                beta2=beta2,
+                lr=group["lr"],
+                weight_decay=group["weight_decay"],
+                eps=group["eps"],
+                maximize=group["maximize"],
+            )
+        for parameter, view in zip(parameters, parameter_views, strict=True):
+            parameter.copy_(view)
+        exp_avgs, exp_avg_sqs = flat_exp_avg.split(sizes), flat_exp_avg_sq.split(sizes)
+        for parameter, state, exp_avg, exp_avg_sq in zip(parameters, states, exp_avgs, exp_avg_sqs, strict=True):
+            if fresh:
+                state["step"] = step.clone()
+                state["exp_avg"] = exp_avg.view_as(parameter).clone()
+                state["exp_avg_sq"] = exp_avg_sq.view_as(parameter).clone()
+            else:
+                state["step"].copy_(step)
+                state["exp_avg"].copy_(exp_avg.view_as(parameter))
+                state["exp_avg_sq"].copy_(exp_avg_sq.view_as(parameter))
+    return losses
