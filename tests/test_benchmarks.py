@@ -42,7 +42,12 @@ def test_learning_curve_checkpoints_every_batch_and_resumes(script: ModuleType, 
     assert [row["batch"] for row in rows] == [1, 2]
     folder = tmp_path / "checkpoint_seed0"
     assert {p.name for p in folder.iterdir()} == {"model.zip", "buffers.pkl", "state.json"}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint_seed0", "curve_seed0.jsonl"], "leftovers"
+    # a finished run also keeps its final model without buffers (small enough to commit)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "checkpoint_seed0",
+        "curve_seed0.jsonl",
+        "final_model_seed0.zip",
+    ], "leftovers"
 
     resumed = script.parse_args([*common, "--max-batches", "3", "--resume"])
     script.run_seed(resumed, 0, {})
@@ -111,7 +116,12 @@ def test_killed_at_the_checkpoint_boundary_resumes_consistently(
     resumed = script.parse_args([*POINT, "--out", str(tmp_path), "--max-batches", "3", "--resume"])
     script.run_seed(resumed, 0, {})
     check_consistent(script, tmp_path, 3)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["checkpoint_seed0", "curve_seed0.jsonl"], "leftovers"
+    # a finished run also keeps its final model without buffers (small enough to commit)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "checkpoint_seed0",
+        "curve_seed0.jsonl",
+        "final_model_seed0.zip",
+    ], "leftovers"
 
 
 def test_resume_refuses_mismatched_or_old_checkpoints(script: ModuleType, tmp_path: Path) -> None:
