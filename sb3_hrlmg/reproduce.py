@@ -1065,6 +1065,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--dry-run", action="store_true", help="list the cells and their estimated cost, run nothing")
     parser.add_argument(
+        "--table-only",
+        action="store_true",
+        help="write OUT/EXPERIMENT/table.md and table.json from the cells on disk (finished or not), run nothing",
+    )
+    parser.add_argument(
         "--address", default=None, help="Ray cluster: auto or ray://host:port (default: a local instance)"
     )
     parser.add_argument("--max-parallel", type=int, default=None, help="cells at once (default: the CPUs Ray sees)")
@@ -1104,6 +1109,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.dry_run:
         parallel = args.max_parallel or args.num_cpus or os.cpu_count() or 1
         print(dry_run_text(experiment, cells, root, parallel), end="")
+        return 0
+    if args.table_only:
+        markdown, _ = write_table(experiment, cells, root)
+        print(markdown if args.quiet else markdown.read_text(), end="" if not args.quiet else "\n")
         return 0
     failed = run_and_tabulate(
         experiment,

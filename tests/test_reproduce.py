@@ -163,6 +163,13 @@ def test_an_unknown_experiment_lists_the_known_ones() -> None:
         main(["table4", "--dry-run"])
 
 
+def test_table_only_tabulates_a_grid_that_has_not_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["smoke", "--table-only", "--out", str(tmp_path)]) == 0
+    table = json.loads((tmp_path / "smoke" / "table.json").read_text())
+    assert [group["finished"] for group in table["groups"]] == [0, 0]
+    assert not any(path.is_dir() for path in (tmp_path / "smoke").iterdir())  # no cell trained
+
+
 def test_dry_run_lists_the_cells_and_their_cost(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["smoke", "--dry-run", "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
@@ -196,6 +203,13 @@ def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> No
     capsys.readouterr()
     assert main([*common, "--quiet"]) == 0  # everything finished: nothing runs
     assert capsys.readouterr().out.startswith("table:")
+    # --table-only rewrites the table from the folders and trains nothing
+    expected = (root / "table.json").read_text()
+    (root / "table.json").unlink()
+    (root / "table.md").unlink()
+    assert main(["smoke", "--out", str(out), "--table-only"]) == 0
+    assert "| point_n2_nearest | HRL-MG, nearest selector |" in capsys.readouterr().out
+    assert json.loads((root / "table.json").read_text())["groups"] == json.loads(expected)["groups"]
 
 
 def test_smoke_experiment_end_to_end_on_processes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
