@@ -314,6 +314,11 @@ def train_cell(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / f"curve_seed{seed}.jsonl"
+    checkpoint = recover_checkpoint(out, seed) if resume else None
+    if resume and checkpoint is None and curve_finished(out, seed, protocol):
+        # a finished run whose checkpoint is gone (a fresh clone): keep its curve, train nothing
+        print(f"seed {seed}: finished already ({curve_path} reaches the protocol's end); nothing to resume", flush=True)
+        return curve_path
     env_kwargs = dict(env_kwargs)
     # Q-learning's n_envs are agents in numpy on one environment's layout (QLearning's n_agents)
     training_kwargs = {**env_kwargs, **(train_env_kwargs or {})}
@@ -323,11 +328,6 @@ def train_cell(
 
     batch, wall_offset, rows = 0, 0.0, []
     algorithm = ALGORITHMS[algo]
-    checkpoint = recover_checkpoint(out, seed) if resume else None
-    if resume and checkpoint is None and curve_finished(out, seed, protocol):
-        # a finished run whose checkpoint is gone (a fresh clone): keep its curve, train nothing
-        print(f"seed {seed}: finished already ({curve_path} reaches the protocol's end); nothing to resume", flush=True)
-        return curve_path
     if resume and checkpoint is None and _old_layout(out, seed):
         raise SystemExit(
             f"{out} holds a checkpoint of the old layout (checkpoint_seed{seed}.zip + buffers_seed{seed}.pkl), "

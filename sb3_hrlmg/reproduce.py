@@ -1112,7 +1112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.table_only:
         markdown, _ = write_table(experiment, cells, root)
-        print(markdown if args.quiet else markdown.read_text(), end="" if not args.quiet else "\n")
+        print(markdown) if args.quiet else print(markdown.read_text(), end="")
         return 0
     failed = run_and_tabulate(
         experiment,
