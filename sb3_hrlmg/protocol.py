@@ -78,7 +78,8 @@ class BatchProtocol:
 
     :param batch_episodes: training episodes per batch.
     :param test_episodes: deterministic test episodes after every batch.
-    :param max_batches: batches of the run.
+    :param max_batches: batches of the run; 0: no training, one test row (batch 0) of the model as built,
+        e.g. a transferred actuator under a fixed selector.
     :param max_steps: primitive training steps at most (a batch cut by it ends the run).
     """
 
@@ -90,7 +91,8 @@ class BatchProtocol:
     def __post_init__(self) -> None:
         for item in fields(self):
             value = getattr(self, item.name)
-            least = 0 if item.name == "test_episodes" else 1
+            # max_batches 0: evaluation only (train_cell's batch-0 row)
+            least = 0 if item.name in ("test_episodes", "max_batches") else 1
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least:
                 raise ValueError(f"protocol field {item.name} must be an integer >= {least}, got {value!r}")
 
@@ -244,6 +246,37 @@ def resolved_hyperparameters(model: BaseAlgorithm) -> dict[str, Any]:
     return values
 
 
+def make_model(
+    algo: str,
+    env: gym.Env | VecEnv,
+    hyperparams: Mapping[str, Any],
+    seed: int,
+    *,
+    actuator_from: str | Path | None = None,
+    tensorboard_log: str | None = None,
+    n_envs: int = 1,
+) -> BaseAlgorithm:
+    """A new model of a cell, as :func:`train_cell` builds it on its training environment(s) ``env``.
+
+    :param algo: a key of :data:`ALGORITHMS`.
+    :param env: the training environment (:func:`make_training_env`).
+    :param hyperparams: constructor arguments (``make_ddpg_her``'s for ``ddpg_her``).
+    :param seed: the model's seed.
+    :param actuator_from: HRL-MG only: a saved model whose actuator the new model starts from.
+    :param tensorboard_log: TensorBoard folder.
+    :param n_envs: the cell's environments (Q-learning: its agents, ``n_agents``).
+    """
+    kwargs = dict(hyperparams)
+    if actuator_from is not None:
+        kwargs["actuator_from"] = str(actuator_from)
+    if algo == "qlearning" and n_envs != 1:
+        kwargs["n_agents"] = n_envs
+    if algo == "ddpg_her":
+        assert isinstance(env, gym.Env), "n_envs is 1 for ddpg_her"
+        return make_ddpg_her(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)
+    return ALGORITHMS[algo](env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)  # type: ignore[call-arg,arg-type]
+
+
 def _training_state(model: BaseAlgorithm) -> dict[str, float]:
     """Schedules worth tracing in a curve row: the progress remaining and HRL-MG's selector epsilon."""
     state = {"progress_remaining": round(float(model._current_progress_remaining), 4)}
@@ -346,16 +379,9 @@ def train_cell(
         _write_atomically(curve_path, "".join(json.dumps(row) + "\n" for row in rows))
         print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
     else:
-        kwargs = dict(hyperparams)
-        if actuator_from is not None:
-            kwargs["actuator_from"] = str(actuator_from)
-        if algo == "qlearning" and n_envs != 1:
-            kwargs["n_agents"] = n_envs
-        if algo == "ddpg_her":
-            assert isinstance(env, gym.Env), "n_envs is 1 for ddpg_her"
-            model = make_ddpg_her(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)
-        else:
-            model = algorithm(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)  # type: ignore[call-arg,arg-type]
+        model = make_model(
+            algo, env, hyperparams, seed, actuator_from=actuator_from, tensorboard_log=tensorboard_log, n_envs=n_envs
+        )
         curve_path.write_text("")
     planned = None if legacy else protocol.step_bound(model_step_limit(model), n_envs)
 
@@ -372,19 +398,24 @@ def train_cell(
     else:
         n_goals = getattr(env.unwrapped, "n_goals", None)
     start = time.time() - wall_offset
-    while batch < protocol.max_batches and model.num_timesteps < protocol.max_steps:
-        budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
-        if budget <= 0:
-            break
-        stop = StopAfterEpisodes(protocol.batch_episodes)
-        model.learn(
-            total_timesteps=budget,
-            callback=stop,
-            reset_num_timesteps=False,
-            log_interval=protocol.batch_episodes,
-            tb_log_name=f"seed{seed}",
-        )
-        batch += 1
+    # max_batches 0: one row, batch 0, the model as built (a transferred actuator under a fixed selector)
+    evaluation_only = protocol.max_batches == 0 and not rows
+    while evaluation_only or (batch < protocol.max_batches and model.num_timesteps < protocol.max_steps):
+        finished = 0
+        if not evaluation_only:
+            budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
+            if budget <= 0:
+                break
+            stop = StopAfterEpisodes(protocol.batch_episodes)
+            model.learn(
+                total_timesteps=budget,
+                callback=stop,
+                reset_num_timesteps=False,
+                log_interval=protocol.batch_episodes,
+                tb_log_name=f"seed{seed}",
+            )
+            batch, finished = batch + 1, stop.finished
+        evaluation_only = False
         result = evaluate(model, eval_env, protocol.test_episodes)
         previous = int(rows[-1]["train_episodes"]) if rows else 0
         wall_time_s = round(time.time() - start, 1)
@@ -392,7 +423,7 @@ def train_cell(
             "batch": batch,
             # each batch ends with its last episode, or (the last batch) at the step budget; with several
             # environments, episodes that end on the same step may take a batch past batch_episodes
-            "train_episodes": previous + stop.finished,
+            "train_episodes": previous + finished,
             "timesteps": model.num_timesteps,
             "planned_timesteps": planned,
             "wall_time_s": wall_time_s,
@@ -647,8 +678,10 @@ def load_checkpoint(
     found.update({f"buffer {name}": size for name, size in buffer_sizes(model).items()})
     expected = {"num_timesteps": int(state["num_timesteps"]), "episodes": int(state["episodes"])}
     expected.update({f"buffer {name}": int(size) for name, size in state["buffer_sizes"].items()})
-    rows = state["rows"]
-    if found != expected or [row["batch"] for row in rows] != list(range(1, int(state["batch"]) + 1)):
+    rows, batch = state["rows"], int(state["batch"])
+    # batch 0: the one row of a run with max_batches 0 (the model tested as built)
+    numbering = list(range(1, batch + 1)) if batch else [0]
+    if found != expected or [row["batch"] for row in rows] != numbering:
         differences = ", ".join(
             f"{key}: {found.get(key)} loaded, {expected.get(key)} recorded"
             for key in sorted(set(found) | set(expected))
@@ -677,6 +710,8 @@ __all__ = [
     "is_finished",
     "load_checkpoint",
     "make_env",
+    "make_model",
+    "make_training_env",
     "model_step_limit",
     "read_state",
     "recover_checkpoint",

@@ -23,13 +23,21 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/<
         env: AntMultiGoal-v0
         env_kwargs: {n_goals: 10}
         actuator_from: ant_reacher_n2   # start from the same seed's final model of that group
+      hrlmg:
+        algo: hrlmg
+        adopt: results/ant2_steady_grad80   # finished runs of these settings made outside the runner
 
 Every cell (``<group>_s<seed>``) is trained by :func:`sb3_hrlmg.protocol.train_cell` into
 ``OUT/EXPERIMENT/<cell>/`` (``curve_seed<seed>.jsonl``, ``checkpoint_seed<seed>/``) as one Ray task in its
 own worker process (``num_cpus=1``, ``max_calls=1``), at most ``--max-parallel`` at once (``--backend
 processes``: a local process pool instead; ``inline``: one cell after another in this process). Re-running the
 command skips the finished cells and resumes the stopped ones from their last batch checkpoint. A cell
-with ``actuator_from`` starts once its source cell has finished, from its final checkpoint's model. At the
+with ``actuator_from`` starts once its source cell has finished, from its final checkpoint's model. A cell
+of a group with ``adopt`` is not trained: the finished run of its seed in that folder (a
+``benchmarks/learning_curve.py`` or runner output: ``curve_seed<seed>.jsonl``, ``final_model_seed<seed>.zip``)
+is checked against the cell's settings (algorithm, environment and its kwargs, protocol, and every
+resolved hyperparameter) and copied into the cell's folder with ``adopted_seed<seed>.json`` naming its
+source; ``--no-adopt`` trains those cells instead. At the
 end ``OUT/EXPERIMENT/table.md`` and ``table.json`` hold, per group, the mean ± std over seeds of the final
 batch's test metrics beside the paper's numbers, and the steps and wall-clock each cell cost.
 
@@ -50,6 +58,7 @@ import logging
 import math
 import os
 import re
+import shutil
 import sys
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -64,7 +73,20 @@ import numpy as np
 
 import sb3_hrlmg
 from sb3_hrlmg.evaluation import read_learning_curves
-from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, env_step_limit, find_checkpoint_model, is_finished, train_cell
+from sb3_hrlmg.protocol import (
+    ALGORITHMS,
+    BatchProtocol,
+    curve_finished,
+    env_step_limit,
+    final_model_path,
+    find_checkpoint_model,
+    git_commit,
+    is_finished,
+    make_model,
+    make_training_env,
+    resolved_hyperparameters,
+    train_cell,
+)
 
 #: the algorithms' names in the tables
 ALGORITHM_LABELS = {"hrlmg": "HRL-MG", "hac": "HAC", "ddpg_her": "DDPG + HER", "qlearning": "Q-learning"}
@@ -79,6 +101,7 @@ GROUP_FIELDS = (
     "seeds",
     "protocol",
     "actuator_from",
+    "adopt",
     "paper",
     "label",
 )
@@ -189,6 +212,8 @@ class Cell:
     :param actuator_from: the cell whose final model's actuator this one starts from (HRL-MG), or ``None``.
     :param n_envs: training environments (a ``DummyVecEnv`` of them when more than one).
     :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``.
+    :param adopt: a folder holding a finished run of this cell's settings and seed, made outside the
+        runner, which the cell takes instead of training (:func:`adopt_cell`), or ``None``.
     """
 
     name: str
@@ -202,6 +227,7 @@ class Cell:
     actuator_from: str | None = None
     n_envs: int = 1
     train_env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    adopt: str | None = None
 
 
 @dataclass(frozen=True)
@@ -220,6 +246,8 @@ class CellGroup:
     :param label: the name in the table.
     :param n_envs: training environments of every cell.
     :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``.
+    :param adopt: a folder of finished runs of this group's settings (one per seed) that its cells take
+        instead of training, or ``None``.
     """
 
     name: str
@@ -234,6 +262,7 @@ class CellGroup:
     label: str = ""
     n_envs: int = 1
     train_env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    adopt: str | None = None
 
     def cell_name(self, seed: int) -> str:
         return f"{self.name}_s{seed}"
@@ -252,6 +281,7 @@ class CellGroup:
                 actuator_from=None if self.actuator_from is None else f"{self.actuator_from}_s{seed}",
                 n_envs=self.n_envs,
                 train_env_kwargs=self.train_env_kwargs,
+                adopt=self.adopt,
             )
             for seed in self.seeds
         ]
@@ -441,6 +471,15 @@ def parse_experiment(name: str, data: Any) -> Experiment:
                 raise ValueError(
                     f"{where}: field actuator_from is {source!r}; name another group of {name}: {list(groups_data)}"
                 )
+        adopt = values.get("adopt")
+        if adopt is not None:
+            if not isinstance(adopt, str) or not adopt:
+                raise ValueError(f"{where}: field adopt must be a folder (a string), got {adopt!r}")
+            if source is not None:
+                raise ValueError(
+                    f"{where}: fields adopt and actuator_from exclude each other (an adopted run was trained "
+                    "from scratch elsewhere)"
+                )
         groups.append(
             CellGroup(
                 name=group_name,
@@ -455,6 +494,7 @@ def parse_experiment(name: str, data: Any) -> Experiment:
                 label=str(values.get("label") or ALGORITHM_LABELS[str(algo)]),
                 n_envs=n_envs,
                 train_env_kwargs=values["train_env_kwargs"],
+                adopt=adopt,
             )
         )
     by_name = {group.name: group for group in groups}
@@ -476,6 +516,11 @@ def with_protocol(cells: Sequence[Cell], **changes: int) -> list[Cell]:
     if not changes:
         return list(cells)
     return [replace(cell, protocol=replace(cell.protocol, **changes)) for cell in cells]
+
+
+def without_adoption(cells: Sequence[Cell]) -> list[Cell]:
+    """The cells with ``adopt`` cleared: trained like any other (the command line's ``--no-adopt``)."""
+    return [replace(cell, adopt=None) for cell in cells]
 
 
 def maze_step_budget(steps_at_m0: int, env_kwargs: Mapping[str, Any]) -> int:
@@ -553,6 +598,133 @@ def cell_result(root: str | Path, cell: Cell, skipped: bool = False) -> CellResu
     )
 
 
+# ------------------------------------------------------------------- adopting runs made elsewhere
+def recorded_settings(row: Mapping[str, Any]) -> dict[str, Any]:
+    """What a curve row says its run was asked for: algorithm, environment, kwargs, environments and
+    protocol, from its ``run_args`` as the runner (a cell's fields) or ``benchmarks/learning_curve.py``
+    (its command-line arguments, JSON strings for the dicts) records them.
+
+    :raises ValueError: for a row without ``run_args`` of either layout.
+    """
+    args = row.get("run_args")
+    if not isinstance(args, Mapping) or "algo" not in args:
+        raise ValueError("the curve row has no run_args naming its algorithm")
+
+    def as_dict(value: Any) -> dict[str, Any]:
+        return dict(json.loads(value) if isinstance(value, str) else (value or {}))
+
+    if "protocol" in args:  # the runner's rows: the cell's fields
+        protocol = dict(args["protocol"])
+        env_id, env_kwargs = args["env_id"], as_dict(args["env_kwargs"])
+    else:  # learning_curve.py's rows: its arguments
+        protocol = {name: args[name] for name in ("batch_episodes", "test_episodes", "max_batches", "max_steps")}
+        env_id, env_kwargs = args["env"], as_dict(args.get("env_kwargs"))
+        if args.get("n_goals") is not None:
+            env_kwargs = {"n_goals": args["n_goals"], **env_kwargs}
+    return {
+        "algo": args["algo"],
+        "env": env_id,
+        "env_kwargs": env_kwargs,
+        "train_env_kwargs": as_dict(args.get("train_env_kwargs")),
+        "n_envs": int(args.get("n_envs", 1)),
+        "protocol": {name: int(value) for name, value in protocol.items()},
+    }
+
+
+def cell_hyperparameters(cell: Cell) -> dict[str, Any]:
+    """Every resolved constructor argument a new model of ``cell`` gets, as its curve rows would record
+    them (:func:`sb3_hrlmg.protocol.resolved_hyperparameters`): builds the model, trains nothing."""
+    training_kwargs = {**cell.env_kwargs, **cell.train_env_kwargs}
+    env = make_training_env(cell.algo, cell.env_id, training_kwargs, 1 if cell.algo == "qlearning" else cell.n_envs)
+    try:
+        model = make_model(cell.algo, env, cell.hyperparams, cell.seed, n_envs=cell.n_envs)
+        return json.loads(json.dumps(resolved_hyperparameters(model), default=str))
+    finally:
+        env.close()
+
+
+def adoption_mismatches(cell: Cell, rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Where the run of ``rows`` (a curve file) differs from ``cell``'s settings; empty when it ran them.
+
+    Compared: the algorithm, environment id and kwargs, training-only kwargs, environments, the whole
+    protocol, and every hyperparameter that a new model of the cell resolves (defaults included, so a
+    run made under other defaults does not pass); checked on every row.
+    """
+    expected_settings = {
+        "algo": cell.algo,
+        "env": cell.env_id,
+        "env_kwargs": dict(cell.env_kwargs),
+        "train_env_kwargs": dict(cell.train_env_kwargs),
+        "n_envs": cell.n_envs,
+        "protocol": asdict(cell.protocol),
+    }
+    expected_hyperparams = cell_hyperparameters(cell)
+    mismatches: list[str] = []
+    for row in rows:
+        batch = row.get("batch", "?")
+        try:
+            settings = recorded_settings(row)
+        except (KeyError, TypeError, ValueError) as error:
+            return [f"batch {batch}: {error}"]
+        for key, value in expected_settings.items():
+            if settings[key] != value:
+                mismatches.append(f"batch {batch}: {key} is {settings[key]!r}, the cell's {value!r}")
+        recorded = row.get("hyperparams") or {}
+        for key in sorted(set(expected_hyperparams) | set(recorded)):
+            ours, theirs = expected_hyperparams.get(key, "<absent>"), recorded.get(key, "<not recorded>")
+            if key not in recorded or key not in expected_hyperparams or ours != theirs:
+                mismatches.append(f"batch {batch}: hyperparameter {key} is {theirs!r}, the cell's {ours!r}")
+        if mismatches:  # the first row that differs says it
+            break
+    return mismatches
+
+
+def adopt_cell(cell: Cell, root: str | Path) -> CellResult:
+    """Take a finished run made outside the runner as ``cell``: check it, then copy it into the cell's folder.
+
+    The run is ``ADOPT/curve_seed<seed>.jsonl`` (``ADOPT`` is ``cell.adopt``, relative to the working
+    directory) with, where it exists, ``ADOPT/final_model_seed<seed>.zip`` (which actuator transfer
+    starts from). ``ROOT/<cell>/adopted_seed<seed>.json`` records the source, the commits its rows ran at
+    and the commit that adopted it.
+
+    :raises ValueError: when the run is missing or not finished under the cell's protocol, or when its
+        recorded settings differ from the cell's (:func:`adoption_mismatches`, listed).
+    """
+    assert cell.adopt is not None, "adopt_cell needs a cell with adopt"
+    source = Path(cell.adopt)
+    curve = source / f"curve_seed{cell.seed}.jsonl"
+    where = f"cell {cell.name}: adopt {source}"
+    if not curve.is_file():
+        raise ValueError(
+            f"{where}: no {curve.name} there (run from the repository's root, or train the cell: --no-adopt)"
+        )
+    if not curve_finished(source, cell.seed, cell.protocol):
+        raise ValueError(
+            f"{where}: {curve} does not reach the protocol's end ({cell.protocol.max_batches} batches); finish that "
+            "run, or train the cell: --no-adopt"
+        )
+    rows = [json.loads(line) for line in curve.read_text().splitlines() if line.strip()]
+    mismatches = adoption_mismatches(cell, rows)
+    if mismatches:
+        shown = "; ".join(mismatches[:8]) + (f"; and {len(mismatches) - 8} more" if len(mismatches) > 8 else "")
+        raise ValueError(f"{where}: the run's settings differ from the cell's: {shown}")
+    folder = cell_folder(root, cell)
+    folder.mkdir(parents=True, exist_ok=True)
+    model = final_model_path(source, cell.seed)
+    if model.is_file():
+        shutil.copyfile(model, final_model_path(folder, cell.seed))
+    record = {
+        "source": str(source),
+        "source_commits": sorted({str(row.get("commit")) for row in rows}),
+        "adopted_at_commit": git_commit(),
+        "final_model": model.is_file(),
+    }
+    (folder / f"adopted_seed{cell.seed}.json").write_text(json.dumps(record, indent=1) + "\n")
+    # the curve last: a folder with it is a finished cell
+    shutil.copyfile(curve, folder / curve.name)
+    return cell_result(root, cell)
+
+
 def run_cell(cell: Cell, root: str, source_model: str | None = None) -> CellResult:
     """Train a cell into ``ROOT/<cell name>``, resuming its checkpoint; a finished cell is left as it is.
 
@@ -611,14 +783,18 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
     limit = env_step_limit(cell.env_id, cell.env_kwargs)
     train = cell.protocol.step_bound(limit, cell.n_envs)
     batches = min(cell.protocol.max_batches, math.ceil(train / (cell.protocol.batch_episodes * limit)))
-    test = batches * cell.protocol.test_episodes * limit
+    # max_batches 0: the one test row of the model as built
+    test = (batches if cell.protocol.max_batches else 1) * cell.protocol.test_episodes * limit
     rate = steps_per_second(cell.algo, cell.env_id, cell.n_envs)
     rows = cell_rows(root, cell)
     if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
         status = "finished"
+    elif cell.adopt is not None:  # copied, not trained
+        return CellEstimate(cell, limit, 0, 0, 0.0, f"adopt from {cell.adopt}")
     else:
         status = f"stopped at batch {len(rows)}" if rows else "new"
-    return CellEstimate(cell, limit, train, test, train / rate, status)
+    # a cell that only tests (max_batches 0) costs its test episodes
+    return CellEstimate(cell, limit, train, test, (train or (0 if cell.protocol.max_batches else test)) / rate, status)
 
 
 def _hours(seconds: float) -> str:
@@ -696,6 +872,7 @@ class GroupSummary:
             "n_goals": group.env_kwargs.get("n_goals"),
             "protocol": asdict(group.protocol),
             "actuator_from": group.actuator_from,
+            "adopt": group.adopt,
             "source_cost": self.source_cost,
             "paper": None if group.paper is None else asdict(group.paper),
             "seeds": [cell.seed for cell in self.cells],
@@ -760,7 +937,11 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
     for s in summaries:
         g = s.group
         batches = ", ".join(str(cell.batches) for cell in s.cells) or "0"
+        if g.protocol.max_batches == 0:
+            batches = "none: tested as built"
         notes = ""
+        if g.adopt is not None:
+            notes = f"adopted: the runs of `{g.adopt}` (same settings, checked; trained outside the runner)"
         if g.actuator_from is not None:
             notes = f"actuator transfer from `{g.actuator_from}`"
             if s.source_cost is not None:
@@ -770,7 +951,8 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
                 )
         lines.append(
             f"| {g.name} | {g.label} | {g.env_id} | {g.env_kwargs.get('n_goals', '-')} "
-            f"| {len(s.cells)} ({sum(c.finished for c in s.cells)}) | {batches} / {g.protocol.max_batches} "
+            f"| {len(s.cells)} ({sum(c.finished for c in s.cells)}) "
+            f"| {batches}{'' if g.protocol.max_batches == 0 else f' / {g.protocol.max_batches}'} "
             f"| {_spread(s.metrics, 'success_rate')} | {_spread(s.metrics, 'goals_reached')} "
             f"| {_spread(s.metrics, 'goals_fraction')} | {g.paper if g.paper is not None else '-'} "
             f"| {s.timesteps_per_cell:,.0f} | {s.wall_time_s_per_cell / 3600:.2f} h | {notes} |"
@@ -959,15 +1141,25 @@ def run_experiment(
     results: list[CellResult] = []
     done: set[str] = set()
     pending: list[Cell] = []
+    failed: dict[str, str] = {}
     for cell in cells:
         if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
             results.append(cell_result(root, cell, skipped=True))
             done.add(cell.name)
+        elif cell.adopt is not None:  # cheap: a check and a copy, here rather than in a worker
+            try:
+                results.append(adopt_cell(cell, root))
+                done.add(cell.name)
+                if verbose:
+                    print(f"{experiment.name}: {cell.name} adopted from {cell.adopt}", flush=True)
+            except ValueError as error:
+                failed[cell.name] = str(error)
+                if verbose:
+                    print(f"{experiment.name}: {cell.name} FAILED: {error}", file=sys.stderr, flush=True)
         else:
             pending.append(cell)
     if verbose:
         print(f"{experiment.name}: {len(cells)} cells, {len(done)} finished, {len(pending)} to run", flush=True)
-    failed: dict[str, str] = {}
     if not pending:
         return results, failed
     runner: _RayBackend | _ProcessBackend | _InlineBackend
@@ -1086,6 +1278,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="ray: Ray tasks (default); processes: a local process pool, one process per cell (no Ray needed); "
         "inline: one cell after another in this process",
     )
+    parser.add_argument(
+        "--no-adopt", action="store_true", help="train the cells of groups with adopt instead of copying their runs"
+    )
     parser.add_argument("--quiet", action="store_true", help="print only the table's path")
     args = parser.parse_args(argv)
     for name in ("max_parallel", "num_cpus", "max_batches"):
@@ -1105,6 +1300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit(f"error: {error}") from error
     overrides = {} if args.max_batches is None else {"max_batches": args.max_batches}
     cells = with_protocol(cells, **overrides)
+    if args.no_adopt:
+        cells = without_adoption(cells)
     root = args.out / experiment.name
     if args.dry_run:
         parallel = args.max_parallel or args.num_cpus or os.cpu_count() or 1
@@ -1142,7 +1339,10 @@ __all__ = [
     "Experiment",
     "GroupSummary",
     "PaperReference",
+    "adopt_cell",
+    "adoption_mismatches",
     "cell_folder",
+    "cell_hyperparameters",
     "dry_run_text",
     "estimate",
     "experiment_names",
@@ -1150,11 +1350,14 @@ __all__ = [
     "maze_step_budget",
     "order_cells",
     "parse_experiment",
+    "recorded_settings",
     "run_and_tabulate",
     "run_cell",
     "run_experiment",
     "steps_per_second",
     "summarize_groups",
+    "with_protocol",
+    "without_adoption",
     "write_table",
 ]
 

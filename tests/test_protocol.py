@@ -127,9 +127,32 @@ def test_qlearning_cells_take_n_envs_as_agents_side_by_side(tmp_path: Path) -> N
         train_cell("qlearning", "Maze2DMultiGoal-v0", maze, {"n_agents": 4}, 0, protocol, tmp_path / "x", n_envs=8)
 
 
+def test_max_batches_zero_tests_the_model_as_built_and_trains_nothing(tmp_path: Path) -> None:
+    # a 5-goal model from a 2-goal run's actuator under the nearest-first rule, as it comes
+    source = tmp_path / "source"
+    train_cell("hrlmg", "PointMultiGoal-v0", {"n_goals": 2, **POINT}, HYPER, 0, BatchProtocol(2, 1, 1), source)
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=3, max_batches=0)
+    out = tmp_path / "as_built"
+    five = {"n_goals": 5, **POINT}
+    nearest = {**HYPER, "selector": "nearest", "horizon": 4}  # the source's horizon (its goals' step limit)
+    train_cell(
+        "hrlmg", "PointMultiGoal-v0", five, nearest, 0, protocol, out, actuator_from=final_model_path(source, 0),
+        resume=True,
+    )  # fmt: skip
+    (row,) = read_rows(out)
+    assert (row["batch"], row["train_episodes"], row["timesteps"], row["planned_timesteps"]) == (0, 0, 0, 0)
+    assert row["n_goals"] == 5 and 0.0 <= row["goals_fraction"] <= 1.0
+    assert is_finished(out, 0, protocol) and curve_finished(out, 0, protocol)
+    curve = (out / "curve_seed0.jsonl").read_text()
+    train_cell("hrlmg", "PointMultiGoal-v0", five, nearest, 0, protocol, out, resume=True)
+    assert (out / "curve_seed0.jsonl").read_text() == curve  # finished: not tested again
+
+
 def test_bad_protocol_fields_are_named() -> None:
     with pytest.raises(ValueError, match="batch_episodes must be an integer >= 1"):
         BatchProtocol(batch_episodes=0)
+    with pytest.raises(ValueError, match="max_batches must be an integer >= 0, got -1"):
+        BatchProtocol(max_batches=-1)
     with pytest.raises(ValueError, match=r"unknown field\(s\) \['episodes'\]"):
         BatchProtocol.from_mapping({"episodes": 3})
 

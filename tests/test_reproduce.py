@@ -5,6 +5,7 @@ benchmarks/compare.py --train) on tiny budgets."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import shutil
@@ -19,7 +20,7 @@ import pytest
 
 import sb3_hrlmg
 from sb3_hrlmg import reproduce
-from sb3_hrlmg.protocol import ALGORITHMS
+from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, train_cell
 from sb3_hrlmg.reproduce import load_experiment, main, maze_step_budget, parse_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,11 +39,14 @@ def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -
 
 def test_the_paper_grids_hold_the_papers_cells() -> None:
     table3 = load_experiment("table3")
+    fig5_adopt = load_experiment("fig5").group("hrlmg").adopt
     goals = {(g.env_id, g.env_kwargs["n_goals"]) for g in table3.groups if not g.hyperparams and not g.actuator_from}
     assert goals == {("AntMultiGoal-v0", n) for n in (2, 5, 10)} | {("AntFourRoomsMultiGoal-v0", n) for n in (2, 5, 8)}
     assert all(len(g.seeds) >= 2 for g in table3.groups)
     rules = {(g.env_kwargs["n_goals"], g.hyperparams.get("selector")) for g in table3.groups if g.hyperparams}
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
+    assert table3.group("ant_reacher_n2").adopt == fig5_adopt == "results/ant2_steady_grad80"
+    assert {g.protocol.max_batches for g in table3.groups if g.name.endswith("_as_built")} == {0}
     fig5 = load_experiment("fig5")
     assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg"]
     assert all(len(g.seeds) >= 3 and g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
@@ -179,7 +183,8 @@ def test_dry_run_lists_the_cells_and_their_cost(tmp_path: Path, capsys: pytest.C
     assert not (tmp_path / "smoke").exists() or not any((tmp_path / "smoke").iterdir())
     assert main(["table3", "--dry-run", "--out", str(tmp_path), "--only", "ant_reacher_n10_from_n2"]) == 0
     text = capsys.readouterr().out
-    assert "ant_reacher_n2_s0" in text and "| ant_reacher_n2_s0 |" in text.split("ant_reacher_n10_from_n2_s0")[0]
+    assert "| ant_reacher_n2_s1 |" in text.split("ant_reacher_n10_from_n2_s1")[0]
+    assert "| adopt from results/ant2_steady_grad80 |" in text  # the 2-goal source: adopted, not trained
 
 
 def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -326,3 +331,72 @@ def test_compare_train_runs_through_the_runner(tmp_path: Path) -> None:
     bad[bad.index("--hyperparams") + 1] = '{"no_such_argument": 1}'
     with pytest.raises(SystemExit, match=r"--train: 1 cell\(s\) failed: hrlmg_s0"):
         compare.main(bad)
+
+
+TINY = {
+    "algo": "hrlmg",
+    "env": "PointMultiGoal-v0",
+    "env_kwargs": {"n_goals": 2, "max_episode_steps": 30},
+    "hyperparams": {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 10000},
+    "seeds": [0],
+    "protocol": {"batch_episodes": 2, "test_episodes": 2, "max_batches": 1},
+}
+
+
+def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # a run made outside the runner: benchmarks/learning_curve.py's record of its arguments
+    made = tmp_path / "made_elsewhere"
+    run_args = {
+        "algo": "hrlmg", "env": "PointMultiGoal-v0", "n_goals": 2, "env_kwargs": '{"max_episode_steps": 30}',
+        "train_env_kwargs": "{}", "batch_episodes": 2, "test_episodes": 2, "max_batches": 1,
+        "max_steps": 10**9, "n_envs": 1,
+    }  # fmt: skip
+    train_cell(
+        "hrlmg", "PointMultiGoal-v0", TINY["env_kwargs"], TINY["hyperparams"], 0,
+        BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1), made, run_args=run_args,
+    )  # fmt: skip
+    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: pytest.fail("an adopted cell trained"))
+    groups = {
+        "same": {"adopt": str(made)},
+        "other_updates": {"adopt": str(made), "hyperparams": {**TINY["hyperparams"], "gradient_steps": 2}},
+        "longer": {"adopt": str(made), "protocol": {**TINY["protocol"], "max_batches": 2}},
+        "other_tests": {"adopt": str(made), "protocol": {**TINY["protocol"], "test_episodes": 3}},
+    }
+    experiment = parse_experiment("adopt", {"defaults": TINY, "groups": groups})
+    root = tmp_path / "out" / "adopt"
+    results, failed = reproduce.run_experiment(experiment, experiment.cells(), root, backend="inline", verbose=False)
+    assert [result.name for result in results] == ["same_s0"] and results[0].finished
+    assert (root / "same_s0" / "curve_seed0.jsonl").read_text() == (made / "curve_seed0.jsonl").read_text()
+    assert (root / "same_s0" / "final_model_seed0.zip").is_file()
+    record = json.loads((root / "same_s0" / "adopted_seed0.json").read_text())
+    assert record["source"] == str(made) and record["final_model"] is True
+    assert "hyperparameter gradient_steps is 1, the cell's 2" in failed["other_updates_s0"]
+    assert "does not reach the protocol's end (2 batches)" in failed["longer_s0"]
+    assert "protocol is" in failed["other_tests_s0"] and "'test_episodes': 3" in failed["other_tests_s0"]
+    table = reproduce.write_table(experiment, experiment.cells(), root)[0].read_text()
+    assert f"adopted: the runs of `{made}`" in table
+    # --dry-run costs an adopted cell nothing; --no-adopt trains it
+    assert f"| adopt from {made} |" in reproduce.dry_run_text(experiment, experiment.cells(), tmp_path / "x", 1)
+    assert all(cell.adopt is None for cell in reproduce.without_adoption(experiment.cells()))
+
+
+def test_adopt_is_a_folder_and_excludes_actuator_transfer() -> None:
+    with pytest.raises(ValueError, match=r"group g: field adopt must be a folder"):
+        parse_experiment("bad", {"defaults": TINY, "groups": {"g": {"adopt": 3}}})
+    with pytest.raises(ValueError, match=r"fields adopt and actuator_from exclude each other"):
+        parse_experiment("bad", {"defaults": TINY, "groups": {"g": {"adopt": "x", "actuator_from": "h"}, "h": {}}})
+
+
+def test_recorded_settings_read_the_runners_rows_too() -> None:
+    cell = parse_experiment("one", {"defaults": TINY, "groups": {"g": {}}}).cells()[0]
+    row = {"run_args": json.loads(json.dumps({"cell": cell.name, **dataclasses.asdict(cell)}, default=str))}
+    assert reproduce.recorded_settings(row) == {
+        "algo": "hrlmg",
+        "env": "PointMultiGoal-v0",
+        "env_kwargs": {"n_goals": 2, "max_episode_steps": 30},
+        "train_env_kwargs": {},
+        "n_envs": 1,
+        "protocol": {"batch_episodes": 2, "test_episodes": 2, "max_batches": 1, "max_steps": 10**9},
+    }
+    with pytest.raises(ValueError, match="no run_args"):
+        reproduce.recorded_settings({})

@@ -13,6 +13,10 @@ groups:
   hrlmg:
     algo: hrlmg
     label: HRL-MG
+    # the three runs of the Ant issue's final defaults (results/README.md, top section), made with
+    # benchmarks/learning_curve.py before this grid ran; the runner checks their settings and copies them.
+    # --no-adopt trains them afresh
+    adopt: results/ant2_steady_grad80
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
   hac:
     algo: hac

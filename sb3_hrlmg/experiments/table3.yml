@@ -4,7 +4,11 @@
 # 20 deterministic test episodes per batch (50 at 10 goals would cost half the training's steps again).
 # The `_nearest` / `_listed` groups replace the learned selector by a fixed rule (what the learned
 # selector adds when the order matters); the `_from_n2` groups start from the actuator of the same
-# seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector.
+# seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector; the `_as_built` groups
+# test such a model without training it (protocol max_batches 0), under a fixed selector rule: what the
+# 2-goal actuator brings to more goals by itself, at the cost of the test episodes only.
+# Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
+# 50 test episodes per batch), whose seeds 1 and 2 kept their final models for transfer.
 # Paper numbers: the text of the paper's section 5.4, which is all the paper gives of Table 3 in
 # words (checked against the paper): reacher with 2, 5 and 10 goals all above 80%; four rooms around
 # 60%, and 37% for its most goals (the text says 10 there, the table's setting is 8). The cells'
@@ -15,12 +19,14 @@ description: >-
   for 5 and 10 goals; actuator-transfer rows for the largest goal counts.
 defaults:
   algo: hrlmg
-  seeds: [0, 1]
+  seeds: [1, 2]
   protocol: {batch_episodes: 100, test_episodes: 20, max_batches: 20}
 groups:
   ant_reacher_n2:
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 2}
+    protocol: {test_episodes: 50}
+    adopt: results/ant2_steady_grad80
     paper: {success_rate: 0.8, text: "> 80%"}
   ant_reacher_n5:
     env: AntMultiGoal-v0
@@ -76,3 +82,31 @@ groups:
     actuator_from: ant_fourrooms_n2
     protocol: {max_batches: 10}
     paper: {success_rate: 0.37, text: "37% (from scratch)"}
+  ant_reacher_n5_from_n2_nearest_as_built:
+    label: HRL-MG, actuator from 2 goals, nearest selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: nearest}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n5_from_n2_listed_as_built:
+    label: HRL-MG, actuator from 2 goals, listed order, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: listed}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n10_from_n2_nearest_as_built:
+    label: HRL-MG, actuator from 2 goals, nearest selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: nearest}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n10_from_n2_listed_as_built:
+    label: HRL-MG, actuator from 2 goals, listed order, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: listed}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 0}
