@@ -68,6 +68,13 @@ groups:
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 10}
     hyperparams: {selector: listed}
+  ant_reacher_n5_from_n2:
+    label: HRL-MG, actuator from 2 goals
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    actuator_from: ant_reacher_n2
+    protocol: {max_batches: 5}
+    paper: {success_rate: 0.8, text: "> 80% (from scratch)"}
   ant_reacher_n10_from_n2:
     label: HRL-MG, actuator from 2 goals
     env: AntMultiGoal-v0
