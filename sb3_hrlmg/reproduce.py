@@ -39,7 +39,8 @@ is checked against the cell's settings (algorithm, environment and its kwargs, p
 resolved hyperparameter) and copied into the cell's folder with ``adopted_seed<seed>.json`` naming its
 source; ``--no-adopt`` trains those cells instead. At the
 end ``OUT/EXPERIMENT/table.md`` and ``table.json`` hold, per group, the mean ± std over seeds of the final
-batch's test metrics beside the paper's numbers, and the steps and wall-clock each cell cost.
+batch's test metrics beside the paper's numbers, and the steps and wall-clock each cell cost;
+``curves.png`` draws each group's test success per batch (mean over seeds, their range, each seed).
 
 ``ray.init()`` without an address starts a local instance (the default); ``--address auto`` joins the
 cluster of this machine, ``--address ray://host:10001`` a remote one (then ``OUT`` must be a folder every
@@ -979,10 +980,32 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
     return "\n".join(lines) + "\n"
 
 
+def write_figure(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> Path | None:
+    """Write ``ROOT/curves.png``: test success against training episodes per group, the mean over its
+    seeds with their range and each seed faintly (:func:`sb3_hrlmg.plotting.plot_learning_curves`).
+
+    Groups whose cells have fewer than 2 curve rows (not started, or tested only) are left out.
+    :return: the figure's path, or ``None`` when no group has a curve to draw.
+    """
+    runs: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for group in experiment.groups:
+        curves = {f"seed{cell.seed}": cell_rows(root, cell) for cell in cells if cell.group == group.name}
+        curves = {seed: rows for seed, rows in curves.items() if len(rows) >= 2}
+        if curves:
+            runs[f"{group.label} ({group.name})" if group.label != group.name else group.name] = curves
+    if not runs:
+        return None
+    from sb3_hrlmg.plotting import plot_learning_curves  # matplotlib: only where there is a figure to draw
+
+    return plot_learning_curves(runs, Path(root) / "curves.png", title=f"{experiment.name}: test success per batch")
+
+
 def write_table(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> tuple[Path, Path]:
-    """Write ``ROOT/table.md`` and ``ROOT/table.json``; returns their paths."""
+    """Write ``ROOT/table.md`` and ``ROOT/table.json``, and ``ROOT/curves.png`` where there are curves
+    (:func:`write_figure`); returns the table's paths."""
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
+    write_figure(experiment, cells, root)
     summaries = summarize_groups(experiment, cells, root)
     markdown, data = root / "table.md", root / "table.json"
     markdown.write_text(markdown_table(experiment, summaries))
@@ -1358,6 +1381,7 @@ __all__ = [
     "summarize_groups",
     "with_protocol",
     "without_adoption",
+    "write_figure",
     "write_table",
 ]
 

@@ -205,6 +205,7 @@ def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> No
     assert [group["group"] for group in table["groups"]] == ["point_n2", "point_n2_nearest"]
     assert all(group["finished"] == 1 and "success_rate" in group["metrics"] for group in table["groups"])
     assert "| point_n2_nearest | HRL-MG, nearest selector |" in (root / "table.md").read_text()
+    assert (root / "curves.png").stat().st_size > 0  # both groups' curves: 2 batches each
     capsys.readouterr()
     assert main([*common, "--quiet"]) == 0  # everything finished: nothing runs
     assert capsys.readouterr().out.startswith("table:")
