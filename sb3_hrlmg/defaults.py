@@ -43,7 +43,15 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
             "deterministic_action_scale": 0.8,
             "redraw_without_progress": True,
         },
-        "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
+        # HAC's four-rooms learning start (40,000 steps) with the reacher's three kept factors: not
+        # ablated on four rooms for HRL-MG; on HAC's four rooms, 80 updates and torques at 0.8 gave
+        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's defaults (results/hac_fourrooms1_g80)
+        "AntFourRoomsMultiGoal-v0": {
+            "learning_starts": 40_000,
+            "gradient_steps": 80,
+            "deterministic_action_scale": 0.8,
+            "redraw_without_progress": True,
+        },
         # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
         # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned
         # far slower (results/README.md, "The maze learner")

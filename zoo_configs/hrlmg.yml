@@ -22,8 +22,10 @@ AntFourRoomsMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 40000
+  deterministic_action_scale: 0.8
+  redraw_without_progress: true
   batch_size: 1024
-  gradient_steps: 40
+  gradient_steps: 80
   buffer_size: 1000000
 
 PointMultiGoal-v0:
