@@ -25,10 +25,11 @@ from stable_baselines3 import DDPG, DQN, TD3
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.utils import get_device, polyak_update
 from threadpoolctl import ThreadpoolController
 from torch import nn
 
+from sb3_hrlmg.common.actor_critic_update import actor_critic_updates, supports_actor_critic_updates
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
 from sb3_hrlmg.common.dqn_update import mlp_dqn_updates, supports_mlp_dqn_updates
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
@@ -184,6 +185,15 @@ class _NumpyMLP:
         return x
 
 
+def fused_adam_supported(device: th.device | str) -> bool:
+    """Whether torch's fused Adam runs on ``device`` (CPU from torch 2.4 on, CUDA)."""
+    kind = get_device(device).type
+    if kind == "cuda":
+        return True
+    major, minor = (int(part) for part in th.__version__.split(".")[:2])
+    return kind == "cpu" and (major, minor) >= (2, 4)
+
+
 class GoalLevel:
     """One goal-conditioned level: an SB3 learner, its hindsight buffer and its exploration.
 
@@ -293,6 +303,10 @@ class GoalLevel:
             return DQN("MultiInputPolicy", self.view, policy_kwargs=policy_kwargs, **common)
         if config.bounded_critic:
             policy_kwargs.update(q_bound=config.q_bound, bound_mode=config.bound_mode)
+        if fused_adam_supported(device):
+            # one kernel per parameter list instead of a loop over the parameters: about 1.5 ms of the
+            # ~15 ms of an Ant bottom-level update (the same formula; rounding differs by ~1e-7)
+            policy_kwargs.update(optimizer_kwargs=dict(fused=True))
         learner_class = DDPG if config.algorithm is LevelAlgorithm.DDPG else TD3
         return learner_class(BoundedTD3Policy, self.view, policy_kwargs=policy_kwargs, **common)
 
@@ -509,9 +523,23 @@ class GoalLevel:
             policy = self.model.policy
             polyak_update(policy.q_net.parameters(), policy.q_net_target.parameters(), self.config.tau)  # type: ignore[union-attr]
         else:
-            self.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+            self._train_actor_critic(gradient_steps, batch_size)
         self.refresh_inference()
         return True
+
+    def _train_actor_critic(self, gradient_steps: int, batch_size: int) -> None:
+        """SB3's DDPG/TD3 update (``TD3.train``) ``gradient_steps`` times, with the phase's minibatches
+        drawn and encoded once (:func:`~sb3_hrlmg.common.actor_critic_update.actor_critic_updates`);
+        models it does not handle take ``TD3.train``."""
+        model = self.model
+        assert isinstance(model, TD3)
+        if not supports_actor_critic_updates(model):
+            model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+            return
+        model.policy.set_training_mode(True)
+        model._update_learning_rate([model.actor.optimizer, model.critic.optimizer])
+        data = self.buffer.sample(gradient_steps * batch_size)
+        actor_critic_updates(model, data, gradient_steps, batch_size)
 
     def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
         """SB3's DQN update (``DQN.train``) ``gradient_steps`` times, with the phase's shared work done once.

@@ -1,0 +1,121 @@
+"""The continuous levels' batched update is SB3's ``TD3.train`` (DDPG included), bit for bit."""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import pytest
+import torch as th
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+import sb3_hrlmg  # noqa: F401  (registers the environments)
+from sb3_hrlmg import HRLMG
+from sb3_hrlmg.common import levels
+from sb3_hrlmg.common.actor_critic_update import supports_actor_critic_updates
+
+
+def _concatenate(batches: list[DictReplayBufferSamples]) -> DictReplayBufferSamples:
+    """One ``DictReplayBufferSamples`` of several, row after row."""
+
+    def cat(values: list) -> object:
+        if values[0] is None:
+            return None
+        if isinstance(values[0], dict):
+            return {key: th.cat([value[key] for value in values]) for key in values[0]}
+        return th.cat(values)
+
+    return DictReplayBufferSamples(*(cat([getattr(batch, name) for batch in batches]) for name in batches[0]._fields))
+
+
+def _state(level: levels.GoalLevel) -> dict[str, object]:
+    policy = level.model.policy
+    return copy.deepcopy(
+        {
+            "policy": policy.state_dict(),
+            "actor_optimizer": policy.actor.optimizer.state_dict(),
+            "critic_optimizer": policy.critic.optimizer.state_dict(),
+            "n_updates": level.model._n_updates,
+        }
+    )
+
+
+def _restore(level: levels.GoalLevel, state: dict[str, object]) -> None:
+    policy = level.model.policy
+    policy.load_state_dict(state["policy"])
+    policy.actor.optimizer.load_state_dict(state["actor_optimizer"])
+    policy.critic.optimizer.load_state_dict(state["critic_optimizer"])
+    level.model._n_updates = state["n_updates"]
+
+
+def _assert_same(actual: object, expected: object, where: str = "") -> None:
+    if isinstance(expected, dict):
+        assert isinstance(actual, dict) and actual.keys() == expected.keys(), where
+        for key in expected:
+            _assert_same(actual[key], expected[key], f"{where}.{key}")
+    elif isinstance(expected, list):
+        assert isinstance(actual, list) and len(actual) == len(expected), where
+        for index, (mine, theirs) in enumerate(zip(actual, expected, strict=True)):
+            _assert_same(mine, theirs, f"{where}[{index}]")
+    elif isinstance(expected, th.Tensor):
+        th.testing.assert_close(actual, expected, rtol=0.0, atol=0.0, msg=where)
+    else:
+        assert actual == expected, where
+
+
+@pytest.mark.parametrize(
+    ("level_algorithm", "critic_bound_mode"), [("ddpg", "target"), ("ddpg", "sigmoid"), ("td3", "target")]
+)
+@pytest.mark.parametrize("level_name", ["bottom", "upper"])
+def test_the_continuous_levels_update_is_sb3s_td3_update(
+    level_name: str, level_algorithm: str, critic_bound_mode: str
+) -> None:
+    # the same minibatches through TD3.train and through the level's batched update, in two phases
+    # (Adam's lazy initialisation, then its moments; TD3's delayed actor across the phases): the same
+    # parameters, target networks, optimizer states and update counts, bit for bit
+    env = gym.make("PointMultiGoal-v0", n_goals=2, max_episode_steps=100)
+    model = HRLMG(
+        env,
+        seed=0,
+        learning_starts=10**9,
+        buffer_size=5_000,
+        level_algorithm=level_algorithm,
+        critic_bound_mode=critic_bound_mode,
+    )
+    model.learn(600)
+    level = getattr(model, level_name)
+    assert supports_actor_critic_updates(level.model)
+    steps, batch_size = 3, 32
+    phases = [[level.buffer.sample(batch_size) for _ in range(steps)] for _ in range(2)]
+    start = _state(level)
+
+    queue = [batch for phase in phases for batch in phase]
+    level.buffer.sample = lambda size, env=None: queue.pop(0)  # type: ignore[method-assign]
+    th.manual_seed(1)  # TD3's target policy noise
+    for _ in phases:
+        level.model.train(gradient_steps=steps, batch_size=batch_size)
+    expected = _state(level)
+
+    _restore(level, start)
+    phase_queue = list(phases)
+    level.buffer.sample = lambda size, env=None: _concatenate(phase_queue.pop(0))  # type: ignore[method-assign]
+    th.manual_seed(1)
+    for _ in phases:
+        level._train_actor_critic(steps, batch_size)
+    assert not queue and not phase_queue
+    _assert_same(_state(level), expected)
+
+
+def test_a_level_with_a_learned_features_extractor_takes_td3s_own_update(monkeypatch: pytest.MonkeyPatch) -> None:
+    # features computed once per phase would not see the extractor's gradient: SB3's train instead
+    env = gym.make("PointMultiGoal-v0", n_goals=2, max_episode_steps=100)
+    model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
+    model.learn(300)
+    level = model.bottom
+    extractor = level.model.policy.actor.features_extractor
+    extractor.register_parameter("scale", th.nn.Parameter(th.ones(1)))
+    assert not supports_actor_critic_updates(level.model)
+    calls: list[int] = []
+    monkeypatch.setattr(level.model, "train", lambda gradient_steps, batch_size: calls.append(gradient_steps))
+    level._train_actor_critic(2, 16)
+    assert calls == [2]
