@@ -63,9 +63,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--batch-size", type=int, default=1024)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads (the runs use 1)")
     parser.add_argument("--json", type=Path, default=None, help="also write the result here")
     args = parser.parse_args(argv)
-    th.set_num_threads(1)  # as the training runs: one process per core
+    th.set_num_threads(args.threads)  # the training runs use 1: one process per core
     model = HRLMG(args.env, seed=args.seed, learning_starts=10**9, verbose=0)
     model.learn(total_timesteps=args.warm_steps)
     result: dict = {
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
         "gradient_steps": args.gradient_steps,
         "batch_size": args.batch_size,
         "repeats": args.repeats,
+        "torch_threads": args.threads,
         "cpu_ms_per_update_median": {},
         "cpu_ms_per_update": {},
     }

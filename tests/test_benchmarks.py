@@ -173,3 +173,16 @@ def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pyte
     assert set(report["cpu_ms_per_update_median"]) == {"bottom", "upper"}
     for timings in report["cpu_ms_per_update_median"].values():
         assert set(timings) == {"mlp", "autograd"} and all(value > 0 for value in timings.values())
+
+
+def test_the_level_update_benchmark_times_both_ways(tmp_path: Path) -> None:
+    bench = load_script("bench_level_updates")
+    out = tmp_path / "updates.json"
+    argv = ["--env", "PointMultiGoal-v0", "--warm-steps", "300", "--gradient-steps", "2", "--batch-size", "16"]
+    report = bench.main([*argv, "--repeats", "2", "--json", str(out)])
+    assert json.loads(out.read_text()) == report
+    assert set(report["cpu_ms_per_update_median"]) == {"bottom", "upper"}
+    for timings in report["cpu_ms_per_update_median"].values():
+        assert timings["sb3"] > 0 and timings["batched"] > 0 and timings["speedup"] > 0
+    for runs in report["cpu_ms_per_update"].values():
+        assert len(runs["sb3"]) == len(runs["batched"]) == 2
