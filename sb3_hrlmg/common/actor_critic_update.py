@@ -1,8 +1,8 @@
 """SB3's DDPG/TD3 gradient steps for a goal level, with the training phase's shared work done once.
 
 An Ant level's phase is 80 updates of batch 1024 after every episode, and on a CPU those updates
-were about three quarters of a training run's time (about 17 ms of CPU per update of the bottom level
-through ``TD3.train``, against about 1 ms of physics per primitive step). Most of an update is the
+were about half of a training run's time (48% of a four-rooms run's samples, more than the physics:
+``results/README.md``; 14-17 ms of CPU per update through ``TD3.train``). Most of an update is the
 arithmetic of its five MLP passes and their gradients; :func:`actor_critic_updates` keeps that and
 removes the rest:
 
