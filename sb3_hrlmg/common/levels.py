@@ -304,8 +304,8 @@ class GoalLevel:
         if config.bounded_critic:
             policy_kwargs.update(q_bound=config.q_bound, bound_mode=config.bound_mode)
         if fused_adam_supported(device):
-            # one kernel per parameter list instead of a loop over the parameters: about 1.5 ms of the
-            # ~15 ms of an Ant bottom-level update (the same formula; rounding differs by ~1e-7)
+            # one kernel per parameter list instead of a loop over the parameters (the same formula;
+            # rounding differs by ~1e-7); benchmarks/bench_level_updates.py times it with the rest
             policy_kwargs.update(optimizer_kwargs=dict(fused=True))
         learner_class = DDPG if config.algorithm is LevelAlgorithm.DDPG else TD3
         return learner_class(BoundedTD3Policy, self.view, policy_kwargs=policy_kwargs, **common)
