@@ -142,4 +142,6 @@ def test_redraw_without_progress_is_on_for_the_ant_reacher_and_off_elsewhere_and
     assert not HAC("AntMultiGoal-v0").actuator.redraw_without_progress
     assert not HRLMG("PointMultiGoal-v0").actuator.redraw_without_progress
     assert not HRLMG.load(PUBLISHED_POINT).redraw_without_progress
-    assert HRLMG.load(PUBLISHED_POINT, redraw_without_progress=True).actuator.redraw_without_progress
+    # the published model keeps every proposal (null_subgoal_redraws 0): the rule needs redraws too
+    loaded = HRLMG.load(PUBLISHED_POINT, redraw_without_progress=True, null_subgoal_redraws=10)
+    assert loaded.actuator.redraw_without_progress

@@ -148,6 +148,15 @@ def test_what_cannot_be_resolved_says_what_to_give() -> None:
         ActuatorSettings().level_config("ddpg")
 
 
+def test_redraw_without_progress_without_redraws_is_refused() -> None:
+    # the rule marks proposals to draw again; with no redraws it would silently change nothing
+    with pytest.raises(ValueError, match="redraw_without_progress=True needs null_subgoal_redraws >= 1"):
+        HAC("AntMultiGoal-v0", redraw_without_progress=True)
+    with pytest.raises(ValueError, match="null_subgoal_redraws=0"):
+        HRLMG("PointMultiGoal-v0", redraw_without_progress=True, null_subgoal_redraws=0)
+    assert HAC("AntMultiGoal-v0", redraw_without_progress=True, null_subgoal_redraws=1).actuator.redraw_without_progress
+
+
 def test_the_model_attributes_read_the_resolved_settings() -> None:
     model = HRLMG("PointMultiGoal-v0", _init_setup_model=False)
     assert model.actuator_settings.is_resolved

@@ -291,8 +291,8 @@ class ActuatorSettings:
         :param depth: the goal levels below the end goal that share that step limit.
         :param defaults: per-environment values of fields left at ``None``
             (``sb3_hrlmg.defaults.environment_defaults``).
-        :raises ValueError: for a grid option set to True on an environment without subgoal cells, or a
-            ``None`` that cannot be resolved.
+        :raises ValueError: for a grid option set to True on an environment without subgoal cells, a
+            ``None`` that cannot be resolved, or ``redraw_without_progress`` without redraws.
         """
         has_cells = goal_spec.subgoal_cells is not None
         for name in GRID_OPTIONS:
@@ -319,6 +319,12 @@ class ActuatorSettings:
             if getattr(settings, name) is None:
                 raise ValueError(f"{name}=None has no environment default (sb3_hrlmg.defaults): give a value")
         redraws = settings.null_subgoal_redraws
+        if settings.redraw_without_progress and not redraws:
+            # the rule only marks proposals for a redraw; with no redraws allowed it would change nothing
+            raise ValueError(
+                "redraw_without_progress=True needs null_subgoal_redraws >= 1 (the redraws it triggers), got "
+                f"null_subgoal_redraws={redraws!r}"
+            )
         discrete = has_cells if settings.discrete_subgoals is None else bool(settings.discrete_subgoals)
         reachable = has_cells if settings.reachable_subgoals is None else bool(settings.reachable_subgoals)
         penalty, bound = settings.subgoal_penalty, settings.critic_bound
