@@ -7,25 +7,12 @@ import copy
 import gymnasium as gym
 import pytest
 import torch as th
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from samples import concatenate_samples
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.common import levels
 from sb3_hrlmg.common.actor_critic_update import supports_actor_critic_updates
-
-
-def _concatenate(batches: list[DictReplayBufferSamples]) -> DictReplayBufferSamples:
-    """One ``DictReplayBufferSamples`` of several, row after row."""
-
-    def cat(values: list) -> object:
-        if values[0] is None:
-            return None
-        if isinstance(values[0], dict):
-            return {key: th.cat([value[key] for value in values]) for key in values[0]}
-        return th.cat(values)
-
-    return DictReplayBufferSamples(*(cat([getattr(batch, name) for batch in batches]) for name in batches[0]._fields))
 
 
 def _state(level: levels.GoalLevel) -> dict[str, object]:
@@ -98,7 +85,7 @@ def test_the_continuous_levels_update_is_sb3s_td3_update(
 
     _restore(level, start)
     phase_queue = list(phases)
-    level.buffer.sample = lambda size, env=None: _concatenate(phase_queue.pop(0))  # type: ignore[method-assign]
+    level.buffer.sample = lambda size, env=None: concatenate_samples(phase_queue.pop(0))  # type: ignore[method-assign]
     th.manual_seed(1)
     for _ in phases:
         level._train_actor_critic(steps, batch_size)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from samples import concatenate_samples
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
@@ -298,20 +299,6 @@ def test_reachable_subgoals_need_a_discrete_level_below() -> None:
     GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=False)
 
 
-def _concatenate(batches: list) -> object:
-    """One ``DictReplayBufferSamples`` of several, row after row."""
-    from stable_baselines3.common.type_aliases import DictReplayBufferSamples
-
-    def cat(values: list) -> object:
-        if values[0] is None:  # n-step discounts: unused here
-            return None
-        if isinstance(values[0], dict):
-            return {key: th.cat([value[key] for value in values]) for key in values[0]}
-        return th.cat(values)
-
-    return DictReplayBufferSamples(*(cat([getattr(batch, name) for batch in batches]) for name in batches[0]._fields))
-
-
 @pytest.mark.parametrize("path", ["mlp", "autograd"])
 @pytest.mark.parametrize("level_name", ["bottom", "upper"])
 def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -339,7 +326,7 @@ def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, m
     policy.load_state_dict(start[0])
     policy.optimizer.load_state_dict(start[1])
     phase_queue = list(phases)
-    level.buffer.sample = lambda size: _concatenate(phase_queue.pop(0))  # type: ignore[method-assign]
+    level.buffer.sample = lambda size: concatenate_samples(phase_queue.pop(0))  # type: ignore[method-assign]
     for _ in phases:
         level._train_dqn(steps, batch_size)
     for name, value in policy.state_dict().items():
