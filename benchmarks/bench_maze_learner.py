@@ -1,31 +1,35 @@
 """Primitive steps/s of ``HRLMG.learn`` on the maze: the learner as it was against the fast one, in one run.
 
-The maze's environment steps in microseconds, so ``learn``'s rate there is the learners' cost. Two
+The maze's environment steps in microseconds, so ``learn``'s rate there is the learners' cost. The
 configurations are timed, each ``--repeats`` times in a rotated order (so that a change in the
-machine's load hits both alike); the rate is the median over the repeats:
+machine's load hits all alike); the rate is the median over the repeats:
 
 * ``before``: the learner as of commit 3d3c020: one environment, 40 updates of batch 1024 per level
   after every episode through SB3's ``DQN.train``, and numpy's BLAS left with all its threads (the
   goal-value batches of ``reachable_subgoals`` then contended with the other processes for the cores);
 * ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
-  smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``), goal
-  values on one BLAS thread, on ``--n-envs`` environments of a ``DummyVecEnv`` stepped together;
+  smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``) in numpy
+  (``sb3_hrlmg.common.dqn_update.numpy_dqn_updates``), goal values on one BLAS thread, on
+  ``--n-envs`` environments of a ``DummyVecEnv`` stepped together, with ``--hyperparams`` over the
+  defaults (e.g. another ``batch_size``);
+* ``after_torch``: ``after`` with the hand-written updates in torch (``mlp_dqn_updates``, the CPU's
+  path as of commit 82fd29c);
 * ``after_autograd``: ``after`` with the level's updates through autograd and ``Adam.step``
-  (``GoalLevel._autograd_dqn_updates``, the update as of commit 2fb4715) instead of
-  ``sb3_hrlmg.common.dqn_update.mlp_dqn_updates``.
+  (``GoalLevel._autograd_dqn_updates``, the update as of commit 2fb4715).
 
 All train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
 object with the load average beside the numbers: steps per second of wall-clock and of the
 process's CPU time (on a loaded machine the latter is the steadier measure of the code's cost);
 ``--configurations`` picks some of them. ``--profile before`` (or another) instead runs that
 configuration once under cProfile and prints where its time goes; ``--update-ms`` times one
-level update alone, both ways::
+level update alone, each way::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3 --configurations after_autograd after
     python benchmarks/bench_maze_learner.py --m 5 --steps 12000 --profile before
     python benchmarks/bench_maze_learner.py --m 5 --goal-values 200   # one goal-value batch, BLAS free / on 1 thread
-    python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update, hand-written / autograd
+    python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update: numpy / torch / autograd
+    python benchmarks/bench_maze_learner.py --m 5 --configurations after --hyperparams '{"batch_size": 64}'
 
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
 curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
@@ -55,7 +59,7 @@ from sb3_hrlmg.common import levels
 #: the learner's update settings before the maze had its own defaults
 BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
 
-CONFIGURATIONS = ("before", "after_autograd", "after")
+CONFIGURATIONS = ("before", "after_autograd", "after_torch", "after")
 
 
 def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> None:
@@ -67,9 +71,16 @@ def blas_unrestricted() -> contextlib.AbstractContextManager[Any]:
     return mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext)
 
 
-def autograd_updates() -> contextlib.AbstractContextManager[Any]:
+def torch_updates() -> contextlib.AbstractContextManager[Any]:
+    """The levels' hand-written updates in torch (``mlp_dqn_updates``) instead of numpy's."""
+    return mock.patch.object(levels, "supports_numpy_dqn_updates", lambda network, optimizer: False)
+
+
+@contextlib.contextmanager
+def autograd_updates() -> Iterator[None]:
     """The levels' updates through autograd and ``Adam.step`` (``GoalLevel._autograd_dqn_updates``)."""
-    return mock.patch.object(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False)
+    with torch_updates(), mock.patch.object(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False):
+        yield
 
 
 @contextlib.contextmanager
@@ -86,10 +97,11 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
     n_envs = 1 if before else args.n_envs
     env = make_vec_env("Maze2DMultiGoal-v0", n_envs=n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
     kwargs: dict[str, Any] = {"learning_starts": args.learning_starts, "seed": args.seed}
-    if before:
-        kwargs.update(BEFORE_UPDATES)
+    kwargs.update(BEFORE_UPDATES if before else json.loads(args.hyperparams))
     model = HRLMG(env, **kwargs)
-    code_paths = {"before": learner_as_before, "after_autograd": autograd_updates}.get(configuration)
+    code_paths = {"before": learner_as_before, "after_autograd": autograd_updates, "after_torch": torch_updates}.get(
+        configuration
+    )
     with contextlib.nullcontext() if code_paths is None else code_paths():
         start, start_cpu = time.perf_counter(), time.process_time()
         model.learn(args.steps)
@@ -107,11 +119,12 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
 
 def time_updates(args: argparse.Namespace) -> dict[str, Any]:
     """CPU milliseconds per update of each level's ``_train_dqn`` (the maze's defaults: ``gradient_steps``
-    updates of ``batch_size``), hand-written (``mlp_dqn_updates``) and through autograd, in alternating
-    rounds of ``args.update_ms`` training phases; torch on one thread, as in ``learn``. A phase includes
-    its shared work (drawing the minibatches, the TD targets), as in ``learn``."""
+    updates of ``batch_size``, with ``--hyperparams`` over them) in numpy (``numpy_dqn_updates``), by hand in
+    torch (``mlp_dqn_updates``) and through autograd, in alternating rounds of ``args.update_ms`` training
+    phases; torch on one thread, as in ``learn``. A phase includes its shared work (drawing the
+    minibatches, the TD targets), as in ``learn``."""
     env = make_vec_env("Maze2DMultiGoal-v0", n_envs=args.n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
-    model = HRLMG(env, seed=args.seed, learning_starts=10**9)
+    model = HRLMG(env, **{**json.loads(args.hyperparams), "seed": args.seed, "learning_starts": 10**9})
     model.learn(args.learning_starts)  # fills the buffers, no updates
     settings = model.actuator_settings
     gradient_steps, batch_size = settings.gradient_steps, settings.batch_size
@@ -121,10 +134,12 @@ def time_updates(args: argparse.Namespace) -> dict[str, Any]:
     timings: dict[str, dict[str, list[float]]] = {}
     try:
         for name, level in model._goal_levels().items():
-            timings[name] = {"mlp": [], "autograd": []}
+            timings[name] = {"numpy": [], "torch": [], "autograd": []}
             for _ in range(3):
                 for path, paths in timings[name].items():
-                    with autograd_updates() if path == "autograd" else contextlib.nullcontext():
+                    with {"numpy": contextlib.nullcontext, "torch": torch_updates, "autograd": autograd_updates}[
+                        path
+                    ]():
                         start = time.process_time()
                         for _ in range(args.update_ms):
                             level._train_dqn(gradient_steps, batch_size)
@@ -184,6 +199,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
+    parser.add_argument(
+        "--hyperparams", default="{}", help="JSON dict of HRLMG arguments over the defaults (the after configurations)"
+    )
     parser.add_argument(
         "--goal-values", type=int, default=0, help="instead: time this many goal-value batches (one per free cell)"
     )

@@ -151,17 +151,20 @@ def test_resume_refuses_mismatched_or_old_checkpoints(script: ModuleType, tmp_pa
 def test_the_maze_learner_benchmark_times_both_learners(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
     bench = load_script("bench_maze_learner")
     argv = ["bench_maze_learner.py", "--m", "0", "--steps", "300", "--learning-starts", "250", "--repeats", "1"]
-    monkeypatch.setattr(sys, "argv", [*argv, "--n-envs", "2"])
+    monkeypatch.setattr(sys, "argv", [*argv, "--n-envs", "2", "--hyperparams", '{"batch_size": 128}'])
     bench.main()
     report = json.loads(capsys.readouterr().out)
     before, after = report["runs"]["before"], report["runs"]["after"]
     assert (before["n_envs"], before["gradient_steps"], before["batch_size"]) == (1, 40, 1024)
-    # "after" is the maze's defaults today (sb3_hrlmg.defaults), on the given number of environments
-    assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 40, 256)
-    # "after_autograd": "after" with the levels' updates through autograd
-    assert report["runs"]["after_autograd"]["gradient_steps"] == after["gradient_steps"]
+    # "after" is the maze's defaults today (sb3_hrlmg.defaults) with --hyperparams over them, on the
+    # given number of environments
+    assert (after["n_envs"], after["gradient_steps"], after["batch_size"]) == (2, 40, 128)
+    # "after_torch" and "after_autograd": "after" with the levels' updates in torch, by hand and through autograd
+    for other in ("after_torch", "after_autograd"):
+        assert report["runs"][other]["batch_size"] == after["batch_size"]
     assert before["steps"] >= 300 and after["steps"] >= 300
     assert report["speedup"]["after/before"]["wall"] > 0 and report["speedup"]["after/after_autograd"]["cpu"] > 0
+    assert report["speedup"]["after/after_torch"]["cpu"] > 0
 
 
 def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
@@ -172,7 +175,7 @@ def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pyte
     report = json.loads(capsys.readouterr().out)
     assert set(report["cpu_ms_per_update_median"]) == {"bottom", "upper"}
     for timings in report["cpu_ms_per_update_median"].values():
-        assert set(timings) == {"mlp", "autograd"} and all(value > 0 for value in timings.values())
+        assert set(timings) == {"numpy", "torch", "autograd"} and all(value > 0 for value in timings.values())
 
 
 def test_the_level_update_benchmark_times_both_ways(tmp_path: Path) -> None:

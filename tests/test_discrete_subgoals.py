@@ -15,7 +15,7 @@ from samples import concatenate_samples
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common import levels
-from sb3_hrlmg.common.dqn_update import supports_mlp_dqn_updates
+from sb3_hrlmg.common.dqn_update import supports_mlp_dqn_updates, supports_numpy_dqn_updates
 from sb3_hrlmg.common.hierarchy import GoalHierarchy
 from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
@@ -299,20 +299,26 @@ def test_reachable_subgoals_need_a_discrete_level_below() -> None:
     GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=False)
 
 
-@pytest.mark.parametrize("path", ["mlp", "autograd"])
+@pytest.mark.parametrize("path", ["numpy", "mlp", "autograd"])
 @pytest.mark.parametrize("level_name", ["bottom", "upper"])
 def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # the same minibatches through SB3's DQN.train and through the level's batched update, in two
     # phases (Adam's lazy initialisation, then its saved moments): the same parameters and optimizer
-    # state, bit for bit, on the hand-written path (mlp_dqn_updates) and on autograd's
+    # state, bit for bit on torch's hand-written path (mlp_dqn_updates, for networks off the CPU) and
+    # on autograd's, to float32 rounding on numpy's (numpy_dqn_updates, the CPU's path)
     env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
     model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
     model.learn(400)
     level = getattr(model, level_name)
     policy = level.model.policy
+    assert supports_numpy_dqn_updates(policy.q_net.q_net, policy.optimizer)
     assert supports_mlp_dqn_updates(policy.q_net.q_net, policy.optimizer)
+    if path != "numpy":
+        monkeypatch.setattr(levels, "supports_numpy_dqn_updates", lambda network, optimizer: False)
     if path == "autograd":
         monkeypatch.setattr(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False)
+    # numpy's products and reductions round in another order than torch's
+    rtol, atol = (1e-5, 1e-6) if path == "numpy" else (0.0, 0.0)
     steps, batch_size = 3, 32
     phases = [[level.buffer.sample(batch_size) for _ in range(steps)] for _ in range(2)]
     start = copy.deepcopy((policy.state_dict(), policy.optimizer.state_dict()))
@@ -331,13 +337,13 @@ def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, m
         level._train_dqn(steps, batch_size)
     for name, value in policy.state_dict().items():
         if "q_net_target" not in name:
-            th.testing.assert_close(value, expected[0][name], rtol=0.0, atol=0.0, msg=name)
+            th.testing.assert_close(value, expected[0][name], rtol=rtol, atol=atol, msg=name)
     state = policy.optimizer.state_dict()["state"]
     assert state.keys() == expected[1]["state"].keys()
     for index, moments in state.items():
         assert moments.keys() == expected[1]["state"][index].keys()
         for key, value in moments.items():
-            th.testing.assert_close(value, expected[1]["state"][index][key], rtol=0.0, atol=0.0, msg=f"{index}.{key}")
+            th.testing.assert_close(value, expected[1]["state"][index][key], rtol=rtol, atol=atol, msg=f"{index}.{key}")
 
 
 def test_the_maze_levels_optimizer_state_survives_save_load_and_resumes(tmp_path: Path) -> None:

@@ -18,10 +18,18 @@ back after it; the parameters' ``.grad`` stay ``None``, and module or optimizer 
 (the levels' networks have none). ``tests/test_discrete_subgoals.py`` checks that the result equals SB3's ``DQN.train``
 on the same minibatches; :func:`supports_mlp_dqn_updates` names the networks and optimizers it handles
 (the others take the autograd path, ``GoalLevel._train_dqn``).
+
+:func:`numpy_dqn_updates` computes the same updates in numpy, equal to float rounding: a numpy call
+costs less than a torch call, which on these sizes is most of an update's cost. It is the levels' path
+on the CPU (:func:`supports_numpy_dqn_updates`); torch's (:func:`mlp_dqn_updates`) serves networks on
+other devices.
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import torch as th
 from torch import nn
 from torch.optim.adam import adam as functional_adam
@@ -180,3 +188,144 @@ def mlp_dqn_updates(
                 state["exp_avg"].copy_(exp_avg.view_as(parameter))
                 state["exp_avg_sq"].copy_(exp_avg_sq.view_as(parameter))
     return losses
+
+
+def supports_numpy_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) -> bool:
+    """Whether :func:`numpy_dqn_updates` computes ``optimizer``'s updates of ``network``: those of
+    :func:`supports_mlp_dqn_updates`, with the parameters on the CPU in float32 or float64, a
+    float learning rate and no ``maximize``."""
+    if not supports_mlp_dqn_updates(network, optimizer):
+        return False
+    group = optimizer.param_groups[0]
+    parameter = next(network.parameters())
+    return (
+        parameter.device.type == "cpu"
+        and parameter.dtype in (th.float32, th.float64)
+        and isinstance(group["lr"], float)
+        and not group["maximize"]
+    )
+
+
+def numpy_dqn_updates(
+    network: nn.Sequential,
+    optimizer: th.optim.Adam,
+    features: th.Tensor,
+    actions: th.Tensor,
+    targets: th.Tensor,
+    batch_size: int,
+    max_grad_norm: float,
+) -> th.Tensor:
+    """:func:`mlp_dqn_updates` in numpy: the same updates, equal to float rounding.
+
+    On networks this small a torch call costs more than its arithmetic (a few microseconds of
+    dispatch each, about 40 calls per update); numpy's calls cost less, and the matrix products go to
+    the same kind of BLAS kernel. The results differ from torch's by rounding only (the order of a
+    reduction, a fused multiply-add): ``tests/test_discrete_subgoals.py`` checks them against SB3's
+    ``DQN.train``. The caller checks :func:`supports_numpy_dqn_updates` first and holds numpy's BLAS
+    on one thread (the products are too small to split).
+
+    :param network: the Q-network's MLP (``QNetwork.q_net``), from features to Q-values.
+    :param optimizer: its Adam optimizer; its state is read and written as ``Adam.step`` would.
+    :param features: ``(k * b, n_features)``: the minibatches' features, one after the other.
+    :param actions: ``(k * b, 1)`` (int64): the taken actions.
+    :param targets: ``(k * b, 1)``: the TD targets.
+    :param batch_size: ``b``; ``k`` is the number of rows over it.
+    :param max_grad_norm: the gradient-norm clipping threshold.
+    :return: ``(k,)``: each update's loss (before its step).
+    """
+    linears = _mlp_layers(network)
+    assert linears is not None
+    group = optimizer.param_groups[0]
+    beta1, beta2 = group["betas"]
+    learning_rate, eps, weight_decay = group["lr"], group["eps"], group["weight_decay"]
+    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
+    sizes = [parameter.numel() for parameter in parameters]
+    offsets = np.cumsum([0, *sizes])
+    states = [optimizer.state[parameter] for parameter in parameters]
+    fresh = not states[0]  # Adam's lazy initialisation: zero moments, step 0
+    optimizer.zero_grad(set_to_none=True)  # the updates never write .grad; leave none stale
+    dtype = th.empty((), dtype=parameters[0].dtype).numpy().dtype
+    n_updates = features.shape[0] // batch_size
+    with th.no_grad():
+        # (n_params,) each: parameters, gradient, Adam's first and second moments
+        flat_parameters = np.concatenate([parameter.detach().numpy().reshape(-1) for parameter in parameters])
+        if fresh:
+            flat_exp_avg = np.zeros_like(flat_parameters)
+            flat_exp_avg_sq = np.zeros_like(flat_parameters)
+            step = 0.0
+        else:
+            flat_exp_avg = np.concatenate([state["exp_avg"].numpy().reshape(-1) for state in states])
+            flat_exp_avg_sq = np.concatenate([state["exp_avg_sq"].numpy().reshape(-1) for state in states])
+            step = float(states[0]["step"])
+    flat_gradient = np.empty_like(flat_parameters)
+    scratch = np.empty_like(flat_parameters)
+
+    def views(flat: np.ndarray) -> list[np.ndarray]:
+        return [flat[offsets[i] : offsets[i + 1]].reshape(parameters[i].shape) for i in range(len(parameters))]
+
+    parameter_views, gradient_views = views(flat_parameters), views(flat_gradient)
+    weights, biases = parameter_views[0::2], parameter_views[1::2]  # (out, in), (out,) per layer
+    weight_grads, bias_grads = gradient_views[0::2], gradient_views[1::2]
+    all_features = features.detach().numpy().astype(dtype, copy=False)  # (k * b, n_features)
+    all_actions = actions.detach().numpy().reshape(-1)  # (k * b,)
+    all_targets = targets.detach().numpy().reshape(-1).astype(dtype, copy=False)  # (k * b,)
+    errors = np.empty((n_updates, batch_size), dtype=dtype)  # q - target of every row, for the losses
+    rows_index = np.arange(batch_size)
+    last = len(weights) - 1
+    for update in range(n_updates):
+        rows = slice(update * batch_size, (update + 1) * batch_size)
+        # forward, keeping every layer's input: (b, n_features), then (b, hidden) after each ReLU
+        inputs = [all_features[rows]]
+        for layer in range(last + 1):
+            output = inputs[-1] @ weights[layer].T
+            output += biases[layer]
+            if layer < last:
+                np.maximum(output, 0.0, out=output)
+                inputs.append(output)
+        taken_actions = all_actions[rows]  # (b,)
+        error = output[rows_index, taken_actions] - all_targets[rows]  # (b,)
+        errors[update] = error
+        # d mean(Huber) / d q: clamp(q - target, -1, 1) / b, on the taken action only: (b, n_actions)
+        gradient = np.zeros_like(output)
+        gradient[rows_index, taken_actions] = np.clip(error, -1.0, 1.0) / batch_size
+        for layer in range(last, -1, -1):
+            # a linear layer's backward: weight (out, in) = g^T x, bias (out,) = sum_b g, input (b, in) = g W
+            np.matmul(gradient.T, inputs[layer], out=weight_grads[layer])
+            np.sum(gradient, axis=0, out=bias_grads[layer])
+            if layer > 0:
+                gradient = gradient @ weights[layer]
+                gradient *= inputs[layer] > 0  # ReLU's backward, on its output
+        # clip_grad_norm_: one scaling of every gradient by max_norm / (norm + 1e-6), at most 1
+        norm = float(np.sqrt(np.dot(flat_gradient, flat_gradient)))
+        flat_gradient *= min(max_grad_norm / (norm + 1e-6), 1.0)
+        if weight_decay:
+            flat_gradient += weight_decay * flat_parameters
+        # Adam's step (torch's single-tensor Adam: lerp of the first moment, bias-corrected denominator)
+        step += 1.0
+        flat_exp_avg += (1.0 - beta1) * (flat_gradient - flat_exp_avg)
+        flat_exp_avg_sq *= beta2
+        flat_exp_avg_sq += (1.0 - beta2) * flat_gradient * flat_gradient
+        np.sqrt(flat_exp_avg_sq, out=scratch)
+        scratch /= math.sqrt(1.0 - beta2**step)
+        scratch += eps
+        np.divide(flat_exp_avg, scratch, out=scratch)
+        scratch *= learning_rate / (1.0 - beta1**step)
+        flat_parameters -= scratch
+    # the Huber loss (beta 1) of every update, from its errors: (k,)
+    absolute = np.abs(errors)
+    losses = np.where(absolute < 1.0, 0.5 * errors * errors, absolute - 0.5).mean(axis=1)
+    with th.no_grad():
+        for parameter, view in zip(parameters, parameter_views, strict=True):
+            parameter.copy_(th.from_numpy(view))
+        exp_avgs, exp_avg_sqs = views(flat_exp_avg), views(flat_exp_avg_sq)
+        scalar_dtype = th.float64 if th.get_default_dtype() == th.float64 else th.float32
+        for parameter, state, exp_avg, exp_avg_sq in zip(parameters, states, exp_avgs, exp_avg_sqs, strict=True):
+            if fresh:
+                state["step"] = th.tensor(step, dtype=scalar_dtype)
+                state["exp_avg"] = th.from_numpy(exp_avg.copy()).view_as(parameter)
+                state["exp_avg_sq"] = th.from_numpy(exp_avg_sq.copy()).view_as(parameter)
+            else:
+                state["step"].fill_(step)
+                state["exp_avg"].copy_(th.from_numpy(exp_avg))
+                state["exp_avg_sq"].copy_(th.from_numpy(exp_avg_sq))
+    return th.from_numpy(losses.astype(np.float32))

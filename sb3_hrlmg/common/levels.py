@@ -31,7 +31,12 @@ from torch import nn
 
 from sb3_hrlmg.common.actor_critic_update import actor_critic_updates, supports_actor_critic_updates
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
-from sb3_hrlmg.common.dqn_update import mlp_dqn_updates, supports_mlp_dqn_updates
+from sb3_hrlmg.common.dqn_update import (
+    mlp_dqn_updates,
+    numpy_dqn_updates,
+    supports_mlp_dqn_updates,
+    supports_numpy_dqn_updates,
+)
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
@@ -550,11 +555,11 @@ class GoalLevel:
         as SB3 draws them one at a time), their features encoded once (the extractor, one-hot cells
         or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
         taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. For SB3's
-        ReLU MLP under Adam (the levels' networks) :func:`~sb3_hrlmg.common.dqn_update.mlp_dqn_updates`
-        computes them without autograd's and the optimizer's per-call overhead (the same numbers; on
-        the m = 5 maze 1.7 and 2.5 ms of CPU per update of the bottom and upper level, the phase's
-        sampling included, against 2.8 and 3.8 ms: ``benchmarks/bench_maze_learner.py --update-ms``);
-        other networks or optimizers take autograd's path.
+        ReLU MLP under Adam (the levels' networks) the updates skip autograd's and the optimizer's
+        per-call overhead: on the CPU in numpy (:func:`~sb3_hrlmg.common.dqn_update.numpy_dqn_updates`,
+        equal to float rounding), elsewhere in torch (:func:`~sb3_hrlmg.common.dqn_update.mlp_dqn_updates`,
+        the same numbers); ``benchmarks/bench_maze_learner.py --update-ms`` times the paths. Other
+        networks or optimizers take autograd's path.
         """
         model = self.model
         assert isinstance(model, DQN)
@@ -572,7 +577,18 @@ class GoalLevel:
             targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
             features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
         actions = data.actions.long()  # (k * b, 1)
-        if supports_mlp_dqn_updates(q_net.q_net, policy.optimizer):
+        if supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
+            with single_thread_blas():
+                losses = numpy_dqn_updates(
+                    q_net.q_net,
+                    policy.optimizer,  # type: ignore[arg-type]
+                    features,
+                    actions,
+                    targets,
+                    batch_size,
+                    model.max_grad_norm,
+                )
+        elif supports_mlp_dqn_updates(q_net.q_net, policy.optimizer):
             losses = mlp_dqn_updates(
                 q_net.q_net,
                 policy.optimizer,  # type: ignore[arg-type]
