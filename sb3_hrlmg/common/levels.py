@@ -181,8 +181,13 @@ class _NumpyMLP:
                 raise TypeError(f"numpy inference supports Linear/ReLU/Tanh layers, got {type(layer).__name__}")
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        for (weight, bias), activation in zip(self.layers, self.activations, strict=True):
-            x = x @ weight + bias
+        return self.after_first_layer(x @ self.layers[0][0] + self.layers[0][1])
+
+    def after_first_layer(self, x: np.ndarray) -> np.ndarray:
+        """The output from the first layer's pre-activation ``x`` ``(batch, hidden)``."""
+        for layer, ((weight, bias), activation) in enumerate(zip(self.layers, self.activations, strict=True)):
+            if layer:
+                x = x @ weight + bias
             if activation == "relu":
                 x = np.maximum(x, 0.0)
             elif activation == "tanh":
@@ -322,30 +327,43 @@ class GoalLevel:
         network = policy.q_net.q_net if self.discrete else policy.actor.mu  # type: ignore[union-attr]
         self._network = _NumpyMLP(network)  # type: ignore[arg-type]
 
+    def _encoded(self, key: str, value: np.ndarray) -> np.ndarray:
+        """The network input's part of observation entry ``key`` (``observation`` or ``desired_goal``)."""
+        flat = np.atleast_1d(np.asarray(value, dtype=np.float64))
+        return self.encodings[key].numpy(flat) if key in self.encodings else flat
+
     def _policy_input(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The network input of ``state`` ``(..., state_dim)`` and ``goal`` ``(..., goal_dim)`` (same leading shape)."""
         parts = {"observation": state, "desired_goal": goal}
         # the features extractor (CombinedExtractor, or CellOneHotExtractor with the same layout)
         # concatenates the flattened, possibly encoded, entries in the space's key order
-        flat = {key: np.atleast_1d(np.asarray(value, dtype=np.float64)) for key, value in parts.items()}
-        return np.concatenate(
-            [self.encodings[key].numpy(flat[key]) if key in self.encodings else flat[key] for key in self._key_order],
-            axis=-1,
-        )
+        return np.concatenate([self._encoded(key, parts[key]) for key in self._key_order], axis=-1)
 
     def goal_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """The greedy value ``max_a Q(state, goal, a)`` of pursuing each of ``goals`` ``(n, goal_dim)``
         from each of ``states`` ``(..., state_dim)``, shape ``(..., n)``; a discrete level only (its
-        numpy Q-network). All pairs go through the network as one ``(m * n, input_dim)`` batch."""
+        numpy Q-network). All pairs go through the network as one ``(m * n, hidden)`` batch after its
+        first layer, which sees the ``m`` states and the ``n`` goals once each."""
         if not self.discrete:
             raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")
         goals = np.asarray(goals, dtype=np.float64)
         states = np.asarray(states, dtype=np.float64)
         rows = states.reshape(-1, states.shape[-1])  # (m, state_dim)
         n_goals = goals.shape[0]
-        inputs = self._policy_input(np.repeat(rows, n_goals, axis=0), np.tile(goals, (rows.shape[0], 1)))
+        # the first layer is linear in the concatenated input, so its pre-activation of a pair is the sum
+        # of the state's and the goal's parts: m + n encodings and products instead of m * n
+        weight, bias = self._network.layers[0]  # (input_dim, hidden), (hidden,)
+        parts = {
+            "observation": self._encoded("observation", rows),
+            "desired_goal": self._encoded("desired_goal", goals),
+        }
+        offsets = np.cumsum([0, *(parts[key].shape[-1] for key in self._key_order)])
+        blocks = {key: weight[offsets[i] : offsets[i + 1]] for i, key in enumerate(self._key_order)}
         with single_thread_blas():
-            values = self._network(inputs).max(axis=1)  # (m * n, n_actions) -> (m * n,)
+            from_states = parts["observation"] @ blocks["observation"]  # (m, hidden)
+            from_goals = parts["desired_goal"] @ blocks["desired_goal"] + bias  # (n, hidden)
+            first = (from_states[:, None, :] + from_goals[None, :, :]).reshape(-1, weight.shape[1])  # (m * n, hidden)
+            values = self._network.after_first_layer(first).max(axis=1)  # (m * n, n_actions) -> (m * n,)
         return values.reshape((*states.shape[:-1], n_goals))
 
     def value_of_reaching_in(self, steps: int) -> float:
