@@ -222,16 +222,8 @@ def numpy_dqn_updates(
     the same kind of BLAS kernel. The results differ from torch's by rounding only (the order of a
     reduction, a fused multiply-add): ``tests/test_discrete_subgoals.py`` checks them against SB3's
     ``DQN.train``. The caller checks :func:`supports_numpy_dqn_updates` first and holds numpy's BLAS
-    on one thread (the products are too small to split).
-
-    :param network: the Q-network's MLP (``QNetwork.q_net``), from features to Q-values.
-    :param optimizer: its Adam optimizer; its state is read and written as ``Adam.step`` would.
-    :param features: ``(k * b, n_features)``: the minibatches' features, one after the other.
-    :param actions: ``(k * b, 1)`` (int64): the taken actions.
-    :param targets: ``(k * b, 1)``: the TD targets.
-    :param batch_size: ``b``; ``k`` is the number of rows over it.
-    :param max_grad_norm: the gradient-norm clipping threshold.
-    :return: ``(k,)``: each update's loss (before its step).
+    on one thread (the products are too small to split). The parameters and the result are
+    :func:`mlp_dqn_updates`'s.
     """
     linears = _mlp_layers(network)
     assert linears is not None

@@ -595,27 +595,13 @@ class GoalLevel:
             targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
             features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
         actions = data.actions.long()  # (k * b, 1)
-        if supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
+        network, optimizer = q_net.q_net, policy.optimizer
+        arguments = (features, actions, targets, batch_size, model.max_grad_norm)
+        if supports_numpy_dqn_updates(network, optimizer):
             with single_thread_blas():
-                losses = numpy_dqn_updates(
-                    q_net.q_net,
-                    policy.optimizer,  # type: ignore[arg-type]
-                    features,
-                    actions,
-                    targets,
-                    batch_size,
-                    model.max_grad_norm,
-                )
-        elif supports_mlp_dqn_updates(q_net.q_net, policy.optimizer):
-            losses = mlp_dqn_updates(
-                q_net.q_net,
-                policy.optimizer,  # type: ignore[arg-type]
-                features,
-                actions,
-                targets,
-                batch_size,
-                model.max_grad_norm,
-            )
+                losses = numpy_dqn_updates(network, optimizer, *arguments)  # type: ignore[arg-type]
+        elif supports_mlp_dqn_updates(network, optimizer):
+            losses = mlp_dqn_updates(network, optimizer, *arguments)  # type: ignore[arg-type]
         else:
             losses = self._autograd_dqn_updates(features, actions, targets, gradient_steps, batch_size)
         model._n_updates += gradient_steps
