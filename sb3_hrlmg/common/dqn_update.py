@@ -80,6 +80,49 @@ def supports_mlp_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) 
     return len({float(state["step"]) for state in states}) == 1
 
 
+def _flat_adam_state(
+    parameters: list[th.Tensor], states: list[dict]
+) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor]:
+    """Copies of the parameters and of Adam's state, one flat buffer each: ``(n_params,)`` parameters,
+    first and second moments, and the ``()`` step count (zeros and step 0 before Adam's lazy
+    initialisation)."""
+    with th.no_grad():
+        flat_parameters = th.cat([parameter.reshape(-1) for parameter in parameters])
+        if not states[0]:
+            scalar_dtype = th.float64 if th.get_default_dtype() == th.float64 else th.float32
+            zeros = th.zeros_like(flat_parameters)
+            return flat_parameters, zeros, zeros.clone(), th.tensor(0.0, dtype=scalar_dtype)
+        flat_exp_avg = th.cat([state["exp_avg"].reshape(-1) for state in states])
+        flat_exp_avg_sq = th.cat([state["exp_avg_sq"].reshape(-1) for state in states])
+        return flat_parameters, flat_exp_avg, flat_exp_avg_sq, states[0]["step"].clone()
+
+
+def _store_adam_state(
+    parameters: list[th.Tensor],
+    states: list[dict],
+    flat_parameters: th.Tensor,
+    flat_exp_avg: th.Tensor,
+    flat_exp_avg_sq: th.Tensor,
+    step: th.Tensor,
+) -> None:
+    """Write the flat buffers of :func:`_flat_adam_state` back, as ``Adam.step`` leaves its state."""
+    sizes = [parameter.numel() for parameter in parameters]
+    fresh = not states[0]
+    with th.no_grad():
+        for parameter, view in zip(parameters, flat_parameters.split(sizes), strict=True):
+            parameter.copy_(view.view_as(parameter))
+        exp_avgs, exp_avg_sqs = flat_exp_avg.split(sizes), flat_exp_avg_sq.split(sizes)
+        for parameter, state, exp_avg, exp_avg_sq in zip(parameters, states, exp_avgs, exp_avg_sqs, strict=True):
+            if fresh:
+                state["step"] = step.clone()
+                state["exp_avg"] = exp_avg.view_as(parameter).clone()
+                state["exp_avg_sq"] = exp_avg_sq.view_as(parameter).clone()
+            else:
+                state["step"].copy_(step)
+                state["exp_avg"].copy_(exp_avg.view_as(parameter))
+                state["exp_avg_sq"].copy_(exp_avg_sq.view_as(parameter))
+
+
 def mlp_dqn_updates(
     network: nn.Sequential,
     optimizer: th.optim.Adam,
@@ -111,23 +154,13 @@ def mlp_dqn_updates(
     parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
     sizes = [parameter.numel() for parameter in parameters]
     states = [optimizer.state[parameter] for parameter in parameters]
-    fresh = not states[0]  # Adam's lazy initialisation: zero moments, step 0
     optimizer.zero_grad(set_to_none=True)  # the updates never write .grad; leave none stale
     n_updates = features.shape[0] // batch_size
     losses = th.empty(n_updates)
+    # (n_params,) each: parameters, gradient, Adam's first and second moments; (): Adam's step count
+    flat_parameters, flat_exp_avg, flat_exp_avg_sq, step = _flat_adam_state(parameters, states)
     with th.no_grad():
-        # (n_params,) each: parameters, gradient, Adam's first and second moments; (): Adam's step count
-        flat_parameters = th.cat([parameter.reshape(-1) for parameter in parameters])
         flat_gradient = th.empty_like(flat_parameters)
-        if fresh:
-            flat_exp_avg = th.zeros_like(flat_parameters)
-            flat_exp_avg_sq = th.zeros_like(flat_parameters)
-            scalar_dtype = th.float64 if th.get_default_dtype() == th.float64 else th.float32
-            step = th.tensor(0.0, dtype=scalar_dtype)
-        else:
-            flat_exp_avg = th.cat([state["exp_avg"].reshape(-1) for state in states])
-            flat_exp_avg_sq = th.cat([state["exp_avg_sq"].reshape(-1) for state in states])
-            step = states[0]["step"].clone()
         parameter_views = [view.view_as(p) for view, p in zip(flat_parameters.split(sizes), parameters, strict=True)]
         gradient_views = [view.view_as(p) for view, p in zip(flat_gradient.split(sizes), parameters, strict=True)]
         weights, biases = parameter_views[0::2], parameter_views[1::2]  # (out, in), (out,) per layer
@@ -175,18 +208,7 @@ def mlp_dqn_updates(
                 eps=group["eps"],
                 maximize=group["maximize"],
             )
-        for parameter, view in zip(parameters, parameter_views, strict=True):
-            parameter.copy_(view)
-        exp_avgs, exp_avg_sqs = flat_exp_avg.split(sizes), flat_exp_avg_sq.split(sizes)
-        for parameter, state, exp_avg, exp_avg_sq in zip(parameters, states, exp_avgs, exp_avg_sqs, strict=True):
-            if fresh:
-                state["step"] = step.clone()
-                state["exp_avg"] = exp_avg.view_as(parameter).clone()
-                state["exp_avg_sq"] = exp_avg_sq.view_as(parameter).clone()
-            else:
-                state["step"].copy_(step)
-                state["exp_avg"].copy_(exp_avg.view_as(parameter))
-                state["exp_avg_sq"].copy_(exp_avg_sq.view_as(parameter))
+    _store_adam_state(parameters, states, flat_parameters, flat_exp_avg, flat_exp_avg_sq, step)
     return losses
 
 
@@ -234,21 +256,13 @@ def numpy_dqn_updates(
     sizes = [parameter.numel() for parameter in parameters]
     offsets = np.cumsum([0, *sizes])
     states = [optimizer.state[parameter] for parameter in parameters]
-    fresh = not states[0]  # Adam's lazy initialisation: zero moments, step 0
     optimizer.zero_grad(set_to_none=True)  # the updates never write .grad; leave none stale
-    dtype = th.empty((), dtype=parameters[0].dtype).numpy().dtype
     n_updates = features.shape[0] // batch_size
-    with th.no_grad():
-        # (n_params,) each: parameters, gradient, Adam's first and second moments
-        flat_parameters = np.concatenate([parameter.detach().numpy().reshape(-1) for parameter in parameters])
-        if fresh:
-            flat_exp_avg = np.zeros_like(flat_parameters)
-            flat_exp_avg_sq = np.zeros_like(flat_parameters)
-            step = 0.0
-        else:
-            flat_exp_avg = np.concatenate([state["exp_avg"].numpy().reshape(-1) for state in states])
-            flat_exp_avg_sq = np.concatenate([state["exp_avg_sq"].numpy().reshape(-1) for state in states])
-            step = float(states[0]["step"])
+    # (n_params,) each: the copies' numpy views (updated in place, then written back); Adam's step count
+    flat_tensors = _flat_adam_state(parameters, states)
+    flat_parameters, flat_exp_avg, flat_exp_avg_sq = (tensor.numpy() for tensor in flat_tensors[:3])
+    step = float(flat_tensors[3])
+    dtype = flat_parameters.dtype
     flat_gradient = np.empty_like(flat_parameters)
     scratch = np.empty_like(flat_parameters)
 
@@ -306,18 +320,6 @@ def numpy_dqn_updates(
     # the Huber loss (beta 1) of every update, from its errors: (k,)
     absolute = np.abs(errors)
     losses = np.where(absolute < 1.0, 0.5 * errors * errors, absolute - 0.5).mean(axis=1)
-    with th.no_grad():
-        for parameter, view in zip(parameters, parameter_views, strict=True):
-            parameter.copy_(th.from_numpy(view))
-        exp_avgs, exp_avg_sqs = views(flat_exp_avg), views(flat_exp_avg_sq)
-        scalar_dtype = th.float64 if th.get_default_dtype() == th.float64 else th.float32
-        for parameter, state, exp_avg, exp_avg_sq in zip(parameters, states, exp_avgs, exp_avg_sqs, strict=True):
-            if fresh:
-                state["step"] = th.tensor(step, dtype=scalar_dtype)
-                state["exp_avg"] = th.from_numpy(exp_avg.copy()).view_as(parameter)
-                state["exp_avg_sq"] = th.from_numpy(exp_avg_sq.copy()).view_as(parameter)
-            else:
-                state["step"].fill_(step)
-                state["exp_avg"].copy_(th.from_numpy(exp_avg))
-                state["exp_avg_sq"].copy_(th.from_numpy(exp_avg_sq))
+    flat_tensors[3].fill_(step)
+    _store_adam_state(parameters, states, *flat_tensors)
     return th.from_numpy(losses.astype(np.float32))
