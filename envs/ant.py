@@ -25,10 +25,18 @@ class _AntEnvBase(MujocoMultiGoalEnv):
     default_subgoal_threshold: ClassVar[tuple[float, ...]]
 
     def __init__(self, *args: Any, terminate_on_fall: bool = False, **kwargs: Any) -> None:
+        self.set_terminate_on_fall(terminate_on_fall)
+        super().__init__(*args, **kwargs)
+
+    def set_terminate_on_fall(self, terminate_on_fall: bool) -> None:
+        """Whether later episodes end on the step the ant falls over (the constructor's argument).
+
+        What ``HRLMG(..., terminate_on_fall=True)`` calls on its training environments through
+        ``VecEnv.env_method``, so that a model can train so on an environment made without it.
+        """
         if not isinstance(terminate_on_fall, bool | np.bool_):
             raise ValueError(f"terminate_on_fall must be True or False, got {terminate_on_fall!r}")
         self.terminate_on_fall = bool(terminate_on_fall)
-        super().__init__(*args, **kwargs)
 
     def step(  # type: ignore[override]
         self, action: np.ndarray

@@ -45,12 +45,16 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         },
         # HAC's four-rooms learning start (40,000 steps) with the reacher's three kept factors: not
         # ablated on four rooms for HRL-MG; on HAC's four rooms, 80 updates and torques at 0.8 gave
-        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's defaults (results/hac_fourrooms1_g80)
+        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's defaults (results/hac_fourrooms1_g80).
+        # Training episodes end on a fall: without it HRL-MG's 2-goal four-rooms tests fell over in
+        # 20-50% of episodes (results/reproduce/table3/ant_fourrooms_n2_s1); HAC on the reacher trained
+        # so fell in 0-2% (results/hac_reacher1_fallstop)
         "AntFourRoomsMultiGoal-v0": {
             "learning_starts": 40_000,
             "gradient_steps": 80,
             "deterministic_action_scale": 0.8,
             "redraw_without_progress": True,
+            "terminate_on_fall": True,
         },
         # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
         # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -49,6 +50,37 @@ def test_without_the_option_a_fall_goes_on() -> None:
 def test_bad_terminate_on_fall_raises() -> None:
     with pytest.raises(ValueError, match="terminate_on_fall must be True or False"):
         gym.make("AntMultiGoal-v0", terminate_on_fall="yes")
+
+
+def test_the_algorithms_terminate_on_fall_switches_only_the_training_environment() -> None:
+    """Made without the option, a training Ant ends its episodes on a fall once ``learn`` starts;
+    an environment the model is evaluated on stays as made."""
+    train_env, test_env = gym.make("AntFourRoomsMultiGoal-v0"), gym.make("AntFourRoomsMultiGoal-v0")
+    model = HRLMG(train_env, seed=0, **TINY)
+    assert model.terminate_on_fall  # HRL-MG's four-rooms default (sb3_hrlmg.defaults)
+    assert not train_env.unwrapped.terminate_on_fall  # constructing changes nothing
+    model.learn(5)
+    assert train_env.unwrapped.terminate_on_fall
+    obs, _ = test_env.reset(seed=0)
+    model.predict(obs, deterministic=True)
+    assert not test_env.unwrapped.terminate_on_fall
+    # False leaves an environment made with the option as it was made
+    made_so = gym.make("AntMultiGoal-v0", terminate_on_fall=True)
+    HAC(made_so, seed=0, terminate_on_fall=False, **TINY).learn(5)
+    assert made_so.unwrapped.terminate_on_fall
+
+
+def test_terminate_on_fall_defaults_and_old_models() -> None:
+    assert not HRLMG("AntMultiGoal-v0").terminate_on_fall  # the reacher's defaults met the paper without it
+    assert not HAC("AntFourRoomsMultiGoal-v0").terminate_on_fall  # the baseline as published
+    assert not HRLMG("PointMultiGoal-v0").terminate_on_fall
+    published = Path(__file__).resolve().parent.parent / "models" / "hrlmg_point2.zip"
+    assert not HRLMG.load(published).terminate_on_fall  # saved before the setting: trained without it
+
+
+def test_terminate_on_fall_on_an_environment_without_falls_is_refused_early() -> None:
+    with pytest.raises(ValueError, match="terminate_on_fall=True needs environments with a set_terminate_on_fall"):
+        HRLMG("PointMultiGoal-v0", terminate_on_fall=True)
 
 
 class FailAt(gym.Wrapper):

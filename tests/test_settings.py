@@ -57,6 +57,7 @@ BAD_VALUES = [
     ("gamma", 1.5, r"in \[0, 1\]"),
     ("primitive_action_scale", 0.0, r"a number in \(0, 1\]"),
     ("redraw_without_progress", "yes", "None, True or False"),
+    ("terminate_on_fall", 1, "None, True or False"),
     ("deterministic_action_scale", 1.2, r"a number in \(0, 1\]"),
     ("tau", -0.1, r"in \[0, 1\]"),
     ("level_algorithm", "sac", "'ddpg' or 'td3'"),

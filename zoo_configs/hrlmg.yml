@@ -24,6 +24,7 @@ AntFourRoomsMultiGoal-v0:
   learning_starts: 40000
   deterministic_action_scale: 0.8
   redraw_without_progress: true
+  terminate_on_fall: true
   batch_size: 1024
   gradient_steps: 80
   buffer_size: 1000000

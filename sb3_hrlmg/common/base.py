@@ -329,6 +329,12 @@ class HierarchicalAlgorithm(CheckedLoad):
             raise ValueError("the environment's goal_spec differs from the one this model was trained with")
         self.goal_spec = goal_spec
         self._resolve_settings()
+        if self.actuator_settings.terminate_on_fall and not self.env.has_attr("set_terminate_on_fall"):
+            env_id = getattr(self.env.get_attr("spec")[0], "id", None)
+            raise ValueError(
+                "terminate_on_fall=True needs environments with a set_terminate_on_fall method (the package's "
+                f"Ant tasks); {env_id or 'this environment'} has none: use terminate_on_fall=False"
+            )
 
     def _resolve_settings(self) -> None:
         """Resolve the settings against the goal spec and, where there is one, the environment.
@@ -507,9 +513,19 @@ class HierarchicalAlgorithm(CheckedLoad):
         check_env_set(self)
         if self.env is not None and self.goal_spec is not None:
             self._read_environment()
+        self._switch_on_fall_termination()
         total_timesteps, callback = super()._setup_learn(*args, **kwargs)
         self._set_level_loggers()
         return total_timesteps, callback
+
+    def _switch_on_fall_termination(self) -> None:
+        """With ``terminate_on_fall``, make the training environments end an episode on a fall.
+
+        Done when learning starts, on whatever environment the model then trains on (the constructor's
+        or a later ``set_env``), so that the environments a model is evaluated on play the task as made.
+        """
+        if self.actuator_settings.terminate_on_fall and self.env is not None:
+            self.env.env_method("set_terminate_on_fall", True)
 
     def learn(
         self: SelfHierarchicalAlgorithm,

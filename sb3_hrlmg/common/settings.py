@@ -39,6 +39,7 @@ RESOLVED_FIELDS = (
     "null_subgoal_redraws",
     "redraw_without_progress",
     "deterministic_action_scale",
+    "terminate_on_fall",
     *GRID_OPTIONS,
 )
 
@@ -49,6 +50,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "null_subgoal_redraw_noise": "exploration",
     "redraw_without_progress": False,
     "deterministic_action_scale": 1.0,
+    "terminate_on_fall": False,
 }
 
 
@@ -141,6 +143,15 @@ class ActuatorSettings:
         and 3-9% at 0.8 (``benchmarks/fall_proxy.py``, ``results/README.md``). 1: the policy's actions.
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher 0.8;
         1.0 where none is listed); a model saved before the setting existed loads with 1.0.
+    :param terminate_on_fall: training episodes end, as failures, on the step the robot falls over
+        (beyond the paper): ``learn`` switches its environments so through
+        ``env_method("set_terminate_on_fall", True)`` (the package's Ant tasks), and the hierarchy
+        stores the fall as a penalty transition (``GoalHierarchy.observe``) instead of hundreds of steps
+        of a fallen ant whose hindsight goals look reachable. Evaluation environments are not touched,
+        and False leaves a training environment as it was made. HAC on the Ant reacher trained so: 0.96 /
+        0.80 at 1M steps against 0.82 / 0.80, test falls 0-2% against 4-36% (``results/README.md``).
+        ``None``: the environment's value in ``sb3_hrlmg.defaults`` (False where none is listed); a model
+        saved before the setting existed loads with False.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
@@ -174,6 +185,7 @@ class ActuatorSettings:
     redraw_without_progress: bool | None = None
     primitive_action_scale: float = 1.0
     deterministic_action_scale: float | None = None
+    terminate_on_fall: bool | None = None
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
     torch_num_threads: int | None = 1
@@ -208,6 +220,8 @@ class ActuatorSettings:
             raise ValueError(
                 f"redraw_without_progress must be None, True or False, got {self.redraw_without_progress!r}"
             )
+        if self.terminate_on_fall is not None and not isinstance(self.terminate_on_fall, bool | np.bool_):
+            raise ValueError(f"terminate_on_fall must be None, True or False, got {self.terminate_on_fall!r}")
         for name in ("primitive_action_scale", "deterministic_action_scale"):
             scale = getattr(self, name)
             if scale is None and name == "deterministic_action_scale":
@@ -343,6 +357,7 @@ class ActuatorSettings:
             deterministic_action_scale=(
                 1.0 if settings.deterministic_action_scale is None else float(settings.deterministic_action_scale)
             ),
+            terminate_on_fall=bool(settings.terminate_on_fall),
         )
 
     # ---------------------------------------------------------- components
