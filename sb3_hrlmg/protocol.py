@@ -196,14 +196,22 @@ def evaluate(model: BaseAlgorithm, env: gym.Env, n_episodes: int) -> dict[str, f
 
 
 def git_commit() -> str:
-    """The repository's commit, with ``-dirty`` when tracked files differ from it (``unknown`` outside git)."""
+    """The repository's commit, with ``-dirty`` when tracked files outside ``results/`` differ from it
+    (``unknown`` outside git).
+
+    Results are data, not code: the curve files of runs still going (tracked once a partial run was
+    committed) would otherwise mark every run launched beside them dirty.
+    """
     root = Path(__file__).resolve().parent.parent
     try:
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"],
+            cwd=root,
+            capture_output=True,
+            text=True,
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
