@@ -765,9 +765,10 @@ class CellEstimate:
     :param train_steps: training steps at most (``protocol.step_bound`` on the cell's ``n_envs``
         environments, counted over all of them).
     :param test_steps: test steps at most (batches x test episodes x step limit).
-    :param seconds: a rough wall-clock time, ``train_steps`` over :func:`steps_per_second` (an estimate
-        that assumes a cell steps as fast on ``n_envs`` environments as on one, counted over all of them,
-        and Q-learning's agents at their measured speed).
+    :param seconds: a rough wall-clock time of what is left: a new cell's ``train_steps`` over
+        :func:`steps_per_second` (an estimate that assumes a cell steps as fast on ``n_envs`` environments
+        as on one, counted over all of them, and Q-learning's agents at their measured speed); a stopped
+        cell's remaining steps at the speed of its own last batches (:func:`measured_steps_per_second`).
     :param status: ``new``, ``stopped at batch k`` or ``finished``.
     """
 
@@ -777,6 +778,25 @@ class CellEstimate:
     test_steps: int
     seconds: float
     status: str
+
+
+#: batches at the end of a stopped cell whose speed estimates the rest of it
+RECENT_BATCHES = 3
+
+
+def measured_steps_per_second(rows: Sequence[Mapping[str, Any]]) -> float | None:
+    """A stopped cell's training speed over its last :data:`RECENT_BATCHES` batches, primitive steps per
+    wall-clock second, tests included (``None`` without a usable interval).
+
+    Its recent batches, not its mean: episodes shorten as a cell learns, and the per-episode updates then
+    cost more per step (on the m = 0 maze 203 steps/s over batches 7-9 against the table's 875).
+    """
+    if not rows:
+        return None
+    first = rows[-RECENT_BATCHES - 1] if len(rows) > RECENT_BATCHES else None
+    start_steps, start_time = (first["timesteps"], first["wall_time_s"]) if first else (0, 0.0)
+    steps, seconds = rows[-1]["timesteps"] - start_steps, rows[-1]["wall_time_s"] - start_time
+    return steps / seconds if steps > 0 and seconds > 0 else None
 
 
 def estimate(cell: Cell, root: str | Path) -> CellEstimate:
@@ -794,6 +814,11 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
         return CellEstimate(cell, limit, 0, 0, 0.0, f"adopt from {cell.adopt}")
     else:
         status = f"stopped at batch {len(rows)}" if rows else "new"
+    measured = None if status == "finished" else measured_steps_per_second(rows)
+    if measured is not None:
+        remaining = max(0, train - int(rows[-1]["timesteps"]))
+        status += f", at {measured:,.0f} steps/s"
+        return CellEstimate(cell, limit, train, test, remaining / measured, status)
     # a cell that only tests (max_batches 0) costs its test episodes
     return CellEstimate(cell, limit, train, test, (train or (0 if cell.protocol.max_batches else test)) / rate, status)
 
@@ -831,7 +856,8 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         "",
         f"To run: {len(todo)} of {len(estimates)} cells, ≤ {sum(e.train_steps for e in todo):,} training steps, "
         f"about {_hours(total)} of one process, about {_hours(total / max(1, min(max_parallel, len(todo) or 1)))} "
-        f"with {max_parallel} at once (upper bounds: episodes that succeed end early; the wall-clock uses the rough "
+        f"with {max_parallel} at once (upper bounds: episodes that succeed end early; a stopped cell's wall-clock "
+        "is its remaining steps at the speed of its last batches, a new cell's uses the rough "
         "steps-per-second estimates of sb3_hrlmg.reproduce.steps_per_second, which assume a cell on n_envs "
         "environments makes as many steps per second, counted over all of them, as on one, and Q-learning's "
         "n_envs agents their measured speed).",

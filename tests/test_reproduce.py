@@ -187,6 +187,24 @@ def test_dry_run_lists_the_cells_and_their_cost(tmp_path: Path, capsys: pytest.C
     assert "| adopt from results/ant2_steady_grad80 |" in text  # the 2-goal source: adopted, not trained
 
 
+def test_a_stopped_cells_estimate_is_its_remaining_steps_at_its_last_batches_speed(tmp_path: Path) -> None:
+    experiment = load_experiment("fig4_room")
+    cell = next(c for c in experiment.cells() if c.name == "hrlmg_m0_s0")
+    folder = reproduce.cell_folder(tmp_path, cell)
+    folder.mkdir(parents=True)
+    # 1,000 steps/s for the first batch, then 100 steps/s: episodes got short, updates per step grew
+    rows = [{"batch": 1, "timesteps": 10_000, "wall_time_s": 10.0}]
+    rows += [
+        {"batch": b, "timesteps": 10_000 + 1_000 * (b - 1), "wall_time_s": 10.0 + 10.0 * (b - 1)} for b in (2, 3, 4, 5)
+    ]
+    (folder / "curve_seed0.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    cost = reproduce.estimate(cell, tmp_path)
+    assert cost.status == "stopped at batch 5, at 100 steps/s"
+    assert cost.seconds == pytest.approx((cost.train_steps - 14_000) / 100.0)
+    assert reproduce.measured_steps_per_second(rows[:1]) == pytest.approx(1_000.0)  # one batch: from step 0
+    assert reproduce.measured_steps_per_second([]) is None
+
+
 def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> None:
     """The smoke grid: one cell stopped after its first batch, then the whole grid, then again."""
     common = ["smoke", "--out", str(out), "--backend", backend, "--max-parallel", "2"]
