@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 import torch as th
 from torch import nn
 
+from sb3_hrlmg import HRLMG
 from sb3_hrlmg.common.dqn_update import (
     mlp_dqn_updates,
     numpy_dqn_updates,
@@ -16,20 +18,24 @@ from sb3_hrlmg.common.dqn_update import (
 )
 
 
-def _network() -> nn.Sequential:
-    return nn.Sequential(nn.Linear(12, 16), nn.ReLU(), nn.Linear(16, 16), nn.ReLU(), nn.Linear(16, 5))
+def _network(n_actions: int = 5) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(12, 16), nn.ReLU(), nn.Linear(16, 16), nn.ReLU(), nn.Linear(16, n_actions))
 
 
+# 5 actions: the output layer as one product; 40 (wider than its input, as a maze level's cells): by the
+# taken actions' rows
+@pytest.mark.parametrize("n_actions", [5, 40])
 @pytest.mark.parametrize("weight_decay", [0.0, 0.01])
-def test_numpys_updates_follow_torchs_over_phases_to_rounding(weight_decay: float) -> None:
+def test_numpys_updates_follow_torchs_over_phases_to_rounding(weight_decay: float, n_actions: int) -> None:
     th.manual_seed(0)
-    torch_net = _network()
+    torch_net = _network(n_actions)
     numpy_net = copy.deepcopy(torch_net)
     torch_adam = th.optim.Adam(torch_net.parameters(), lr=1e-3, weight_decay=weight_decay)
     numpy_adam = th.optim.Adam(numpy_net.parameters(), lr=1e-3, weight_decay=weight_decay)
     for _ in range(3):  # Adam's lazy initialisation, then its saved moments
         # (40 * 32, 12) features, large targets so that the Huber loss and the clipping (0.5) both bite
-        features, actions, targets = th.randn(40 * 32, 12), th.randint(0, 5, (40 * 32, 1)), 3 * th.randn(40 * 32, 1)
+        features, actions = th.randn(40 * 32, 12), th.randint(0, n_actions, (40 * 32, 1))
+        targets = 3 * th.randn(40 * 32, 1)
         torch_losses = mlp_dqn_updates(torch_net, torch_adam, features, actions, targets, 32, 0.5)
         numpy_losses = numpy_dqn_updates(numpy_net, numpy_adam, features, actions, targets, 32, 0.5)
         th.testing.assert_close(numpy_losses, torch_losses, rtol=1e-5, atol=1e-6)
@@ -37,7 +43,11 @@ def test_numpys_updates_follow_torchs_over_phases_to_rounding(weight_decay: floa
         th.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-6)
         assert mine.grad is None
         for key in ("step", "exp_avg", "exp_avg_sq"):
-            th.testing.assert_close(numpy_adam.state[mine][key], torch_adam.state[theirs][key], rtol=1e-5, atol=1e-9)
+            reference = torch_adam.state[theirs][key]
+            # to rounding on the moments' own scale: an entry whose gradient sums terms of both signs
+            # keeps a relative error of the sum's order (the output layer's gradient is summed per action)
+            scale = float(reference.abs().max())
+            th.testing.assert_close(numpy_adam.state[mine][key], reference, rtol=1e-5, atol=1e-5 * scale)
     # the optimizer goes on from the state numpy wrote, as from its own
     numpy_adam.load_state_dict(copy.deepcopy(numpy_adam.state_dict()))
     assert float(numpy_adam.state[next(numpy_net.parameters())]["step"]) == 120
@@ -50,3 +60,28 @@ def test_numpys_path_takes_only_what_it_computes() -> None:
     assert not supports_numpy_dqn_updates(network, th.optim.Adam(network.parameters(), lr=th.tensor(1e-3)))
     assert supports_mlp_dqn_updates(network, th.optim.Adam(network.parameters(), lr=1e-3, maximize=True))
     assert not supports_numpy_dqn_updates(network.half(), th.optim.Adam(network.parameters(), lr=1e-3))
+
+
+def test_greedy_values_equal_the_max_of_the_clamped_q_values() -> None:
+    """The clamp after the max (``BoundedQNetwork.greedy_values``) gives the max of the clamped values, exactly."""
+    model = HRLMG("Maze2DMultiGoal-v0", seed=0)
+    target = model.actuator.levels[-1].model.policy.q_net_target
+    assert target.clip_output
+    th.manual_seed(0)
+    spaces = target.observation_space.spaces
+    observations = {key: th.as_tensor(np.stack([space.sample() for _ in range(256)])) for key, space in spaces.items()}
+    output = target.q_net[-1]
+    with th.no_grad():
+        for parameter in target.parameters():
+            parameter.normal_(0.0, 3.0)
+        # maxima above the bound's top (0), then, with a quieter output layer shifted down, below its bottom
+        for low in (False, True):
+            if low:
+                output.weight.mul_(1e-6)
+                output.bias.normal_(-3.0 * target.q_bound, 0.1)
+            clamped_max = target(observations).max(dim=1).values
+            assert th.equal(target.greedy_values(observations), clamped_max)
+            target.clip_output = False
+            raw_max = target(observations).max(dim=1).values
+            target.clip_output = True
+            assert (raw_max < -target.q_bound).all() if low else (raw_max > 0).any()

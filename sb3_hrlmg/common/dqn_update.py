@@ -276,25 +276,53 @@ def numpy_dqn_updates(
     all_actions = actions.detach().numpy().reshape(-1)  # (k * b,)
     all_targets = targets.detach().numpy().reshape(-1).astype(dtype, copy=False)  # (k * b,)
     errors = np.empty((n_updates, batch_size), dtype=dtype)  # q - target of every row, for the losses
-    rows_index = np.arange(batch_size)
     last = len(weights) - 1
+    n_actions = weights[last].shape[0]
+    rows_index = np.arange(batch_size)
+    # the output layer by the taken actions' rows where it is wider than the layer below it (a maze
+    # level's cells); a few actions (the bottom level's four moves) are cheaper as one product
+    by_action = n_actions > weights[last].shape[1]
     for update in range(n_updates):
         rows = slice(update * batch_size, (update + 1) * batch_size)
-        # forward, keeping every layer's input: (b, n_features), then (b, hidden) after each ReLU
+        # forward to the last hidden layer, keeping every layer's input: (b, n_features), then (b, hidden)
         inputs = [all_features[rows]]
-        for layer in range(last + 1):
+        for layer in range(last):
             output = inputs[-1] @ weights[layer].T
             output += biases[layer]
-            if layer < last:
-                np.maximum(output, 0.0, out=output)
-                inputs.append(output)
+            np.maximum(output, 0.0, out=output)
+            inputs.append(output)
         taken_actions = all_actions[rows]  # (b,)
-        error = output[rows_index, taken_actions] - all_targets[rows]  # (b,)
+        if by_action:
+            # the loss sees only the taken action's Q-value, so the output layer is computed for that row
+            # of its weight alone: (b, hidden) . (b, hidden) instead of (b, hidden) @ (hidden, n_actions),
+            # which with a cell per action (361 on the m = 5 maze, 2,209 on m = 19) was most of an update
+            taken_weights = weights[last][taken_actions]  # (b, hidden)
+            taken = np.einsum("bh,bh->b", inputs[last], taken_weights) + biases[last][taken_actions]  # (b,)
+        else:
+            taken = (inputs[last] @ weights[last].T + biases[last])[rows_index, taken_actions]  # (b,)
+        error = taken - all_targets[rows]  # (b,)
         errors[update] = error
-        # d mean(Huber) / d q: clamp(q - target, -1, 1) / b, on the taken action only: (b, n_actions)
-        gradient = np.zeros_like(output)
-        gradient[rows_index, taken_actions] = np.clip(error, -1.0, 1.0) / batch_size
-        for layer in range(last, -1, -1):
+        # d mean(Huber) / d q_taken: clamp(q - target, -1, 1) / b; the other actions' gradients are zero
+        taken_gradient = np.clip(error, -1.0, 1.0) / batch_size  # (b,)
+        # the output layer's backward: weight (n_actions, hidden) = the rows' g x summed per action, bias
+        # (n_actions,) = their g summed, input (b, hidden) = g W[taken]
+        bias_grads[last][:] = np.bincount(taken_actions, weights=taken_gradient, minlength=n_actions)
+        if by_action:
+            weight_grads[last].fill(0.0)
+            # the rows sorted by action, then one sum per action present
+            order = np.argsort(taken_actions, kind="stable")
+            sorted_actions = taken_actions[order]
+            starts = np.flatnonzero(np.r_[True, sorted_actions[1:] != sorted_actions[:-1]])
+            products = taken_gradient[order, None] * inputs[last][order]  # (b, hidden)
+            weight_grads[last][sorted_actions[starts]] = np.add.reduceat(products, starts, axis=0)
+            gradient = taken_gradient[:, None] * taken_weights  # (b, hidden)
+        else:
+            output_gradient = np.zeros((batch_size, n_actions), dtype=dtype)  # (b, n_actions)
+            output_gradient[rows_index, taken_actions] = taken_gradient
+            np.matmul(output_gradient.T, inputs[last], out=weight_grads[last])
+            gradient = output_gradient @ weights[last]  # (b, hidden)
+        gradient *= inputs[last] > 0  # ReLU's backward, on its output
+        for layer in range(last - 1, -1, -1):
             # a linear layer's backward: weight (out, in) = g^T x, bias (out,) = sum_b g, input (b, in) = g W
             np.matmul(gradient.T, inputs[layer], out=weight_grads[layer])
             np.sum(gradient, axis=0, out=bias_grads[layer])

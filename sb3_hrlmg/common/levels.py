@@ -39,7 +39,7 @@ from sb3_hrlmg.common.dqn_update import (
 )
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
-from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedTD3Policy
+from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork, BoundedTD3Policy
 from sb3_hrlmg.common.wrappers import GoalLevelEnv
 from sb3_hrlmg.envs.core import GoalTest, goal_reward
 
@@ -591,7 +591,10 @@ class GoalLevel:
         model._update_learning_rate(policy.optimizer)
         data = self.buffer.sample(gradient_steps * batch_size)
         with th.no_grad():
-            next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
+            if isinstance(q_net_target, BoundedQNetwork):
+                next_values = q_net_target.greedy_values(data.next_observations).reshape(-1, 1)  # (k * b, 1)
+            else:
+                next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
             targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
             features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
         actions = data.actions.long()  # (k * b, 1)

@@ -230,6 +230,13 @@ class BoundedQNetwork(QNetwork):
         q_values = super().forward(obs)
         return q_values.clamp(-self.q_bound, 0.0) if self.clip_output else q_values
 
+    def greedy_values(self, obs: PyTorchObs) -> th.Tensor:
+        """``forward(obs).max(dim=1).values``, ``(batch,)``: the clamp applied after the max, to one value
+        per row instead of every action's (the same numbers: the clamp is monotone). On the m = 19 maze's
+        2,209 cells the clamp of every Q-value took a fifth of a training phase."""
+        values = super().forward(obs).max(dim=1).values
+        return values.clamp(-self.q_bound, 0.0) if self.clip_output else values
+
 
 class BoundedDQNPolicy(DQNMultiInputPolicy):
     """DQN ``MultiInputPolicy`` of a goal level: bounded target network, pessimistic initial Q-values.
