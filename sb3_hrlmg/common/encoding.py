@@ -41,6 +41,7 @@ class CellOneHot:
     #: the input entries that are not coordinates (derived)
     other_indices: list[int] = field(init=False, repr=False, compare=False)
     _identities: list[np.ndarray] = field(init=False, repr=False, compare=False)
+    _offsets: list[int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (len(self.coordinate_indices) == len(self.low) == len(self.sizes)):
@@ -55,6 +56,8 @@ class CellOneHot:
         coordinates = set(self.coordinate_indices)
         object.__setattr__(self, "other_indices", [i for i in range(self.input_dim) if i not in coordinates])
         object.__setattr__(self, "_identities", [np.eye(size) for size in self.sizes])
+        # where each coordinate's one-hot block starts in the output, then where the other entries start
+        object.__setattr__(self, "_offsets", [int(v) for v in np.cumsum([0, *self.sizes])])
 
     @classmethod
     def from_bounds(
@@ -88,13 +91,20 @@ class CellOneHot:
         return np.concatenate(parts, axis=-1)
 
     def torch(self, values: th.Tensor) -> th.Tensor:
-        """The same encoding on a ``(batch, input_dim)`` tensor."""
-        parts = []
-        for index, low, size in zip(self.coordinate_indices, self.low, self.sizes, strict=True):
+        """The same encoding on a ``(batch, input_dim)`` tensor.
+
+        Written into one zero buffer, a 1 per coordinate: on a training phase's 10,240 rows ``one_hot``
+        (int64), its conversion and the concatenation were about 6% of the maze learner's time at m = 5
+        (``benchmarks/bench_maze_learner.py --profile after``)."""
+        encoded = values.new_zeros((values.shape[0], self.output_dim))  # (batch, output_dim)
+        rows = th.arange(values.shape[0], device=values.device)
+        for index, low, size, offset in zip(
+            self.coordinate_indices, self.low, self.sizes, self._offsets[:-1], strict=True
+        ):
             cell = th.clamp(th.round(values[:, index]) - low, 0, size - 1).long()  # (batch,)
-            parts.append(th.nn.functional.one_hot(cell, size).to(values.dtype))  # (batch, size)
-        parts.append(values[:, self.other_indices])
-        return th.cat(parts, dim=1)
+            encoded[rows, offset + cell] = 1.0
+        encoded[:, self._offsets[-1] :] = values[:, self.other_indices]
+        return encoded
 
 
 class CellOneHotExtractor(BaseFeaturesExtractor):
