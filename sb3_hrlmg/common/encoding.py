@@ -93,9 +93,8 @@ class CellOneHot:
     def torch(self, values: th.Tensor) -> th.Tensor:
         """The same encoding on a ``(batch, input_dim)`` tensor.
 
-        Written into one zero buffer, a 1 per coordinate: on a training phase's 10,240 rows ``one_hot``
-        (int64), its conversion and the concatenation were about 6% of the maze learner's time at m = 5
-        (``benchmarks/bench_maze_learner.py --profile after``)."""
+        Written into one zero buffer, a 1 per coordinate, instead of ``one_hot`` (int64), its conversion
+        and a concatenation per coordinate over a training phase's 10,240 rows."""
         encoded = values.new_zeros((values.shape[0], self.output_dim))  # (batch, output_dim)
         rows = th.arange(values.shape[0], device=values.device)
         for index, low, size, offset in zip(

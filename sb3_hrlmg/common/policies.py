@@ -232,8 +232,8 @@ class BoundedQNetwork(QNetwork):
 
     def greedy_values(self, obs: PyTorchObs) -> th.Tensor:
         """``forward(obs).max(dim=1).values``, ``(batch,)``: the clamp applied after the max, to one value
-        per row instead of every action's (the same numbers: the clamp is monotone). On the m = 19 maze's
-        2,209 cells the clamp of every Q-value took a fifth of a training phase."""
+        per row instead of every action's (the same numbers: the clamp is monotone), which on a level with
+        one output per cell (2,209 on the m = 19 maze) is most of the clamp's work."""
         values = super().forward(obs).max(dim=1).values
         return values.clamp(-self.q_bound, 0.0) if self.clip_output else values
 
