@@ -43,9 +43,17 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     goals = {(g.env_id, g.env_kwargs["n_goals"]) for g in table3.groups if not g.hyperparams and not g.actuator_from}
     assert goals == {("AntMultiGoal-v0", n) for n in (2, 5, 10)} | {("AntFourRoomsMultiGoal-v0", n) for n in (2, 5, 8)}
     assert all(len(g.seeds) >= 2 for g in table3.groups)
-    rules = {(g.env_kwargs["n_goals"], g.hyperparams.get("selector")) for g in table3.groups if g.hyperparams}
+    rules = {
+        (g.env_kwargs["n_goals"], g.hyperparams.get("selector"))
+        for g in table3.groups
+        if g.hyperparams and g.env_id == "AntMultiGoal-v0"
+    }
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
     assert table3.group("ant_reacher_n2").adopt == fig5_adopt == "results/ant2_steady_grad80"
+    # four rooms: the runs of the four-rooms defaults, whose seeds every four-rooms group shares (transfer)
+    assert table3.group("ant_fourrooms_n2").adopt == "results/hrlmg_fourrooms2_fallstop"
+    fourrooms_seeds = {tuple(g.seeds) for g in table3.groups if g.env_id == "AntFourRoomsMultiGoal-v0"}
+    assert fourrooms_seeds == {(0, 1)}
     assert {g.protocol.max_batches for g in table3.groups if g.name.endswith("_as_built")} == {0}
     fig5 = load_experiment("fig5")
     assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg"]

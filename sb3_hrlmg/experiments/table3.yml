@@ -9,6 +9,10 @@
 # 2-goal actuator brings to more goals by itself, at the cost of the test episodes only.
 # Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
 # 50 test episodes per batch), whose seeds 1 and 2 kept their final models for transfer.
+# Four rooms: seeds 0 and 1. ant_fourrooms_n2 adopts the runs of today's four-rooms defaults (falls as
+# failures in training: results/hrlmg_fourrooms2_fallstop, 50 test episodes per batch), which keep their
+# final models for transfer; the cells of the defaults before (no falls as failures, stopped at batches 7
+# and 2) are kept in results/reproduce/superseded/table3_fourrooms_old_defaults.
 # Paper numbers: the text of the paper's section 5.4, which is all the paper gives of Table 3 in
 # words (checked against the paper): reacher with 2, 5 and 10 goals all above 80%; four rooms around
 # 60%, and 37% for its most goals (the text says 10 there, the table's setting is 8). The cells'
@@ -39,14 +43,19 @@ groups:
   ant_fourrooms_n2:
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 2}
+    seeds: [0, 1]
+    protocol: {test_episodes: 50}
+    adopt: results/hrlmg_fourrooms2_fallstop
     paper: {success_rate: 0.6, text: "about 60%"}
   ant_fourrooms_n5:
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 5}
+    seeds: [0, 1]
     paper: {success_rate: 0.6, text: "about 60%"}
   ant_fourrooms_n8:
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 8}
+    seeds: [0, 1]
     paper: {success_rate: 0.37, text: "37% (the hardest cell)"}
   ant_reacher_n5_nearest:
     label: HRL-MG, nearest selector
@@ -86,6 +95,7 @@ groups:
     label: HRL-MG, actuator from 2 goals
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 8}
+    seeds: [0, 1]
     actuator_from: ant_fourrooms_n2
     protocol: {max_batches: 10}
     paper: {success_rate: 0.37, text: "37% (from scratch)"}
@@ -116,4 +126,20 @@ groups:
     env_kwargs: {n_goals: 10}
     hyperparams: {selector: listed}
     actuator_from: ant_reacher_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n5_from_n2_nearest_as_built:
+    label: HRL-MG, actuator from 2 goals, nearest selector, not trained
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    seeds: [0, 1]
+    hyperparams: {selector: nearest}
+    actuator_from: ant_fourrooms_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n8_from_n2_nearest_as_built:
+    label: HRL-MG, actuator from 2 goals, nearest selector, not trained
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 8}
+    seeds: [0, 1]
+    hyperparams: {selector: nearest}
+    actuator_from: ant_fourrooms_n2
     protocol: {max_batches: 0}
