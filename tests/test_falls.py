@@ -178,8 +178,9 @@ def test_deterministic_action_scale_scales_only_deterministic_predictions() -> N
     np.testing.assert_allclose(model.predict(obs, deterministic=False)[0], scaled.predict(obs, deterministic=False)[0])
 
 
-def test_the_ant_reachers_deterministic_torques_default_to_0_8() -> None:
+def test_the_ants_deterministic_torques_default_to_0_8_and_0_6_on_four_rooms() -> None:
     assert HRLMG("AntMultiGoal-v0").actuator.deterministic_action_scale == 0.8
+    assert HRLMG("AntFourRoomsMultiGoal-v0").actuator.deterministic_action_scale == 0.6
     assert HRLMG("AntMultiGoal-v0", deterministic_action_scale=1.0).actuator.deterministic_action_scale == 1.0
     assert HRLMG("PointMultiGoal-v0").actuator.deterministic_action_scale == 1.0
     assert HAC("AntMultiGoal-v0").actuator.deterministic_action_scale == 1.0

@@ -40,7 +40,11 @@ def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -
 def test_the_paper_grids_hold_the_papers_cells() -> None:
     table3 = load_experiment("table3")
     fig5_adopt = load_experiment("fig5").group("hrlmg").adopt
-    goals = {(g.env_id, g.env_kwargs["n_goals"]) for g in table3.groups if not g.hyperparams and not g.actuator_from}
+    goals = {
+        (g.env_id, g.env_kwargs["n_goals"])
+        for g in table3.groups
+        if "selector" not in g.hyperparams and not g.actuator_from
+    }
     assert goals == {("AntMultiGoal-v0", n) for n in (2, 5, 10)} | {("AntFourRoomsMultiGoal-v0", n) for n in (2, 5, 8)}
     assert all(len(g.seeds) >= 2 for g in table3.groups)
     rules = {

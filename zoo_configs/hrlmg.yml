@@ -22,7 +22,7 @@ AntFourRoomsMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   learning_starts: 40000
-  deterministic_action_scale: 0.8
+  deterministic_action_scale: 0.6
   redraw_without_progress: true
   terminate_on_fall: true
   batch_size: 1024

@@ -44,6 +44,9 @@ groups:
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 2}
     seeds: [0, 1]
+    # the runs' curves were measured with the deterministic torques at 0.8, the four-rooms default when
+    # they started (0.6 since, chosen on their final models: results/README.md)
+    hyperparams: {deterministic_action_scale: 0.8}
     protocol: {test_episodes: 50}
     adopt: results/hrlmg_fourrooms2_fallstop
     paper: {success_rate: 0.6, text: "about 60%"}
