@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -13,8 +14,10 @@ from sb3_hrlmg import HRLMG
 from sb3_hrlmg.common.dqn_update import (
     mlp_dqn_updates,
     numpy_dqn_updates,
+    numpy_greedy_values,
     supports_mlp_dqn_updates,
     supports_numpy_dqn_updates,
+    supports_numpy_greedy_values,
 )
 
 
@@ -85,3 +88,33 @@ def test_greedy_values_equal_the_max_of_the_clamped_q_values() -> None:
             raw_max = target(observations).max(dim=1).values
             target.clip_output = True
             assert (raw_max < -target.q_bound).all() if low else (raw_max > 0).any()
+
+
+def test_numpys_phase_inputs_are_torchs_features_and_targets() -> None:
+    """A maze level's training-phase inputs in numpy (one-hot features, the target network's clamped greedy
+    values, the TD targets) equal the torch path's, to float32 rounding, on both levels."""
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
+    model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
+    model.learn(400)  # fills the buffers, no updates
+    for level in model.actuator.levels:
+        assert level._numpy_phase_inputs_supported()
+        dqn = level.model
+        q_net, target = dqn.policy.q_net, dqn.policy.q_net_target
+        with th.no_grad():
+            for parameter in target.parameters():  # Q-values on both sides of the bound
+                parameter.normal_(0.0, 1.0)
+        data = level.buffer.sample(512)
+        features, targets = level._numpy_phase_inputs(data)
+        with th.no_grad():
+            expected_features = q_net.extract_features(data.observations, q_net.features_extractor)
+            next_values = target.greedy_values(data.next_observations).reshape(-1, 1)
+            expected_targets = data.rewards + (1.0 - data.dones) * dqn.gamma * next_values
+        assert features.dtype == th.float32 and targets.shape == (512, 1)
+        th.testing.assert_close(features, expected_features, rtol=0.0, atol=0.0)
+        th.testing.assert_close(targets, expected_targets, rtol=1e-5, atol=1e-5)
+        # unbounded: the plain maximum
+        raw = numpy_greedy_values(target.q_net, features.numpy())
+        with th.no_grad():
+            th.testing.assert_close(th.from_numpy(raw), target.q_net(features).max(dim=1).values, rtol=1e-5, atol=1e-5)
+    assert not supports_numpy_greedy_values(_network().half())
+    assert not supports_numpy_greedy_values(nn.Sequential(nn.Linear(3, 4), nn.Tanh(), nn.Linear(4, 2)))

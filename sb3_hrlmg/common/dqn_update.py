@@ -351,3 +351,51 @@ def numpy_dqn_updates(
     flat_tensors[3].fill_(step)
     _store_adam_state(parameters, states, *flat_tensors)
     return th.from_numpy(losses.astype(np.float32))
+
+
+def supports_numpy_greedy_values(network: nn.Module) -> bool:
+    """Whether :func:`numpy_greedy_values` computes ``network``'s greedy values: SB3's ReLU MLP with
+    biases, on the CPU in float32 or float64."""
+    if _mlp_layers(network) is None:
+        return False
+    parameter = next(network.parameters())
+    return parameter.device.type == "cpu" and parameter.dtype in (th.float32, th.float64)
+
+
+def numpy_greedy_values(
+    network: nn.Sequential, features: np.ndarray, q_bound: float | None = None, chunk_rows: int = 2048
+) -> np.ndarray:
+    """``network(features).max(dim=1).values`` of SB3's ReLU MLP in numpy (float32), clamped to
+    ``[-q_bound, 0]`` after the max when ``q_bound`` is given (``BoundedQNetwork.greedy_values``).
+
+    A training phase's TD targets need the target network's greedy value of every minibatch row
+    (10,240 on the maze): in torch their forward pass cost about 1.5 times numpy's on one thread
+    (``benchmarks/bench_maze_learner.py --update-ms``, which times the phase with it). Rows go through in
+    chunks of ``chunk_rows``, so that a wide output layer (a cell per action) stays in the cache.
+
+    :param network: the MLP (``QNetwork.q_net``), on the CPU; :func:`_mlp_layers` must accept it.
+    :param features: ``(rows, n_features)``.
+    :param q_bound: magnitude of the bound, or ``None`` for none.
+    :param chunk_rows: rows per forward pass.
+    :return: ``(rows,)`` float32.
+    """
+    linears = _mlp_layers(network)
+    assert linears is not None, "numpy_greedy_values needs SB3's ReLU MLP with biases"
+    # (in, out) weights, contiguous for the products; (out,) biases
+    layers = [
+        (layer.weight.detach().numpy().astype(np.float32).T.copy(), layer.bias.detach().numpy().astype(np.float32))
+        for layer in linears
+    ]
+    features = np.asarray(features, dtype=np.float32)
+    values = np.empty(features.shape[0], dtype=np.float32)
+    for start in range(0, features.shape[0], chunk_rows):
+        hidden = features[start : start + chunk_rows]
+        for index, (weight, bias) in enumerate(layers):
+            hidden = hidden @ weight
+            hidden += bias
+            if index < len(layers) - 1:
+                np.maximum(hidden, 0.0, out=hidden)
+        values[start : start + chunk_rows] = hidden.max(axis=1)
+    if q_bound is not None:
+        np.clip(values, -q_bound, 0.0, out=values)
+    return values

@@ -15,6 +15,7 @@ followed by the input's other entries.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -90,6 +91,22 @@ class CellOneHot:
         parts.append(values[..., self.other_indices])
         return np.concatenate(parts, axis=-1)
 
+    def numpy_batch(self, values: np.ndarray, dtype: type[np.floating] = np.float32) -> np.ndarray:
+        """:meth:`torch`'s encoding in numpy: ``(batch, input_dim)`` into ``(batch, output_dim)`` of ``dtype``.
+
+        A training phase's rows (10,240 on the maze) are encoded so, a 1 per coordinate written into one
+        zero buffer; :meth:`numpy` serves the acting path's few rows of any leading shape."""
+        values = np.asarray(values)
+        encoded = np.zeros((values.shape[0], self.output_dim), dtype=dtype)  # (batch, output_dim)
+        rows = np.arange(values.shape[0])
+        for index, low, size, offset in zip(
+            self.coordinate_indices, self.low, self.sizes, self._offsets[:-1], strict=True
+        ):
+            cell = np.clip(np.rint(values[:, index]) - low, 0, size - 1).astype(np.int64)  # (batch,)
+            encoded[rows, offset + cell] = 1.0
+        encoded[:, self._offsets[-1] :] = values[:, self.other_indices]
+        return encoded
+
     def torch(self, values: th.Tensor) -> th.Tensor:
         """The same encoding on a ``(batch, input_dim)`` tensor.
 
@@ -133,6 +150,14 @@ class CellOneHotExtractor(BaseFeaturesExtractor):
         super().__init__(observation_space, features_dim)
         self.keys = list(observation_space.spaces.keys())
         self.encodings = dict(encodings)
+
+    def numpy_forward(self, observations: Mapping[str, np.ndarray]) -> np.ndarray:
+        """:meth:`forward` in numpy, float32: ``(batch, features_dim)`` from arrays of ``(batch, ...)``."""
+        parts = []
+        for key in self.keys:
+            flat = np.asarray(observations[key]).reshape(len(observations[key]), -1)  # (batch, input_dim)
+            parts.append(self.encodings[key].numpy_batch(flat) if key in self.encodings else flat.astype(np.float32))
+        return np.concatenate(parts, axis=1)  # (batch, features_dim)
 
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:  # type: ignore[override]
         parts = []

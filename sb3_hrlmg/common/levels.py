@@ -24,7 +24,7 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, TD3
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, Schedule
 from stable_baselines3.common.utils import get_device, polyak_update
 from threadpoolctl import ThreadpoolController
 from torch import nn
@@ -34,8 +34,10 @@ from sb3_hrlmg.common.buffers import GoalSequenceBuffer
 from sb3_hrlmg.common.dqn_update import (
     mlp_dqn_updates,
     numpy_dqn_updates,
+    numpy_greedy_values,
     supports_mlp_dqn_updates,
     supports_numpy_dqn_updates,
+    supports_numpy_greedy_values,
 )
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
@@ -590,17 +592,22 @@ class GoalLevel:
         policy.set_training_mode(True)
         model._update_learning_rate(policy.optimizer)
         data = self.buffer.sample(gradient_steps * batch_size)
-        with th.no_grad():
-            if isinstance(q_net_target, BoundedQNetwork):
-                next_values = q_net_target.greedy_values(data.next_observations).reshape(-1, 1)  # (k * b, 1)
-            else:
-                next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
-            targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
-            features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
-        actions = data.actions.long()  # (k * b, 1)
         network, optimizer = q_net.q_net, policy.optimizer
+        actions = data.actions.long()  # (k * b, 1)
+        numpy_path = supports_numpy_dqn_updates(network, optimizer)
+        if numpy_path and self._numpy_phase_inputs_supported():
+            with single_thread_blas():
+                features, targets = self._numpy_phase_inputs(data)
+        else:
+            with th.no_grad():
+                if isinstance(q_net_target, BoundedQNetwork):
+                    next_values = q_net_target.greedy_values(data.next_observations).reshape(-1, 1)  # (k * b, 1)
+                else:
+                    next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
+                targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
+                features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
         arguments = (features, actions, targets, batch_size, model.max_grad_norm)
-        if supports_numpy_dqn_updates(network, optimizer):
+        if numpy_path:
             with single_thread_blas():
                 losses = numpy_dqn_updates(network, optimizer, *arguments)  # type: ignore[arg-type]
         elif supports_mlp_dqn_updates(network, optimizer):
@@ -610,6 +617,39 @@ class GoalLevel:
         model._n_updates += gradient_steps
         model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
         model.logger.record("train/loss", float(losses.mean()))
+
+    def _numpy_phase_inputs_supported(self) -> bool:
+        """Whether :meth:`_numpy_phase_inputs` computes this level's features and TD targets: one-hot cell
+        inputs (``CellOneHotExtractor``, which encodes in numpy too) and SB3's ReLU MLP as the target
+        network, on the CPU."""
+        model = self.model
+        assert isinstance(model, DQN)
+        target = model.policy.q_net_target
+        return (
+            isinstance(model.policy.q_net.features_extractor, CellOneHotExtractor)
+            and isinstance(target.features_extractor, CellOneHotExtractor)
+            and supports_numpy_greedy_values(target.q_net)
+        )
+
+    def _numpy_phase_inputs(self, data: DictReplayBufferSamples) -> tuple[th.Tensor, th.Tensor]:
+        """The features ``(k * b, n_features)`` and TD targets ``(k * b, 1)`` of a training phase's rows,
+        computed in numpy (the one-hot encoding, the target network's greedy values): the torch path's
+        numbers, to float rounding, at less of torch's per-call cost on these sizes."""
+        model = self.model
+        assert isinstance(model, DQN)
+        q_net, q_net_target = model.policy.q_net, model.policy.q_net_target
+        assert isinstance(q_net.features_extractor, CellOneHotExtractor)
+        assert isinstance(q_net_target.features_extractor, CellOneHotExtractor)
+        observations = {key: value.numpy() for key, value in data.observations.items()}  # type: ignore[union-attr]
+        next_observations = {key: value.numpy() for key, value in data.next_observations.items()}  # type: ignore[union-attr]
+        features = q_net.features_extractor.numpy_forward(observations)  # (k * b, n_features)
+        next_features = q_net_target.features_extractor.numpy_forward(next_observations)
+        clipped = isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output
+        q_bound = q_net_target.q_bound if clipped else None  # type: ignore[union-attr]
+        next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)  # (k * b,)
+        rewards, dones = data.rewards.numpy().reshape(-1), data.dones.numpy().reshape(-1)  # (k * b,)
+        targets = rewards + (1.0 - dones) * np.float32(model.gamma) * next_values  # (k * b,)
+        return th.from_numpy(features), th.from_numpy(targets.astype(np.float32).reshape(-1, 1))
 
     def _autograd_dqn_updates(
         self, features: th.Tensor, actions: th.Tensor, targets: th.Tensor, gradient_steps: int, batch_size: int
