@@ -644,8 +644,9 @@ class GoalLevel:
         next_observations = {key: value.numpy() for key, value in data.next_observations.items()}  # type: ignore[union-attr]
         features = q_net.features_extractor.numpy_forward(observations)  # (k * b, n_features)
         next_features = q_net_target.features_extractor.numpy_forward(next_observations)
-        clipped = isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output
-        q_bound = q_net_target.q_bound if clipped else None  # type: ignore[union-attr]
+        q_bound = None
+        if isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output:
+            q_bound = q_net_target.q_bound
         next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)  # (k * b,)
         rewards, dones = data.rewards.numpy().reshape(-1), data.dones.numpy().reshape(-1)  # (k * b,)
         targets = rewards + (1.0 - dones) * np.float32(model.gamma) * next_values  # (k * b,)
