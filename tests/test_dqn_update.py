@@ -18,6 +18,7 @@ from sb3_hrlmg.common.dqn_update import (
     supports_mlp_dqn_updates,
     supports_numpy_dqn_updates,
     supports_numpy_greedy_values,
+    unique_rows,
 )
 
 
@@ -118,3 +119,25 @@ def test_numpys_phase_inputs_are_torchs_features_and_targets() -> None:
             th.testing.assert_close(th.from_numpy(raw), target.q_net(features).max(dim=1).values, rtol=1e-5, atol=1e-5)
     assert not supports_numpy_greedy_values(_network().half())
     assert not supports_numpy_greedy_values(nn.Sequential(nn.Linear(3, 4), nn.Tanh(), nn.Linear(4, 2)))
+
+
+def test_unique_rows_groups_equal_rows_and_survives_a_collision(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(1)
+    matrix = rng.integers(0, 4, size=(500, 3)).astype(np.float32)  # at most 64 distinct rows
+    representatives, inverse = unique_rows(matrix)
+    np.testing.assert_array_equal(matrix[representatives[inverse]], matrix)
+    assert len(representatives) == len(np.unique(matrix, axis=0))
+
+    # a projection that cannot tell rows apart (zero weights: every row projects to 0): the check finds
+    # it, and every row stands for itself
+    class ZeroWeights:
+        def standard_normal(self, size: int) -> np.ndarray:
+            return np.zeros(size)
+
+    monkeypatch.setattr(np.random, "default_rng", lambda seed: ZeroWeights())
+    flat = np.zeros((4, 2), dtype=np.float32)
+    flat[1, 0] = 1.0
+    representatives, inverse = unique_rows(flat)
+    np.testing.assert_array_equal(representatives, np.arange(4))
+    np.testing.assert_array_equal(inverse, np.arange(4))
+    assert unique_rows(np.zeros((0, 2)))[0].shape == (0,)

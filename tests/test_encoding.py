@@ -30,6 +30,12 @@ def test_numpy_and_torch_agree_on_a_batch() -> None:
     expected = encoding.numpy(values)
     got = encoding.torch(th.tensor(values, dtype=th.float64)).numpy()
     np.testing.assert_allclose(got, expected)
+    # the training phase's float32 batch encoding (flat indices into one buffer): the same layout
+    batch = encoding.numpy_batch(values)
+    assert batch.dtype == np.float32
+    np.testing.assert_allclose(batch, expected.astype(np.float32))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        encoding.numpy_into(values, np.zeros((encoding.output_dim, 7), dtype=np.float32).T, 0)
 
 
 @pytest.mark.parametrize(
@@ -48,6 +54,10 @@ def test_extractor_checks_its_keys_and_sizes() -> None:
     assert extractor.features_dim == 8 + 1
     out = extractor({"a": th.tensor([[1.0, 3.0]]), "b": th.tensor([[0.25]])})
     np.testing.assert_array_equal(out.numpy(), [[0, 1, 0, 0, 0, 0, 0, 1, 0.25]])
+    # in numpy, every key into one float32 buffer (a training phase's features)
+    observations = {"a": np.array([[1.0, 3.0], [0.0, 2.0]]), "b": np.array([[0.25], [-0.5]])}
+    expected = extractor({key: th.tensor(value, dtype=th.float32) for key, value in observations.items()})
+    np.testing.assert_array_equal(extractor.numpy_forward(observations), expected.numpy())
     with pytest.raises(ValueError, match="lacks"):
         CellOneHotExtractor(space, {"c": encoding})
     with pytest.raises(ValueError, match="expects"):

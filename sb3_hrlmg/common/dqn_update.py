@@ -399,3 +399,31 @@ def numpy_greedy_values(
     if q_bound is not None:
         np.clip(values, -q_bound, 0.0, out=values)
     return values
+
+
+def unique_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``matrix`` ``(n, d)``: ``(representatives, inverse)`` with
+    ``matrix[representatives[inverse]]`` equal to ``matrix`` (rows with the same values in every entry
+    share a representative).
+
+    A maze level's training phase draws 10,240 next observations from a few hundred cells and goals (about
+    a tenth were distinct on the m = 5 maze after 20,000 steps), so their TD targets need that many
+    greedy values only. The rows are grouped by one random projection each (a sort of ``n`` floats, far
+    cheaper than ``np.unique(axis=0)``'s sort of rows), and the grouping is then checked entry by
+    entry: should two distinct rows share a projection, every row is its own representative.
+    """
+    n_rows = matrix.shape[0]
+    if n_rows == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    weights = np.random.default_rng(0).standard_normal(matrix.shape[1])  # (d,): fixed, no global state
+    projection = matrix.astype(np.float64) @ weights  # (n,)
+    order = np.argsort(projection, kind="stable")
+    sorted_projection = projection[order]
+    starts = np.r_[True, sorted_projection[1:] != sorted_projection[:-1]]  # (n,): a new group begins
+    representatives = order[starts]  # (n_unique,)
+    inverse = np.empty(n_rows, dtype=np.intp)
+    inverse[order] = np.cumsum(starts) - 1
+    if not np.array_equal(matrix[representatives[inverse]], matrix):
+        everyone = np.arange(n_rows, dtype=np.intp)
+        return everyone, everyone
+    return representatives, inverse

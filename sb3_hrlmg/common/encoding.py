@@ -94,18 +94,30 @@ class CellOneHot:
     def numpy_batch(self, values: np.ndarray, dtype: type[np.floating] = np.float32) -> np.ndarray:
         """:meth:`torch`'s encoding in numpy: ``(batch, input_dim)`` into ``(batch, output_dim)`` of ``dtype``.
 
-        A training phase's rows (10,240 on the maze) are encoded so, a 1 per coordinate written into one
-        zero buffer; :meth:`numpy` serves the acting path's few rows of any leading shape."""
+        For a training phase's rows (10,240 on the maze); :meth:`numpy` serves the acting path's few rows
+        of any leading shape."""
         values = np.asarray(values)
         encoded = np.zeros((values.shape[0], self.output_dim), dtype=dtype)  # (batch, output_dim)
-        rows = np.arange(values.shape[0])
+        self.numpy_into(values, encoded, 0)
+        return encoded
+
+    def numpy_into(self, values: np.ndarray, out: np.ndarray, column: int) -> None:
+        """Write the encoding of ``values`` ``(batch, input_dim)`` into ``out[:, column : column + output_dim]``.
+
+        ``out`` ``(batch, width)`` must be C-contiguous and zero there: a 1 is written per coordinate,
+        through flat indices into ``out`` (about twice as fast as a row-and-column fancy index on
+        10,240 rows), then the other entries."""
+        if not out.flags.c_contiguous:
+            raise ValueError("numpy_into writes through a flat view: out must be C-contiguous")
+        flat = out.reshape(-1)  # a view of out
+        row_starts = np.arange(values.shape[0]) * out.shape[1] + column  # (batch,)
         for index, low, size, offset in zip(
             self.coordinate_indices, self.low, self.sizes, self._offsets[:-1], strict=True
         ):
-            cell = np.clip(np.rint(values[:, index]) - low, 0, size - 1).astype(np.int64)  # (batch,)
-            encoded[rows, offset + cell] = 1.0
-        encoded[:, self._offsets[-1] :] = values[:, self.other_indices]
-        return encoded
+            cell = np.clip(np.rint(values[:, index]) - low, 0, size - 1).astype(np.intp)  # (batch,)
+            flat[row_starts + (offset + cell)] = 1.0
+        if self.other_indices:
+            out[:, column + self._offsets[-1] : column + self.output_dim] = values[:, self.other_indices]
 
     def torch(self, values: th.Tensor) -> th.Tensor:
         """The same encoding on a ``(batch, input_dim)`` tensor.
@@ -152,12 +164,20 @@ class CellOneHotExtractor(BaseFeaturesExtractor):
         self.encodings = dict(encodings)
 
     def numpy_forward(self, observations: Mapping[str, np.ndarray]) -> np.ndarray:
-        """:meth:`forward` in numpy, float32: ``(batch, features_dim)`` from arrays of ``(batch, ...)``."""
-        parts = []
+        """:meth:`forward` in numpy, float32: ``(batch, features_dim)`` from arrays of ``(batch, ...)``,
+        every key written into one buffer."""
+        n_rows = len(observations[self.keys[0]])
+        features = np.zeros((n_rows, self.features_dim), dtype=np.float32)  # (batch, features_dim)
+        column = 0
         for key in self.keys:
-            flat = np.asarray(observations[key]).reshape(len(observations[key]), -1)  # (batch, input_dim)
-            parts.append(self.encodings[key].numpy_batch(flat) if key in self.encodings else flat.astype(np.float32))
-        return np.concatenate(parts, axis=1)  # (batch, features_dim)
+            flat = np.asarray(observations[key]).reshape(n_rows, -1)  # (batch, input_dim)
+            if key in self.encodings:
+                self.encodings[key].numpy_into(flat, features, column)
+                column += self.encodings[key].output_dim
+            else:
+                features[:, column : column + flat.shape[1]] = flat
+                column += flat.shape[1]
+        return features
 
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:  # type: ignore[override]
         parts = []

@@ -38,6 +38,7 @@ from sb3_hrlmg.common.dqn_update import (
     supports_mlp_dqn_updates,
     supports_numpy_dqn_updates,
     supports_numpy_greedy_values,
+    unique_rows,
 )
 from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.common.logger import PrefixedLogger
@@ -643,11 +644,18 @@ class GoalLevel:
         observations = {key: value.numpy() for key, value in data.observations.items()}  # type: ignore[union-attr]
         next_observations = {key: value.numpy() for key, value in data.next_observations.items()}  # type: ignore[union-attr]
         features = q_net.features_extractor.numpy_forward(observations)  # (k * b, n_features)
-        next_features = q_net_target.features_extractor.numpy_forward(next_observations)
+        # the greedy value of each distinct next observation once (a few hundred cells and goals recur
+        # across the phase's rows), then spread back to the rows
+        rows = len(features)
+        keys = q_net_target.features_extractor.keys
+        raw = np.concatenate([next_observations[key].reshape(rows, -1) for key in keys], axis=1)  # (k * b, d)
+        representatives, inverse = unique_rows(raw)
+        distinct = {key: next_observations[key][representatives] for key in keys}
+        next_features = q_net_target.features_extractor.numpy_forward(distinct)  # (n_distinct, n_features)
         q_bound = None
         if isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output:
             q_bound = q_net_target.q_bound
-        next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)  # (k * b,)
+        next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)[inverse]  # (k * b,)
         rewards, dones = data.rewards.numpy().reshape(-1), data.dones.numpy().reshape(-1)  # (k * b,)
         targets = rewards + (1.0 - dones) * np.float32(model.gamma) * next_values  # (k * b,)
         return th.from_numpy(features), th.from_numpy(targets.astype(np.float32).reshape(-1, 1))
