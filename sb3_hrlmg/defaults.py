@@ -50,7 +50,7 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # 20-50% of episodes (results/reproduce/table3/ant_fourrooms_n2_s1); HAC on the reacher trained
         # so fell in 0-2% (results/hac_reacher1_fallstop). Deterministic torques at 0.6, not the
         # reacher's 0.8: on the final model of the 2-goal four-rooms run with these defaults 0.61 ->
-        # 0.78 (test falls 0.25 -> 0.03, 100 episodes), and better on every four-rooms model measured
+        # 0.78 (test falls 0.25 -> 0.03, 100 episodes); falls at 2-4% on every four-rooms model measured
         # (results/README.md, session 17); a test-time setting, training is unchanged
         "AntFourRoomsMultiGoal-v0": {
             "learning_starts": 40_000,
