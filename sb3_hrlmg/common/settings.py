@@ -141,8 +141,8 @@ class ActuatorSettings:
         the deterministic policy's full actions are stronger than anything it was trained under. On
         the Ant the final models of three runs fell over in 15-27% of their test episodes at 1.0
         and 3-9% at 0.8 (``benchmarks/fall_proxy.py``, ``results/README.md``). 1: the policy's actions.
-        ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher 0.8;
-        1.0 where none is listed); a model saved before the setting existed loads with 1.0.
+        ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher 0.8, on
+        four rooms 0.6; 1.0 where none is listed); a model saved before the setting existed loads with 1.0.
     :param terminate_on_fall: training episodes end, as failures, on the step the robot falls over
         (beyond the paper): ``learn`` switches its environments so through
         ``env_method("set_terminate_on_fall", True)`` (the package's Ant tasks), and the hierarchy
