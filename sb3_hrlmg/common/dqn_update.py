@@ -369,8 +369,8 @@ def numpy_greedy_values(
     ``[-q_bound, 0]`` after the max when ``q_bound`` is given (``BoundedQNetwork.greedy_values``).
 
     A training phase's TD targets need the target network's greedy value of every minibatch row
-    (10,240 on the maze): in torch their forward pass cost about 1.5 times numpy's on one thread
-    (``benchmarks/bench_maze_learner.py --update-ms``, which times the phase with it). Rows go through in
+    (10,240 on the maze); numpy's calls cost less than torch's on these sizes
+    (``benchmarks/bench_maze_learner.py --update-ms`` times the phase with it). Rows go through in
     chunks of ``chunk_rows``, so that a wide output layer (a cell per action) stays in the cache.
 
     :param network: the MLP (``QNetwork.q_net``), on the CPU; :func:`_mlp_layers` must accept it.
@@ -406,11 +406,11 @@ def unique_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``matrix[representatives[inverse]]`` equal to ``matrix`` (rows with the same values in every entry
     share a representative).
 
-    A maze level's training phase draws 10,240 next observations from a few hundred cells and goals (about
-    a tenth were distinct on the m = 5 maze after 20,000 steps), so their TD targets need that many
-    greedy values only. The rows are grouped by one random projection each (a sort of ``n`` floats, far
-    cheaper than ``np.unique(axis=0)``'s sort of rows), and the grouping is then checked entry by
-    entry: should two distinct rows share a projection, every row is its own representative.
+    A maze level's training phase draws 10,240 next observations from a few hundred cells and goals, so
+    their TD targets need one greedy value per distinct row only. The rows are grouped by one random
+    projection each (a sort of ``n`` floats, cheaper than ``np.unique(axis=0)``'s sort of rows), and
+    the grouping is then checked entry by entry: should two distinct rows share a projection, every
+    row is its own representative.
     """
     n_rows = matrix.shape[0]
     if n_rows == 0:
