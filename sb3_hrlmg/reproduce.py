@@ -1272,7 +1272,13 @@ def run_experiment(
 
 
 def run_and_tabulate(
-    experiment: Experiment, cells: Sequence[Cell], root: str | Path, *, quiet: bool = False, **options: Any
+    experiment: Experiment,
+    cells: Sequence[Cell],
+    root: str | Path,
+    *,
+    quiet: bool = False,
+    table_cells: Sequence[Cell] | None = None,
+    **options: Any,
 ) -> dict[str, str]:
     """Run the cells (:func:`run_experiment`), then write the table (:func:`write_table`) and print it with
     its path, and each failed cell on stderr: the command's run, shared with the scripts that front it
@@ -1282,11 +1288,13 @@ def run_and_tabulate(
     :param cells: the cells to run, in running order.
     :param root: ``OUT/EXPERIMENT``.
     :param quiet: print only the table's path (and the failures).
+    :param table_cells: the cells the table covers (default: ``cells``). The command passes the whole
+        grid, so that running a few cells (``--only``) does not shrink the experiment's table to them.
     :param options: :func:`run_experiment`'s keyword arguments (``backend``, ``max_parallel``, ...).
     :return: the errors of the cells that failed, by name.
     """
     _, failed = run_experiment(experiment, cells, root, verbose=not quiet, **options)
-    markdown, data = write_table(experiment, cells, root)
+    markdown, data = write_table(experiment, cells if table_cells is None else table_cells, root)
     if not quiet:
         print(markdown.read_text())
     print(f"table: {markdown} ({data})")
@@ -1349,15 +1357,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit(f"error: {error}") from error
     overrides = {} if args.max_batches is None else {"max_batches": args.max_batches}
     cells = with_protocol(cells, **overrides)
+    # the table is the whole experiment's: --only chooses what runs, not what the table shows
+    table_cells = with_protocol(experiment.cells(), **overrides)
     if args.no_adopt:
-        cells = without_adoption(cells)
+        cells, table_cells = without_adoption(cells), without_adoption(table_cells)
     root = args.out / experiment.name
     if args.dry_run:
         parallel = args.max_parallel or args.num_cpus or os.cpu_count() or 1
         print(dry_run_text(experiment, cells, root, parallel), end="")
         return 0
     if args.table_only:
-        markdown, _ = write_table(experiment, cells, root)
+        markdown, _ = write_table(experiment, table_cells, root)
         print(markdown) if args.quiet else print(markdown.read_text(), end="")
         return 0
     failed = run_and_tabulate(
@@ -1370,6 +1380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         num_cpus=args.num_cpus,
         ray_temp_dir=args.ray_temp_dir,
         backend=args.backend,
+        table_cells=table_cells,
     )
     return 1 if failed else 0
 

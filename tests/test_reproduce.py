@@ -224,6 +224,9 @@ def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> No
     root = out / "smoke"
     first = [json.loads(line) for line in (root / "point_n2_s0" / "curve_seed0.jsonl").read_text().splitlines()]
     assert [row["batch"] for row in first] == [1]
+    # --only runs one cell, but the table stays the whole grid's (the other group not started yet)
+    partial = json.loads((root / "table.json").read_text())["groups"]
+    assert [(group["group"], group["finished"]) for group in partial] == [("point_n2", 1), ("point_n2_nearest", 0)]
     assert main(common) == 0  # resumes point_n2_s0, runs point_n2_nearest_s0
     for cell in ("point_n2_s0", "point_n2_nearest_s0"):
         rows = [json.loads(line) for line in (root / cell / "curve_seed0.jsonl").read_text().splitlines()]
