@@ -12,6 +12,12 @@ option ended in (moving, possibly tilted). This script splits the success rate a
 If ``p(goal 2 | goal 1)`` is well below ``p(goal 1)`` although the second distance is no longer,
 the start states that the second option inherits are what the actuator has not learned.
 
+In an arena with rooms (four rooms: ``arena.room_of``), it also splits the options by the doorways
+between the room an option starts in and its goal's room (0, 1 or 2), with the share of each that
+reached its goal, and says where the episodes that ended standing were at the step limit: in their
+last goal's room or not, how far from that goal and from the nearest doorway. Time-outs in the goal's
+room point at the last metres; time-outs elsewhere, near a doorway, at the crossing.
+
 Example (a checkpoint of ``benchmarks/learning_curve.py``)::
 
     python benchmarks/goal_chain_diagnosis.py --model results/ant2_l3/checkpoint_seed0.zip \\
@@ -92,6 +98,8 @@ def chain_report(model: Any, env_id: str, n_goals: int, episodes: int, seed: int
         )
     failed = reached < n_goals
     fell = np.array(falls)
+    arena = getattr(env.unwrapped, "arena", None)
+    rooms = rooms_report(records, falls, arena) if hasattr(arena, "room_of") else None
     return {
         "env": env_id,
         "n_goals": n_goals,
@@ -103,6 +111,75 @@ def chain_report(model: Any, env_id: str, n_goals: int, episodes: int, seed: int
         "failed_standing": int(np.sum(failed & ~fell)),
         "falls_by_goals_reached_before": {str(k): fall_goals.count(k) for k in range(n_goals)},
         "links": links,
+        **({"rooms": rooms} if rooms is not None else {}),
+    }
+
+
+def option_segments(record: Any) -> list[tuple[int, int, int, bool]]:
+    """The options of one episode as ``(goal index, first step, last step, reached)``: from each change
+    of the hierarchy's chosen goal (``record.chosen_goals``) to the next change or the episode's end."""
+    reached_at = dict(record.reach_order)
+    segments = []
+    for number, (start_step, goal_index) in enumerate(record.chosen_goals):
+        end_step = record.chosen_goals[number + 1][0] if number + 1 < len(record.chosen_goals) else record.length
+        reached = goal_index in reached_at and start_step < reached_at[goal_index] <= end_step
+        segments.append((goal_index, start_step, end_step, reached))
+    return segments
+
+
+def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str, Any]:
+    """Options by the doorways between their start room and their goal's room, and where the episodes
+    that ended standing were at the step limit (see the module's docstring)."""
+    by_doorways: dict[int, list[tuple[bool, int]]] = {0: [], 1: [], 2: []}
+    timeouts: list[dict[str, Any]] = []
+    doorways = np.asarray(arena.doorways, dtype=float)  # (4, 2)
+    for record, fell in zip(records, falls, strict=True):
+        segments = option_segments(record)
+        for goal_index, start_step, end_step, reached in segments:
+            start_room = int(arena.room_of(record.path[start_step]))
+            goal_room = int(arena.room_of(record.goals[goal_index][:2]))
+            crossed = arena.doorways_between(start_room, goal_room)
+            by_doorways[crossed].append((reached, end_step - start_step))
+        if record.success or fell or not segments:
+            continue
+        goal_index, start_step, _, _ = segments[-1]
+        final_xy = record.path[-1]
+        goal_xy = record.goals[goal_index][:2]
+        timeouts.append(
+            {
+                "doorways_from_option_start": arena.doorways_between(
+                    int(arena.room_of(record.path[start_step])), int(arena.room_of(goal_xy))
+                ),
+                "in_goal_room": bool(arena.room_of(final_xy) == arena.room_of(goal_xy)),
+                "distance_to_goal": float(np.linalg.norm(final_xy - goal_xy)),
+                "distance_to_doorway": float(np.min(np.linalg.norm(doorways - final_xy, axis=1))),
+            }
+        )
+    options = {
+        str(crossed): {
+            "options": len(outcomes),
+            "reached": int(sum(reached for reached, _ in outcomes)),
+            "reached_rate": float(np.mean([reached for reached, _ in outcomes])) if outcomes else float("nan"),
+            "steps_mean_reached": float(np.mean([steps for reached, steps in outcomes if reached]))
+            if any(reached for reached, _ in outcomes)
+            else float("nan"),
+        }
+        for crossed, outcomes in by_doorways.items()
+    }
+    return {
+        "options_by_doorways": options,
+        "timeouts": len(timeouts),
+        "timeouts_in_goal_room": int(sum(entry["in_goal_room"] for entry in timeouts)),
+        "timeouts_by_doorways": {
+            str(k): int(sum(entry["doorways_from_option_start"] == k for entry in timeouts)) for k in range(3)
+        },
+        "timeout_distance_to_goal_mean": float(np.mean([e["distance_to_goal"] for e in timeouts]))
+        if timeouts
+        else float("nan"),
+        "timeout_distance_to_doorway_mean": float(np.mean([e["distance_to_doorway"] for e in timeouts]))
+        if timeouts
+        else float("nan"),
+        "timeout_episodes": timeouts,
     }
 
 
@@ -120,6 +197,19 @@ def format_report(report: dict[str, Any]) -> str:
             f"(p = {link['p_given_previous']:.2f}), {link['steps_mean']:.0f} steps on average "
             f"for an (x, y) distance of {link['distance_mean']:.1f}"
         )
+    rooms = report.get("rooms")
+    if rooms is not None:
+        for crossed, entry in rooms["options_by_doorways"].items():
+            lines.append(
+                f"  options crossing {crossed} doorway(s): {entry['options']}, reached {entry['reached']} "
+                f"({entry['reached_rate']:.2f}), {entry['steps_mean_reached']:.0f} steps on average when reached"
+            )
+        lines.append(
+            f"  standing at the step limit: {rooms['timeouts']} episodes, {rooms['timeouts_in_goal_room']} of them in "
+            f"their last goal's room; by the doorways their last option had to cross: {rooms['timeouts_by_doorways']}; "
+            f"{rooms['timeout_distance_to_goal_mean']:.1f} from that goal and "
+            f"{rooms['timeout_distance_to_doorway_mean']:.1f} from the nearest doorway on average"
+        )
     return "\n".join(lines)
 
 
@@ -131,13 +221,15 @@ def main() -> None:
     parser.add_argument("--n-goals", type=int, default=2)
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=30_000, help="seed of the first episode (then +1 each)")
+    parser.add_argument("--load-kwargs", default="{}", help="JSON keyword arguments of load (e.g. test torques)")
     parser.add_argument("--json", default=None, help="write the report here as JSON")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     algorithm = {"hrlmg": HRLMG, "hac": HAC}[args.algo]
-    model = algorithm.load(args.model)
+    model = algorithm.load(args.model, **json.loads(args.load_kwargs))
     report = chain_report(model, args.env, args.n_goals, args.episodes, args.seed)
     report["model"] = args.model
+    report["load_kwargs"] = json.loads(args.load_kwargs)
     print(format_report(report), flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")

@@ -232,6 +232,9 @@ class FourRoomsArena(Arena):
     interior_high: tuple[float, float] = (8.0, 8.0)
     room_low: float = 3.0
     room_high: float = 6.5
+    #: (x, y) centres of the four doorways: the gaps between the inner walls (|x| or |y| <= 3.5) and
+    #: the stubs on the outer walls (from 6.5), on the axes
+    doorways: tuple[tuple[float, float], ...] = ((5.0, 0.0), (0.0, 5.0), (-5.0, 0.0), (0.0, -5.0))
 
     @staticmethod
     def room_of(xy: np.ndarray) -> np.ndarray:
@@ -245,6 +248,12 @@ class FourRoomsArena(Arena):
 
     def sample_start(self, rng: np.random.Generator) -> np.ndarray:
         return self._in_room(rng, int(rng.integers(4)))
+
+    @staticmethod
+    def doorways_between(room_a: int, room_b: int) -> int:
+        """Doorways the shortest way from room ``room_a`` to room ``room_b`` crosses: 0 (the same room),
+        1 (side by side) or 2 (diagonally opposite)."""
+        return min((room_a - room_b) % 4, (room_b - room_a) % 4)
 
     def _goal_candidate(self, rng: np.random.Generator, start_xy: np.ndarray) -> np.ndarray | None:
         start_room = int(self.room_of(start_xy))

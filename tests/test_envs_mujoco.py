@@ -114,6 +114,23 @@ def test_four_rooms_sampling(env_id: str) -> None:
     assert rooms_seen == {0, 1, 2, 3}
 
 
+def test_four_rooms_doorways() -> None:
+    arena = FourRoomsArena()
+    # rooms are numbered around the centre: neighbours differ by one (mod 4), opposites by two
+    assert [[arena.doorways_between(a, b) for b in range(4)] for a in range(4)] == [
+        [0, 1, 2, 1],
+        [1, 0, 1, 2],
+        [2, 1, 0, 1],
+        [1, 2, 1, 0],
+    ]
+    for x, y in arena.doorways:
+        centre = np.array([x, y])
+        assert not arena.in_wall(centre, 1.0)  # a 3 m gap: 1 m either side of its centre is free
+        # the gap lies on an axis, between the inner wall (to 3.5 m) and the outer wall's stub (from 6.5 m)
+        outward = centre / np.linalg.norm(centre)
+        assert arena.in_wall(centre - 1.75 * outward, 0.0) and arena.in_wall(centre + 1.75 * outward, 0.0)
+
+
 def test_largest_capacity_samples() -> None:
     capacity = FourRoomsArena().max_goals(PointFourRoomsMultiGoalEnv(n_goals=1).goal_spec.goal_test)
     env = PointFourRoomsMultiGoalEnv(n_goals=capacity)

@@ -29,3 +29,28 @@ def test_chain_report_links_add_up() -> None:
     assert report["success_rate"] * 4 == second["reached"]
     assert report["failed_fallen"] + report["failed_standing"] == 4 - second["reached"]
     assert "goal 2" in module.format_report(report)
+
+
+def test_rooms_report_accounts_for_every_option_and_time_out() -> None:
+    spec = importlib.util.spec_from_file_location(
+        "goal_chain_diagnosis", ROOT / "benchmarks" / "goal_chain_diagnosis.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["goal_chain_diagnosis"] = module
+    spec.loader.exec_module(module)
+
+    model = HRLMG("PointFourRoomsMultiGoal-v0", seed=0, selector="nearest")
+    report = module.chain_report(model, "PointFourRoomsMultiGoal-v0", n_goals=2, episodes=3, seed=0)
+    rooms = report["rooms"]
+    options = rooms["options_by_doorways"]
+    assert sum(entry["options"] for entry in options.values()) >= 3  # at least one option per episode
+    # a goal reached while another was pursued counts for no option: options reached <= goals reached
+    assert sum(entry["reached"] for entry in options.values()) <= round(report["goals_reached"] * 3)
+    assert rooms["timeouts"] == report["failed_standing"] == len(rooms["timeout_episodes"])
+    assert sum(rooms["timeouts_by_doorways"].values()) == rooms["timeouts"]
+    assert "doorway" in module.format_report(report)
+    # the reacher has no rooms: no rooms report
+    reacher = HRLMG("PointMultiGoal-v0", seed=0, selector="nearest")
+    plain = module.chain_report(reacher, "PointMultiGoal-v0", n_goals=2, episodes=1, seed=0)
+    assert "rooms" not in plain
