@@ -14,8 +14,10 @@ the start states that the second option inherits are what the actuator has not l
 
 In an arena with rooms (four rooms: ``arena.room_of``), it also splits the options by the doorways
 between the room an option starts in and its goal's room (0, 1 or 2), with the share of each that
-reached its goal, and says where the episodes that ended standing were at the step limit: in their
-last goal's room or not, how far from that goal and from the nearest doorway. Time-outs in the goal's
+reached its goal, how many of the bottom level's subgoals lay inside a wall or behind one (the
+straight line from where they were proposed crosses a wall), and where the episodes that ended
+standing were at the step limit: in their last goal's room or not, how far from that goal and from
+the nearest doorway. Time-outs in the goal's
 room point at the last metres; time-outs elsewhere, near a doorway, at the crossing.
 
 Example (a checkpoint of ``benchmarks/learning_curve.py``)::
@@ -127,10 +129,36 @@ def option_segments(record: Any) -> list[tuple[int, int, int, bool]]:
     return segments
 
 
+def blocked_by_wall(arena: Any, start_xy: np.ndarray, end_xy: np.ndarray, spacing: float = 0.1) -> bool:
+    """Whether the straight segment from ``start_xy`` to ``end_xy`` passes through a wall (sampled every
+    ``spacing`` metres; the walls are 0.5 m thick or more)."""
+    points = max(2, int(np.ceil(np.linalg.norm(end_xy - start_xy) / spacing)) + 1)
+    return any(arena.in_wall(xy) for xy in np.linspace(start_xy, end_xy, points))
+
+
+def subgoal_walls(record: Any, arena: Any, start_step: int, end_step: int) -> tuple[int, int, int]:
+    """The bottom level's subgoals (proposed by the level above it) in force during steps
+    ``start_step..end_step``: ``(count, inside a wall, behind a wall)``, where "behind" means that the
+    straight line from the position the subgoal was proposed at to the subgoal crosses a wall."""
+    count = inside = behind = 0
+    for step, level, subgoal in record.subgoals:
+        if level != 0 or not start_step <= step < end_step:
+            continue
+        target = np.asarray(subgoal, dtype=float)[:2]
+        count += 1
+        if arena.in_wall(target):
+            inside += 1
+        elif blocked_by_wall(arena, np.asarray(record.path[step], dtype=float), target):
+            behind += 1
+    return count, inside, behind
+
+
 def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str, Any]:
     """Options by the doorways between their start room and their goal's room, and where the episodes
     that ended standing were at the step limit (see the module's docstring)."""
     by_doorways: dict[int, list[tuple[bool, int]]] = {0: [], 1: [], 2: []}
+    # the bottom level's subgoals (count, inside a wall, behind a wall) in options reached / not reached
+    subgoals = {"reached": np.zeros(3, dtype=int), "not_reached": np.zeros(3, dtype=int)}
     timeouts: list[dict[str, Any]] = []
     doorways = np.asarray(arena.doorways, dtype=float)  # (4, 2)
     for record, fell in zip(records, falls, strict=True):
@@ -140,6 +168,7 @@ def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str,
             goal_room = int(arena.room_of(record.goals[goal_index][:2]))
             crossed = arena.doorways_between(start_room, goal_room)
             by_doorways[crossed].append((reached, end_step - start_step))
+            subgoals["reached" if reached else "not_reached"] += subgoal_walls(record, arena, start_step, end_step)
         if record.success or fell or not segments:
             continue
         goal_index, start_step, _, _ = segments[-1]
@@ -168,6 +197,14 @@ def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str,
     }
     return {
         "options_by_doorways": options,
+        "subgoals": {
+            outcome: {
+                "subgoals": int(counts[0]),
+                "inside_wall_rate": float(counts[1] / counts[0]) if counts[0] else float("nan"),
+                "behind_wall_rate": float(counts[2] / counts[0]) if counts[0] else float("nan"),
+            }
+            for outcome, counts in subgoals.items()
+        },
         "timeouts": len(timeouts),
         "timeouts_in_goal_room": int(sum(entry["in_goal_room"] for entry in timeouts)),
         "timeouts_by_doorways": {
@@ -203,6 +240,12 @@ def format_report(report: dict[str, Any]) -> str:
             lines.append(
                 f"  options crossing {crossed} doorway(s): {entry['options']}, reached {entry['reached']} "
                 f"({entry['reached_rate']:.2f}), {entry['steps_mean_reached']:.0f} steps on average when reached"
+            )
+        for outcome, entry in rooms["subgoals"].items():
+            lines.append(
+                f"  subgoals in options {outcome.replace('_', ' ')}: {entry['subgoals']}, inside a wall "
+                f"{entry['inside_wall_rate']:.2f}, behind a wall (the straight line crosses one) "
+                f"{entry['behind_wall_rate']:.2f}"
             )
         lines.append(
             f"  standing at the step limit: {rooms['timeouts']} episodes, {rooms['timeouts_in_goal_room']} of them in "
