@@ -18,7 +18,8 @@ reached its goal, how many of the bottom level's subgoals lay inside a wall or b
 straight line from where they were proposed crosses a wall), and where the episodes that ended
 standing were at the step limit: in their last goal's room or not, how far from that goal and from
 the nearest doorway. Time-outs in the goal's
-room point at the last metres; time-outs elsewhere, near a doorway, at the crossing.
+room point at the last metres; time-outs elsewhere at the way between rooms (a point drawn uniformly
+in a four-rooms room is 3.5 m from its nearest doorway on average: nearer than that, at the gap).
 
 Example (a checkpoint of ``benchmarks/learning_curve.py``)::
 
