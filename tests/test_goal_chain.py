@@ -5,13 +5,15 @@ from __future__ import annotations
 import importlib.util
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from sb3_hrlmg import HRLMG
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_chain_report_links_add_up() -> None:
+def load_diagnosis() -> ModuleType:
+    """The benchmark script as a module (benchmarks/ is not a package)."""
     spec = importlib.util.spec_from_file_location(
         "goal_chain_diagnosis", ROOT / "benchmarks" / "goal_chain_diagnosis.py"
     )
@@ -19,6 +21,11 @@ def test_chain_report_links_add_up() -> None:
     module = importlib.util.module_from_spec(spec)
     sys.modules["goal_chain_diagnosis"] = module
     spec.loader.exec_module(module)
+    return module
+
+
+def test_chain_report_links_add_up() -> None:
+    module = load_diagnosis()
 
     model = HRLMG("PointMultiGoal-v0", seed=0, selector="nearest")
     report = module.chain_report(model, "PointMultiGoal-v0", n_goals=2, episodes=4, seed=0)
@@ -32,13 +39,7 @@ def test_chain_report_links_add_up() -> None:
 
 
 def test_rooms_report_accounts_for_every_option_and_time_out() -> None:
-    spec = importlib.util.spec_from_file_location(
-        "goal_chain_diagnosis", ROOT / "benchmarks" / "goal_chain_diagnosis.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["goal_chain_diagnosis"] = module
-    spec.loader.exec_module(module)
+    module = load_diagnosis()
 
     model = HRLMG("PointFourRoomsMultiGoal-v0", seed=0, selector="nearest")
     report = module.chain_report(model, "PointFourRoomsMultiGoal-v0", n_goals=2, episodes=3, seed=0)
