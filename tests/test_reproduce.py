@@ -55,7 +55,7 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
     assert table3.group("ant_reacher_n2").adopt == fig5_adopt == "results/ant2_steady_grad80"
     # four rooms: the runs of the four-rooms defaults, whose seeds every four-rooms group shares (transfer)
-    assert table3.group("ant_fourrooms_n2").adopt == "results/hrlmg_fourrooms2_fallstop"
+    assert table3.group("ant_fourrooms_n2").adopt == "results/hrlmg_fourrooms2_defaults"
     fourrooms_seeds = {tuple(g.seeds) for g in table3.groups if g.env_id == "AntFourRoomsMultiGoal-v0"}
     assert fourrooms_seeds == {(0, 1)}
     assert {g.protocol.max_batches for g in table3.groups if g.name.endswith("_as_built")} == {0}

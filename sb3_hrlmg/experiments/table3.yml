@@ -10,7 +10,7 @@
 # Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
 # 50 test episodes per batch), whose seeds 1 and 2 kept their final models for transfer.
 # Four rooms: seeds 0 and 1. ant_fourrooms_n2 adopts the runs of today's four-rooms defaults (falls as
-# failures in training: results/hrlmg_fourrooms2_fallstop, 50 test episodes per batch), which keep their
+# failures in training, test torques 0.6: results/hrlmg_fourrooms2_defaults, 50 test episodes per batch), which keep their
 # final models for transfer; the cells of the defaults before (no falls as failures, stopped at batches 7
 # and 2) are kept in results/reproduce/superseded/table3_fourrooms_old_defaults.
 # Paper numbers: the text of the paper's section 5.4, which is all the paper gives of Table 3 in
@@ -44,11 +44,10 @@ groups:
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 2}
     seeds: [0, 1]
-    # the runs' curves were measured with the deterministic torques at 0.8, the four-rooms default when
-    # they started (0.6 since, chosen on their final models: results/README.md)
-    hyperparams: {deterministic_action_scale: 0.8}
+    # the runs of today's four-rooms defaults (test torques 0.6); the earlier runs at 0.8
+    # (results/hrlmg_fourrooms2_fallstop) and their cells are in results/reproduce/superseded/
     protocol: {test_episodes: 50}
-    adopt: results/hrlmg_fourrooms2_fallstop
+    adopt: results/hrlmg_fourrooms2_defaults
     paper: {success_rate: 0.6, text: "about 60%"}
   ant_fourrooms_n5:
     env: AntFourRoomsMultiGoal-v0
