@@ -18,8 +18,7 @@ reached its goal, how many of the bottom level's subgoals lay inside a wall or b
 straight line from where they were proposed crosses a wall), and where the episodes that ended
 standing were at the step limit: in their last goal's room or not, how far from that goal and from
 the nearest doorway. Time-outs in the goal's
-room point at the last metres; time-outs elsewhere at the way between rooms (a point drawn uniformly
-in a four-rooms room is 3.5 m from its nearest doorway on average: nearer than that, at the gap).
+room point at the last metres; time-outs elsewhere at the way between rooms.
 
 Example (a checkpoint of ``benchmarks/learning_curve.py``)::
 
@@ -164,6 +163,7 @@ def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str,
     doorways = np.asarray(arena.doorways, dtype=float)  # (4, 2)
     for record, fell in zip(records, falls, strict=True):
         segments = option_segments(record)
+        crossed = 0
         for goal_index, start_step, end_step, reached in segments:
             start_room = int(arena.room_of(record.path[start_step]))
             goal_room = int(arena.room_of(record.goals[goal_index][:2]))
@@ -172,14 +172,11 @@ def rooms_report(records: list[Any], falls: list[bool], arena: Any) -> dict[str,
             subgoals["reached" if reached else "not_reached"] += subgoal_walls(record, arena, start_step, end_step)
         if record.success or fell or not segments:
             continue
-        goal_index, start_step, _, _ = segments[-1]
         final_xy = record.path[-1]
-        goal_xy = record.goals[goal_index][:2]
+        goal_xy = record.goals[segments[-1][0]][:2]
         timeouts.append(
             {
-                "doorways_from_option_start": arena.doorways_between(
-                    int(arena.room_of(record.path[start_step])), int(arena.room_of(goal_xy))
-                ),
+                "doorways_from_option_start": crossed,  # the last option's
                 "in_goal_room": bool(arena.room_of(final_xy) == arena.room_of(goal_xy)),
                 "distance_to_goal": float(np.linalg.norm(final_xy - goal_xy)),
                 "distance_to_doorway": float(np.min(np.linalg.norm(doorways - final_xy, axis=1))),
