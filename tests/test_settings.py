@@ -53,6 +53,7 @@ BAD_VALUES = [
     ("buffer_size", 0, "integer >= 1"),
     ("batch_size", 2.5, "integer >= 1"),
     ("gradient_steps", -1, ">= 0"),
+    ("max_updates_per_step", 0.0, r"a number > 0 \(math.inf: no cap\)"),
     ("learning_starts", -1, ">= 0"),
     ("gamma", 1.5, r"in \[0, 1\]"),
     ("primitive_action_scale", 0.0, r"a number in \(0, 1\]"),

@@ -253,3 +253,42 @@ def test_vec_normalize_is_refused_with_the_reason() -> None:
     env = VecNormalize(make_vec_env("PointMultiGoal-v0", n_envs=2), norm_obs_keys=["observation"])
     with pytest.raises(ValueError, match=r"VecNormalize.*raw"):
         HRLMG(env)
+
+
+def test_max_updates_per_step_arithmetic() -> None:
+    model = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=0.1)
+    phases = []
+    for steps in (25, 25, 1_000, 5):
+        model._steps_since_phase = steps
+        phases.append(model._phase_gradient_steps())
+    # 2.5 -> 2 (0.5 carried), 0.5 + 2.5 -> 3, 100 -> the 40 of gradient_steps (surplus dropped), 0.5 -> 0
+    assert phases == [2, 3, 40, 0]
+    uncapped = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40)
+    uncapped._steps_since_phase = 1
+    assert uncapped._phase_gradient_steps() == 40
+
+
+def test_max_updates_per_step_caps_the_updates_of_short_episodes() -> None:
+    kwargs: dict[str, Any] = dict(
+        gradient_steps=40, batch_size=16, learning_starts=0, net_arch=(16,), selector_gradient_steps=10,
+        selector_batch_size=4, selector_learning_starts=1, selector_net_arch=(8,),
+    )  # fmt: skip
+
+    def trained(**extra: Any) -> HRLMG:
+        env = make_vec_env("Maze2DMultiGoal-v0", n_envs=2, env_kwargs={"m": 0, "n_goals": 2}, seed=0)
+        model = HRLMG(env, seed=0, **kwargs, **extra)
+        model.learn(2_000)
+        return model
+
+    uncapped, capped = trained(), trained(max_updates_per_step=0.1)
+    for model in (uncapped, capped):
+        assert model._episode_num >= 10
+    # without the cap every phase of a warm level runs gradient_steps updates
+    for level in uncapped.actuator.levels:
+        assert level.model._n_updates > 0 and level.model._n_updates % 40 == 0
+    # with it, at most 0.1 per primitive step collected (over both environments), and the selector in step
+    for level in capped.actuator.levels:
+        assert 0 < level.model._n_updates <= 0.1 * capped.num_timesteps
+    # the selector runs the phases' share of its 10 per phase: at most 10 / 40 of the levels' cap
+    assert 0 < capped.selector._n_updates <= 0.1 * capped.num_timesteps * 10 / 40 + 1
+    assert capped.selector._n_updates < uncapped.selector._n_updates

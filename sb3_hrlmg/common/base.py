@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import inspect
 import io
+import math
 import pathlib
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -298,6 +299,11 @@ class HierarchicalAlgorithm(CheckedLoad):
         self._level_counters: dict[str, dict[str, Any]] = {}
         self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
         self._recent_subgoal_hits: deque[float] = deque(maxlen=stats_window_size)
+        # max_updates_per_step's bookkeeping: primitive steps since the last training phase, the
+        # fraction of an update carried over, and the last phase's share of gradient_steps
+        self._steps_since_phase = 0
+        self._update_credit = 0.0
+        self._phase_update_share = 1.0
 
     @classmethod
     def _env_and_policy(cls, env: GymEnv | str | type | None, policy: str | type) -> tuple[GymEnv | str | None, Any]:
@@ -456,11 +462,28 @@ class HierarchicalAlgorithm(CheckedLoad):
         # resolved against the environment (ActuatorSettings.resolve)
         assert settings.learning_starts is not None and settings.gradient_steps is not None
         assert settings.batch_size is not None
+        updates = self._phase_gradient_steps()
         if self.num_timesteps < settings.learning_starts:
             return False
+        self._phase_update_share = updates / settings.gradient_steps if settings.gradient_steps else 0.0
         for level in levels:
-            level.train(settings.gradient_steps, settings.batch_size, self._current_progress_remaining)
+            level.train(updates, settings.batch_size, self._current_progress_remaining)
         return True
+
+    def _phase_gradient_steps(self) -> int:
+        """This training phase's updates per goal level: ``gradient_steps``, or fewer where
+        ``max_updates_per_step`` times the steps collected since the last phase allows fewer."""
+        settings = self.actuator_settings
+        assert settings.gradient_steps is not None and settings.max_updates_per_step is not None
+        steps = self._steps_since_phase
+        self._steps_since_phase = 0
+        if math.isinf(settings.max_updates_per_step):
+            return settings.gradient_steps
+        credit = self._update_credit + settings.max_updates_per_step * steps
+        updates = min(settings.gradient_steps, int(credit))
+        # a phase cut by the cap drops its surplus: long episodes must not bank updates for short ones
+        self._update_credit = credit - updates if updates < settings.gradient_steps else 0.0
+        return updates
 
     def _episode_step_limit(self) -> int:
         """The step limit the training environment's episodes really have (a ``TimeLimit``'s when smaller)."""
@@ -594,6 +617,7 @@ class HierarchicalAlgorithm(CheckedLoad):
         )
         while self.num_timesteps < total_timesteps:
             finished, keep_training = self._collect_step(collection, callback)
+            self._steps_since_phase += n_envs
             # one training phase per finished episode; a collection cut short counts as one
             for _ in range(max(finished, int(not keep_training))):
                 self._episode_num += 1

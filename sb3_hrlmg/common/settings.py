@@ -33,6 +33,7 @@ RESOLVED_FIELDS = (
     "horizon",
     "batch_size",
     "gradient_steps",
+    "max_updates_per_step",
     "learning_starts",
     "subgoal_penalty",
     "critic_bound",
@@ -51,6 +52,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "redraw_without_progress": False,
     "deterministic_action_scale": 1.0,
     "terminate_on_fall": False,
+    "max_updates_per_step": math.inf,
 }
 
 
@@ -74,6 +76,16 @@ class ActuatorSettings:
     :param gradient_steps: updates per goal level after every training episode; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (40, HAC's; 80 for HRL-MG on the 2-goal Ant
         reacher's twice longer episodes).
+    :param max_updates_per_step: at most this many updates per goal level per primitive step
+        collected (counted over all environments), a positive number or ``math.inf`` (no cap): a training
+        phase runs ``gradient_steps`` updates, or fewer where the steps collected since the last phase
+        allow fewer (the fraction carried to the next phase, the surplus of a capped phase dropped). Why:
+        ``gradient_steps`` counts per episode, so once a policy is good and its episodes are short the
+        updates per step, and the cost per step, grow with the success; on the maze a converged 2-goal
+        run spent 80% of its time in updates. Long episodes keep ``gradient_steps`` exactly. HRL-MG's
+        selector follows the same share of its ``selector_gradient_steps``. ``None``: the environment's
+        value in ``sb3_hrlmg.defaults``, ``math.inf`` where none is listed; a model saved before the
+        setting existed loads with ``math.inf``, as it was trained.
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor of the goal levels.
@@ -163,6 +175,7 @@ class ActuatorSettings:
     buffer_size: int = 500_000
     batch_size: int | None = None
     gradient_steps: int | None = None
+    max_updates_per_step: float | None = None
     learning_starts: int | None = None
     gamma: float = 0.98
     tau: float = 0.05
@@ -207,6 +220,9 @@ class ActuatorSettings:
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ValueError(f"{name} must be >= 0, got {value}")
+        cap = self.max_updates_per_step
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int | float | np.number) or not cap > 0):
+            raise ValueError(f"max_updates_per_step must be a number > 0 (math.inf: no cap) or None, got {cap!r}")
         redraws = self.null_subgoal_redraws
         if redraws is not None and (not _is_integer(redraws) or redraws < 0):
             raise ValueError(
@@ -329,6 +345,8 @@ class ActuatorSettings:
                 )
             # HAC's rule: H ** depth covers the step limit per goal (the tolerance keeps 8 ** 3 = 512 at 8)
             horizon = max(2, math.ceil(steps_per_goal ** (1.0 / depth) - 1e-9))
+        if settings.max_updates_per_step is None:
+            settings = replace(settings, max_updates_per_step=math.inf)
         for name in ("batch_size", "gradient_steps", "learning_starts"):
             if getattr(settings, name) is None:
                 raise ValueError(f"{name}=None has no environment default (sb3_hrlmg.defaults): give a value")

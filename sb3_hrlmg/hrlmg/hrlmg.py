@@ -124,6 +124,8 @@ class HRLMG(HierarchicalAlgorithm):
         self.selector_buffer_size = selector_buffer_size
         self.selector_batch_size = selector_batch_size
         self.selector_gradient_steps = selector_gradient_steps
+        # the fraction of a selector update carried between phases that max_updates_per_step cut
+        self._selector_update_credit = 0.0
         self.selector_learning_starts = selector_learning_starts
         self.selector_gamma = selector_gamma
         self.selector_target_update_interval = selector_target_update_interval
@@ -310,8 +312,13 @@ class HRLMG(HierarchicalAlgorithm):
             and self.selector_gradient_steps > 0
             and selector_buffer.size() >= max(self.selector_learning_starts, 1)
         ):
-            self.selector._current_progress_remaining = progress
-            self.selector.train(self.selector_gradient_steps, self.selector_batch_size)
+            # the levels' share of their gradient_steps this phase (1 unless max_updates_per_step cut it)
+            credit = self._selector_update_credit + self.selector_gradient_steps * self._phase_update_share
+            updates = int(credit)
+            self._selector_update_credit = credit - updates
+            if updates > 0:
+                self.selector._current_progress_remaining = progress
+                self.selector.train(updates, self.selector_batch_size)
 
     # ------------------------------------------------------------- prediction
     # ------------------------------------------------------------ persistence
