@@ -60,9 +60,11 @@ import math
 import os
 import re
 import shutil
+import signal
 import sys
+import threading
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import Future
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
@@ -1125,6 +1127,37 @@ class _ProcessBackend:
     def close(self) -> None:
         self.pool.shutdown()
 
+    def terminate(self) -> None:
+        """Stop the workers now (the command was stopped): a cell resumes from its last checkpoint.
+
+        Without it a worker outlives a ``SIGTERM`` to the command and goes on training and writing rows.
+        """
+        # the pool lists its live workers only in a private attribute
+        workers = list(getattr(self.pool, "_processes", {}).values())
+        for worker in workers:
+            worker.terminate()
+        for worker in workers:
+            worker.join(timeout=10)
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _raise_on_sigterm() -> Callable[[], None]:
+    """From now on ``SIGTERM`` raises ``SystemExit(143)`` in the main thread (as Ctrl-C raises
+    ``KeyboardInterrupt``), so that the pool's workers are stopped on the way out; returns the function
+    that puts the previous handler back. Outside the main thread (where no handler can be set) a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def stop(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+
+    def restore() -> None:
+        signal.signal(signal.SIGTERM, previous)
+
+    return restore
+
 
 class _InlineBackend:
     """Cells one after another in this process: ``submit`` trains the cell before it returns."""
@@ -1218,6 +1251,7 @@ def run_experiment(
         runner = _ProcessBackend(max_parallel or num_cpus or os.cpu_count() or 1)
     else:
         runner = _InlineBackend()
+    restore_sigterm = _raise_on_sigterm()
     try:
         parallel = 1 if backend == "inline" else max_parallel or runner.parallel()
         in_flight: dict[Any, Cell] = {}
@@ -1266,7 +1300,12 @@ def run_experiment(
                         f"({result.batches} batches, {result.timesteps:,} steps) {final}",
                         flush=True,
                     )
+    except BaseException:  # Ctrl-C, SIGTERM, an error here: no worker may go on training
+        if isinstance(runner, _ProcessBackend):
+            runner.terminate()
+        raise
     finally:
+        restore_sigterm()
         runner.close()
     return results, failed
 

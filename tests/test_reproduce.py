@@ -9,7 +9,11 @@ import dataclasses
 import importlib.util
 import json
 import shutil
+import signal
+import subprocess
+import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
@@ -253,6 +257,54 @@ def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> No
 
 def test_smoke_experiment_end_to_end_on_processes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run_smoke(tmp_path, "processes", capsys)
+
+
+def _children(pid: int) -> list[int]:
+    """The live processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                # the parent is the 2nd field after the command name, which is in parentheses
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process tree from /proc")
+def test_sigterm_stops_the_process_pools_workers(tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "sb3_hrlmg.reproduce", "smoke", "--backend", "processes", "--max-parallel", "1"]
+    # a smoke cell that would run for hours, so that its worker is busy when the command is stopped
+    command += ["--max-batches", "100000", "--out", str(tmp_path), "--quiet"]
+    parent = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        curve = tmp_path / "smoke" / "point_n2_s0" / "curve_seed0.jsonl"
+        deadline = time.time() + 240
+        while not curve.exists() and time.time() < deadline and parent.poll() is None:
+            time.sleep(0.5)
+        assert curve.exists(), parent.stderr.read().decode() if parent.stderr else "no curve"
+        workers = _children(parent.pid)
+        assert workers, "the pool started no worker"
+        parent.send_signal(signal.SIGTERM)
+        assert parent.wait(timeout=60) != 0
+        deadline = time.time() + 30
+        while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.time() < deadline:
+            time.sleep(0.5)
+        left = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "Z" not in _state(pid)]
+        assert not left, f"workers {left} outlived the command"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
 
 
 @pytest.fixture()
