@@ -86,6 +86,8 @@ def protocol_of(args: argparse.Namespace) -> BatchProtocol:
         test_episodes=args.test_episodes,
         max_batches=args.max_batches,
         max_steps=args.max_steps,
+        converged_success=args.converged_success,
+        converged_batches=args.converged_batches,
     )
 
 
@@ -124,6 +126,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--test-episodes", type=int, default=50, help="deterministic test episodes per batch")
     parser.add_argument("--max-batches", type=int, default=20)
     parser.add_argument("--max-steps", type=int, default=10**9, help="stop after this many primitive steps")
+    parser.add_argument(
+        "--converged-success",
+        type=float,
+        default=None,
+        help="also stop once --converged-batches test batches in a row reach this success rate (default: never)",
+    )
+    parser.add_argument("--converged-batches", type=int, default=5, help="the streak of --converged-success")
     parser.add_argument(
         "--n-envs", type=int, default=1, help="training environments (a DummyVecEnv of them when more than one)"
     )

@@ -42,7 +42,7 @@ import resource
 import shutil
 import subprocess
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -81,15 +81,30 @@ class BatchProtocol:
     :param max_batches: batches of the run; 0: no training, one test row (batch 0) of the model as built,
         e.g. a transferred actuator under a fixed selector.
     :param max_steps: primitive training steps at most (a batch cut by it ends the run).
+    :param converged_success: the run also ends once the test success rate of ``converged_batches``
+        batches in a row is at least this (in (0, 1]): training on beyond it costs the most and shows
+        nothing new (on the maze a converged policy's short episodes make its steps the dearest), so the
+        steps the run took are its cost. ``None``: every run goes to its budget. The row that ends a run
+        is one of a streak that met the bar, so report the streak's mean beside it.
+    :param converged_batches: the streak of ``converged_success``, in batches (>= 1).
     """
 
     batch_episodes: int = 100
     test_episodes: int = 50
     max_batches: int = 20
     max_steps: int = 10**9
+    converged_success: float | None = None
+    converged_batches: int = 5
 
     def __post_init__(self) -> None:
+        success = self.converged_success
+        if success is not None and (
+            isinstance(success, bool) or not isinstance(success, int | float) or not 0.0 < success <= 1.0
+        ):
+            raise ValueError(f"protocol field converged_success must be None or a number in (0, 1], got {success!r}")
         for item in fields(self):
+            if item.name == "converged_success":
+                continue
             value = getattr(self, item.name)
             # max_batches 0: evaluation only (train_cell's batch-0 row)
             least = 0 if item.name in ("test_episodes", "max_batches") else 1
@@ -107,6 +122,14 @@ class BatchProtocol:
         if unknown:
             raise ValueError(f"{where}: unknown field(s) {unknown}; a protocol has {known}")
         return cls(**dict(values))
+
+    def converged(self, rows: Sequence[Mapping[str, Any]]) -> bool:
+        """Whether the curve ``rows`` end with the streak of ``converged_batches`` test success rates at
+        or above ``converged_success`` (always False without a ``converged_success``)."""
+        if self.converged_success is None or len(rows) < self.converged_batches:
+            return False
+        streak = rows[-self.converged_batches :]
+        return all(float(row.get("success_rate", 0.0)) >= self.converged_success for row in streak)
 
     def step_bound(self, step_limit: int, n_envs: int = 1) -> int:
         """The training steps the protocol can take at most with episodes of ``step_limit`` steps on
@@ -408,7 +431,9 @@ def train_cell(
     start = time.time() - wall_offset
     # max_batches 0: one row, batch 0, the model as built (a transferred actuator under a fixed selector)
     evaluation_only = protocol.max_batches == 0 and not rows
-    while evaluation_only or (batch < protocol.max_batches and model.num_timesteps < protocol.max_steps):
+    while evaluation_only or (
+        batch < protocol.max_batches and model.num_timesteps < protocol.max_steps and not protocol.converged(rows)
+    ):
         finished = 0
         if not evaluation_only:
             budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
@@ -482,7 +507,8 @@ def final_model_path(out: str | Path, seed: int) -> Path:
 
 
 def curve_finished(out: str | Path, seed: int, protocol: BatchProtocol) -> bool:
-    """Whether the curve file in ``out`` reaches the end of ``protocol`` (all batches, or the step budget).
+    """Whether the curve file in ``out`` reaches the end of ``protocol`` (all batches, the step budget, or
+    the convergence streak).
 
     The curve files are what a repository keeps of a run (the checkpoints, with their replay buffers, are
     too large to commit), so a fresh clone knows a run is finished from its curve alone.
@@ -490,24 +516,34 @@ def curve_finished(out: str | Path, seed: int, protocol: BatchProtocol) -> bool:
     path = Path(out) / f"curve_seed{seed}.jsonl"
     if not path.is_file():
         return False
-    last: dict[str, Any] | None = None
+    rows: list[dict[str, Any]] = []
     for line in path.read_text().splitlines():
         try:
-            last = json.loads(line)
+            rows.append(json.loads(line))
         except json.JSONDecodeError:  # a partial last line: the run was killed while writing it
             break
-    if not last:
+    if not rows:
         return False
-    return int(last.get("batch", 0)) >= protocol.max_batches or int(last.get("timesteps", 0)) >= protocol.max_steps
+    last = rows[-1]
+    return (
+        int(last.get("batch", 0)) >= protocol.max_batches
+        or int(last.get("timesteps", 0)) >= protocol.max_steps
+        or protocol.converged(rows)
+    )
 
 
 def is_finished(out: str | Path, seed: int, protocol: BatchProtocol) -> bool:
-    """Whether the run in ``out`` has run ``protocol`` to its end (all batches, or the step budget): by
+    """Whether the run in ``out`` has run ``protocol`` to its end (all batches, the step budget, or the
+    convergence streak): by
     its checkpoint or, where there is none (a fresh clone keeps the curves only), by its curve file."""
     state = read_state(out, seed)
     if state is None:
         return curve_finished(out, seed, protocol)
-    return int(state["batch"]) >= protocol.max_batches or int(state["num_timesteps"]) >= protocol.max_steps
+    return (
+        int(state["batch"]) >= protocol.max_batches
+        or int(state["num_timesteps"]) >= protocol.max_steps
+        or protocol.converged(state.get("rows", []))
+    )
 
 
 # ------------------------------------------------------------------- checkpoints

@@ -978,6 +978,12 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
                     f" (source: {s.source_cost['timesteps_per_cell']:,.0f} steps, "
                     f"{s.source_cost['wall_time_s_per_cell'] / 3600:.1f} h per cell)"
                 )
+        if g.protocol.converged_success is not None:
+            # the final row is the last of a streak that met the bar: say so beside the number
+            notes += (
+                f"{'; ' if notes else ''}a cell ends once {g.protocol.converged_batches} test batches in a row "
+                f"reach {g.protocol.converged_success:.2f} (or at its budget)"
+            )
         lines.append(
             f"| {g.name} | {g.label} | {g.env_id} | {g.env_kwargs.get('n_goals', '-')} "
             f"| {len(s.cells)} ({sum(c.finished for c in s.cells)}) "

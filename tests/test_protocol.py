@@ -157,6 +157,36 @@ def test_bad_protocol_fields_are_named() -> None:
         BatchProtocol.from_mapping({"episodes": 3})
 
 
+def test_a_converged_run_stops_at_its_streak_and_counts_as_finished(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sb3_hrlmg import protocol as protocol_module
+
+    # test success per batch: the streak of 2 at >= 0.9 is met at batch 5 (0.9, 1.0)
+    rates = iter([0.5, 0.95, 0.8, 0.9, 1.0, 1.0, 1.0])
+    real_evaluate = protocol_module.evaluate
+
+    def scripted(model: object, env: object, n_episodes: int) -> dict:
+        return {**real_evaluate(model, env, n_episodes), "success_rate": next(rates)}  # type: ignore[arg-type]
+
+    monkeypatch.setattr(protocol_module, "evaluate", scripted)
+    protocol = BatchProtocol(
+        batch_episodes=2, test_episodes=1, max_batches=7, converged_success=0.9, converged_batches=2
+    )
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path)
+    assert [row["success_rate"] for row in read_rows(tmp_path)] == [0.5, 0.95, 0.8, 0.9, 1.0]
+    assert is_finished(tmp_path, 0, protocol) and not is_finished(tmp_path, 0, BatchProtocol(2, 1, 7))
+    shutil.rmtree(checkpoint_dir(tmp_path, 0))
+    assert curve_finished(tmp_path, 0, protocol)
+    assert not protocol.converged([{"success_rate": 1.0}]) and not BatchProtocol().converged(
+        [{"success_rate": 1.0}] * 9
+    )
+    with pytest.raises(ValueError, match=r"converged_success must be None or a number in \(0, 1\], got 0"):
+        BatchProtocol(converged_success=0)
+    with pytest.raises(ValueError, match="converged_batches must be an integer >= 1"):
+        BatchProtocol(converged_batches=0)
+
+
 def record(reach: list[tuple[int, int]], chosen: list[tuple[int, int]], fell: bool | None = None) -> EpisodeRecord:
     path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 3.0]])
     goals = np.array([[1.0, 0.0], [2.0, 3.0]])
