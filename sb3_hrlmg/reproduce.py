@@ -75,6 +75,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_hrlmg
+from sb3_hrlmg.common.settings import LEGACY_SETTING_VALUES
 from sb3_hrlmg.evaluation import read_learning_curves
 from sb3_hrlmg.protocol import (
     ALGORITHMS,
@@ -602,6 +603,12 @@ def cell_result(root: str | Path, cell: Cell, skipped: bool = False) -> CellResu
 
 
 # ------------------------------------------------------------------- adopting runs made elsewhere
+#: the protocol's fields as benchmarks/learning_curve.py's arguments (and so its rows' run_args) name them
+PROTOCOL_ARGUMENTS = (
+    "batch_episodes", "test_episodes", "max_batches", "max_steps", "converged_success", "converged_batches",
+)  # fmt: skip
+
+
 def recorded_settings(row: Mapping[str, Any]) -> dict[str, Any]:
     """What a curve row says its run was asked for: algorithm, environment, kwargs, environments and
     protocol, from its ``run_args`` as the runner (a cell's fields) or ``benchmarks/learning_curve.py``
@@ -617,10 +624,10 @@ def recorded_settings(row: Mapping[str, Any]) -> dict[str, Any]:
         return dict(json.loads(value) if isinstance(value, str) else (value or {}))
 
     if "protocol" in args:  # the runner's rows: the cell's fields
-        protocol = dict(args["protocol"])
+        recorded = dict(args["protocol"])
         env_id, env_kwargs = args["env_id"], as_dict(args["env_kwargs"])
     else:  # learning_curve.py's rows: its arguments
-        protocol = {name: args[name] for name in ("batch_episodes", "test_episodes", "max_batches", "max_steps")}
+        recorded = {name: args[name] for name in PROTOCOL_ARGUMENTS if name in args}
         env_id, env_kwargs = args["env"], as_dict(args.get("env_kwargs"))
         if args.get("n_goals") is not None:
             env_kwargs = {"n_goals": args["n_goals"], **env_kwargs}
@@ -630,7 +637,8 @@ def recorded_settings(row: Mapping[str, Any]) -> dict[str, Any]:
         "env_kwargs": env_kwargs,
         "train_env_kwargs": as_dict(args.get("train_env_kwargs")),
         "n_envs": int(args.get("n_envs", 1)),
-        "protocol": {name: int(value) for name, value in protocol.items()},
+        # the fields a row predates at their defaults: it ran so
+        "protocol": asdict(BatchProtocol(**recorded)),
     }
 
 
@@ -641,9 +649,14 @@ def cell_hyperparameters(cell: Cell) -> dict[str, Any]:
     env = make_training_env(cell.algo, cell.env_id, training_kwargs, 1 if cell.algo == "qlearning" else cell.n_envs)
     try:
         model = make_model(cell.algo, env, cell.hyperparams, cell.seed, n_envs=cell.n_envs)
-        return json.loads(json.dumps(resolved_hyperparameters(model), default=str))
+        return dict(_json_value(resolved_hyperparameters(model)))
     finally:
         env.close()
+
+
+def _json_value(value: Any) -> Any:
+    """``value`` as a curve row holds it once read back (JSON's types)."""
+    return json.loads(json.dumps(value, default=str))
 
 
 def adoption_mismatches(cell: Cell, rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -674,7 +687,11 @@ def adoption_mismatches(cell: Cell, rows: Sequence[Mapping[str, Any]]) -> list[s
                 mismatches.append(f"batch {batch}: {key} is {settings[key]!r}, the cell's {value!r}")
         recorded = row.get("hyperparams") or {}
         for key in sorted(set(expected_hyperparams) | set(recorded)):
-            ours, theirs = expected_hyperparams.get(key, "<absent>"), recorded.get(key, "<not recorded>")
+            # a setting newer than the row: the run had its legacy behaviour (LEGACY_SETTING_VALUES)
+            legacy = LEGACY_SETTING_VALUES.get(key, "<not recorded>")
+            ours, theirs = expected_hyperparams.get(key, "<absent>"), recorded.get(key, legacy)
+            if key not in recorded and key in LEGACY_SETTING_VALUES and ours == _json_value(legacy):
+                continue
             if key not in recorded or key not in expected_hyperparams or ours != theirs:
                 mismatches.append(f"batch {batch}: hyperparameter {key} is {theirs!r}, the cell's {ours!r}")
         if mismatches:  # the first row that differs says it
