@@ -139,7 +139,8 @@ STEPS_PER_SECOND: dict[tuple[str, str], float] = {
     ("hrlmg", "AntFourRoomsMultiGoal-v0"): 310.0,  # guess: HAC's four-rooms / reacher ratio
     ("hrlmg", "PointMultiGoal-v0"): 360.0,
     ("hrlmg", "PointFourRoomsMultiGoal-v0"): 300.0,  # guess
-    ("hrlmg", "Maze2DMultiGoal-v0"): 875.0,  # the maze defaults on 8 envs, beside an Ant run (results/maze_fast_c)
+    # 8 envs, max_updates_per_step 0.1, m = 5, beside an Ant run: 817,360 steps in 751 s (results/maze_room_m5_cap)
+    ("hrlmg", "Maze2DMultiGoal-v0"): 1_000.0,
     ("hac", "AntMultiGoal-v0"): 250.0,
     ("hac", "AntFourRoomsMultiGoal-v0"): 186.0,
     ("hac", "PointMultiGoal-v0"): 570.0,
