@@ -31,6 +31,16 @@ level update alone, each way::
     python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update: numpy / torch / autograd
     python benchmarks/bench_maze_learner.py --m 5 --configurations after --hyperparams '{"batch_size": 64}'
 
+``--from-checkpoint DIR`` instead times ``learn`` from a run's checkpoint (``DIR/model.zip`` and
+``DIR/buffers.pkl``, copied first), on the run's own maze (``--env-kwargs``) and ``--n-envs``, once per
+``--caps`` value of ``max_updates_per_step`` (``inf``: no cap) in rotated order: a trained policy's
+short episodes are where per-episode updates cost the most, which a run from scratch never reaches in
+``--steps``. Each repeat continues the run's schedules where the checkpoint left them (the rest of its
+planned budget) and stops after ``--steps`` steps::
+
+    python benchmarks/bench_maze_learner.py --from-checkpoint results/reproduce/fig4_room/hrlmg_m5_s0/checkpoint_seed0 \
+        --env-kwargs '{"m": 5, "layout": "room"}' --caps inf 0.1 --steps 20000 --repeats 3
+
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
 curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
 """
@@ -43,18 +53,23 @@ import cProfile
 import json
 import os
 import pstats
+import shutil
 import statistics
+import tempfile
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 from unittest import mock
 
 import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.common import levels
+from sb3_hrlmg.protocol import git_commit
 
 #: the learner's update settings before the maze had its own defaults
 BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
@@ -114,6 +129,80 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
         "episodes": model._episode_num,
         "seconds": elapsed,
         "cpu_seconds": elapsed_cpu,
+    }
+
+
+class _StopAfterSteps(BaseCallback):
+    """Stops ``learn`` once the model has made ``steps`` more primitive steps than at the start."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+        self.start = 0
+
+    def _on_training_start(self) -> None:
+        self.start = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return self.model.num_timesteps - self.start < self.steps
+
+
+def checkpoint_rate(cap: float, folder: Path, args: argparse.Namespace) -> dict[str, Any]:
+    """``learn`` for ``args.steps`` steps from the checkpoint in ``folder`` with ``max_updates_per_step=cap``."""
+    env_kwargs = {"n_goals": 2, "m": args.m, **json.loads(args.env_kwargs)}
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=args.n_envs, env_kwargs=env_kwargs, seed=args.seed)
+    model = HRLMG.load(folder / "model.zip", env=env, max_updates_per_step=cap)
+    model.load_replay_buffer(folder / "buffers.pkl")
+    state = json.loads((folder / "state.json").read_text())
+    steps, episodes = model.num_timesteps, model._episode_num
+    updates = sum(level.model._n_updates for level in model.actuator.levels)
+    # the rest of the run's planned budget, as the protocol's next batch would get: the schedules go on
+    budget = int(state["planned_timesteps"]) - steps
+    start, start_cpu = time.perf_counter(), time.process_time()
+    model.learn(budget, callback=_StopAfterSteps(args.steps), reset_num_timesteps=False)
+    elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    return {
+        "max_updates_per_step": str(cap),  # "inf" rather than JSON's non-standard Infinity
+        "steps": model.num_timesteps - steps,
+        "episodes": model._episode_num - episodes,
+        "level_updates": sum(level.model._n_updates for level in model.actuator.levels) - updates,
+        "selector_exploration_rate": round(float(model.selector.exploration_rate), 4),
+        "seconds": elapsed,
+        "cpu_seconds": elapsed_cpu,
+    }
+
+
+def time_from_checkpoint(args: argparse.Namespace) -> dict[str, Any]:
+    """:func:`checkpoint_rate` for every ``--caps`` value, ``--repeats`` times in rotated order."""
+    caps = [float(cap) for cap in args.caps]
+    with tempfile.TemporaryDirectory() as temp:
+        # a copy: the run the checkpoint belongs to may replace it meanwhile
+        folder = Path(temp) / "checkpoint"
+        shutil.copytree(args.from_checkpoint, folder)
+        timings: dict[float, list[dict[str, Any]]] = {cap: [] for cap in caps}
+        for repeat in range(args.repeats):
+            shift = repeat % len(caps)
+            for cap in caps[shift:] + caps[:shift]:
+                timings[cap].append(checkpoint_rate(cap, folder, args))
+    runs = {}
+    for cap, results in timings.items():
+        runs[str(cap)] = {
+            "steps_per_second": round(statistics.median(r["steps"] / r["seconds"] for r in results), 1),
+            "cpu_steps_per_second": round(statistics.median(r["steps"] / r["cpu_seconds"] for r in results), 1),
+            "mean_episode_length": round(statistics.median(r["steps"] / max(r["episodes"], 1) for r in results), 1),
+            "level_updates_per_step": round(statistics.median(r["level_updates"] / r["steps"] for r in results), 3),
+            "repeats": results,
+        }
+    return {
+        "benchmark": "bench_maze_learner --from-checkpoint",
+        "checkpoint": str(args.from_checkpoint),
+        "env_kwargs": {"n_goals": 2, "m": args.m, **json.loads(args.env_kwargs)},
+        "n_envs": args.n_envs,
+        "steps": args.steps,
+        "commit": git_commit(),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "runs": runs,
+        "note": args.note,
     }
 
 
@@ -210,10 +299,22 @@ def main() -> None:
     )
     parser.add_argument("--profile", choices=CONFIGURATIONS, default=None, help="profile one configuration")
     parser.add_argument(
+        "--from-checkpoint", type=Path, default=None, help="instead: time learn from this checkpoint folder"
+    )
+    parser.add_argument(
+        "--caps", nargs="+", default=["inf", "0.1"], help="--from-checkpoint: max_updates_per_step values"
+    )
+    parser.add_argument(
+        "--env-kwargs", default="{}", help="--from-checkpoint: JSON maze kwargs of the run (over n_goals 2, --m)"
+    )
+    parser.add_argument(
         "--configurations", nargs="+", choices=CONFIGURATIONS, default=list(CONFIGURATIONS), help="those to time"
     )
     args = parser.parse_args()
 
+    if args.from_checkpoint is not None:
+        print(json.dumps(time_from_checkpoint(args), indent=2))
+        return
     if args.goal_values:
         print(json.dumps(time_goal_values(args), indent=2))
         return

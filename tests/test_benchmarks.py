@@ -178,6 +178,31 @@ def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pyte
         assert set(timings) == {"numpy", "torch", "autograd"} and all(value > 0 for value in timings.values())
 
 
+def test_the_maze_learner_benchmark_times_learn_from_a_checkpoint_per_cap(
+    monkeypatch: pytest.MonkeyPatch, capsys, tmp_path: Path
+) -> None:
+    from sb3_hrlmg.protocol import BatchProtocol, checkpoint_dir, train_cell
+
+    maze = {"m": 0, "n_goals": 2}
+    hyper = {"learning_starts": 0, "batch_size": 16, "buffer_size": 5_000, "net_arch": [16]}
+    train_cell("hrlmg", "Maze2DMultiGoal-v0", maze, hyper, 0, BatchProtocol(4, 1, 2), tmp_path, n_envs=2)
+    capsys.readouterr()  # the run's own lines
+    # a run stopped with most of its planned budget left (this one's 2 batches used it up)
+    state_path = checkpoint_dir(tmp_path, 0) / "state.json"
+    state_path.write_text(json.dumps({**json.loads(state_path.read_text()), "planned_timesteps": 10**6}))
+    bench = load_script("bench_maze_learner")
+    argv = ["bench_maze_learner.py", "--from-checkpoint", str(checkpoint_dir(tmp_path, 0)), "--env-kwargs", "{}"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--m", "0", "--n-envs", "2", "--steps", "400", "--repeats", "1"])
+    bench.main()
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["runs"]) == {"inf", "0.1"}
+    for cap, run in report["runs"].items():
+        assert run["steps_per_second"] > 0 and run["repeats"][0]["steps"] >= 400
+        assert run["repeats"][0]["max_updates_per_step"] == cap
+    # two levels at most 0.1 updates each per step with the cap
+    assert report["runs"]["0.1"]["level_updates_per_step"] <= 0.2 + 1e-9
+
+
 def test_the_level_update_benchmark_times_both_ways(tmp_path: Path) -> None:
     bench = load_script("bench_level_updates")
     out = tmp_path / "updates.json"

@@ -483,10 +483,8 @@ def test_recorded_settings_read_the_runners_rows_too() -> None:
         "train_env_kwargs": {},
         "n_envs": 1,
         # the fields a row predates (here the convergence stop) at their defaults
-        "protocol": {
-            "batch_episodes": 2, "test_episodes": 2, "max_batches": 1, "max_steps": 10**9,
-            "converged_success": None, "converged_batches": 5,
-        },  # fmt: skip
+        "protocol": {"batch_episodes": 2, "test_episodes": 2, "max_batches": 1, "max_steps": 10**9}
+        | {"converged_success": None, "converged_batches": 5},
     }
     with pytest.raises(ValueError, match="no run_args"):
         reproduce.recorded_settings({})

@@ -81,8 +81,8 @@ class ActuatorSettings:
         phase runs ``gradient_steps`` updates, or fewer where the steps collected since the last phase
         allow fewer (the fraction carried to the next phase, the surplus of a capped phase dropped). Why:
         ``gradient_steps`` counts per episode, so once a policy is good and its episodes are short the
-        updates per step, and the cost per step, grow with the success; on the maze a converged 2-goal
-        run spent 80% of its time in updates. Long episodes keep ``gradient_steps`` exactly. HRL-MG's
+        updates per step, and the cost per step, grow with the success (the maze's 20-step episodes
+        of a converged run cost 40 updates each). Long episodes keep ``gradient_steps`` exactly. HRL-MG's
         selector follows the same share of its ``selector_gradient_steps``. ``None``: the environment's
         value in ``sb3_hrlmg.defaults``, ``math.inf`` where none is listed; a model saved before the
         setting existed loads with ``math.inf``, as it was trained.
