@@ -9,9 +9,10 @@ fresh model on ``Maze2DMultiGoal-v0`` with 2 goals in the package's batch protoc
 primitive steps for the 49 free cells of m = 0, times (free cells / 49) for larger mazes, so both
 algorithms get the same budget per cell (:func:`sb3_hrlmg.reproduce.maze_step_budget`, the rule behind
 ``fig4.yml``'s budgets). The test episodes after the last batch are a cell's result (the paper: 20
-episodes per m, 4 seeds). ``--hyperparams`` and ``--n-envs`` apply to the HRL-MG groups;
+episodes per m, 4 seeds). ``--hyperparams``, ``--n-envs`` and ``--converged-success`` (the protocol's
+convergence stop) apply to the HRL-MG groups;
 ``--qlearning-n-envs K`` trains Q-learning with K agents side by side in numpy (``QLearning(n_agents=K)``,
-much faster per step; with large budgets give Q-learning a larger ``--batch-episodes``, since K agents
+much faster per step; with large budgets give Q-learning a larger ``--qlearning-batch-episodes``, since K agents
 finish episodes K times as fast and the test episodes run through the real environment).
 
 ``--out`` is the experiment's folder, in the runner's layout (the ``OUT/EXPERIMENT`` of ``python -m
@@ -100,8 +101,12 @@ def sweep_experiment(args: argparse.Namespace) -> Experiment:
             }
             if algo == "hrlmg":
                 group.update(hyperparams=hyperparams, n_envs=args.n_envs)
+                if args.converged_success is not None:
+                    group["protocol"]["converged_success"] = args.converged_success
             elif algo == "qlearning":
                 group.update(n_envs=args.qlearning_n_envs)
+                if args.qlearning_batch_episodes is not None:
+                    group["protocol"]["batch_episodes"] = args.qlearning_batch_episodes
             groups[f"{algo}_m{m}"] = group
     steps = ", ".join(f"{algo} {budgets[algo]:,}" for algo in args.algos)
     description = (
@@ -152,6 +157,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="Q-learning's agents side by side on the maze's layout in numpy (QLearning's n_agents; default 1: "
         "the environment stepped in Python)",
     )
+    parser.add_argument(
+        "--qlearning-batch-episodes",
+        type=int,
+        default=None,
+        help="Q-learning's training episodes between tests (default: --batch-episodes; many agents finish "
+        "episodes many times as fast)",
+    )
+    parser.add_argument(
+        "--converged-success",
+        type=float,
+        default=None,
+        help="HRL-MG's cells also end once 5 test batches in a row reach this success rate (default: never)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="the experiment's folder (cells, table.md)")
     parser.add_argument(
         "--backend", choices=BACKENDS, default="processes", help="how the runner runs the cells (default: processes)"
@@ -160,9 +178,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--dry-run", action="store_true", help="list the cells and their estimated cost, run nothing")
     parser.add_argument("--quiet", action="store_true", help="print only the table's path")
     args = parser.parse_args(argv)
-    for name in ("eval_episodes", "batch_episodes", "max_parallel", "qlearning_n_envs"):
+    for name in ("eval_episodes", "batch_episodes", "max_parallel", "qlearning_n_envs", "qlearning_batch_episodes"):
         least = 0 if name == "eval_episodes" else 1
-        if getattr(args, name) < least:
+        if getattr(args, name) is not None and getattr(args, name) < least:
             parser.error(f"--{name.replace('_', '-')} must be >= {least}, got {getattr(args, name)}")
     return args
 

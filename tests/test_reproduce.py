@@ -69,23 +69,25 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     fig4 = load_experiment("fig4")
     assert {g.env_kwargs["m"] for g in fig4.groups} == {0, 5, 10, 15, 19}
     assert {g.algo for g in fig4.groups} == {"hrlmg", "qlearning"}
-    for group in fig4.groups:
-        assert len(group.seeds) == 4 and group.protocol.test_episodes == 20
-        # benchmarks/maze_sweep.py's budget: 80,000 steps per 49 free cells (10x for qlearning_10x)
-        base = 800_000 if "10x" in group.name else 80_000
-        assert group.protocol.max_steps == maze_step_budget(base, group.env_kwargs), group.name
-        # HRL-MG: the maze's own defaults (sb3_hrlmg.defaults) on 8 environments
-        assert (group.n_envs, dict(group.hyperparams)) == ((8, {}) if group.algo == "hrlmg" else (1, {})), group.name
     assert maze_step_budget(80_000, {"m": 5, "n_goals": 2}) == int(80_000 * 199 / 49)  # 21 x 21: 199 free cells
-    # Fig. 4 on the calibrated room: one budget for both methods, Q-learning also at the calibration's 10x
-    room = load_experiment("fig4_room")
-    assert {g.env_kwargs["m"] for g in room.groups} == {0, 5, 10, 15, 19}
-    for group in room.groups:
-        assert group.env_kwargs["layout"] == "room" and len(group.seeds) == 4 and group.protocol.test_episodes == 20
-        base = 5_000_000 if "10x" in group.name else 500_000
-        assert group.protocol.max_steps == maze_step_budget(base, group.env_kwargs), group.name
-        assert group.n_envs == (8 if group.algo == "hrlmg" else 1024), group.name
     assert maze_step_budget(5_000_000, {"m": 5, "n_goals": 2, "layout": "room"}) == int(5e6 * 361 / 49)
+    # Fig. 4 on the calibrated room and on the perfect maze, one protocol: one budget for both methods,
+    # Q-learning also at the calibration's 10x
+    room = load_experiment("fig4_room")
+    for grid, layout in ((room, {"layout": "room"}), (fig4, {})):
+        assert {g.env_kwargs["m"] for g in grid.groups} == {0, 5, 10, 15, 19}
+        for group in grid.groups:
+            assert dict(group.env_kwargs) == {"m": group.env_kwargs["m"], "n_goals": 2, **layout}, group.name
+            assert len(group.seeds) == 4 and group.protocol.test_episodes == 20
+            base = 5_000_000 if "10x" in group.name else 500_000
+            assert group.protocol.max_steps == maze_step_budget(base, group.env_kwargs), group.name
+            # HRL-MG: the maze's defaults on 8 environments with the update cap, to convergence or budget
+            if group.algo == "hrlmg":
+                assert (group.n_envs, dict(group.hyperparams)) == (8, {"max_updates_per_step": 0.1})
+                assert group.protocol.converged_success == 0.95
+            else:
+                assert (group.n_envs, group.protocol.batch_episodes) == (1024, 200_000), group.name
+                assert group.protocol.converged_success is None
 
 
 GRID = {
@@ -346,8 +348,13 @@ def curve(folder: Path, seed: int = 0) -> list[dict[str, Any]]:
 
 def test_maze_sweep_builds_fig4s_cells() -> None:
     sweep = load_script("maze_sweep")
-    argv = ["--m", "0", "5", "19", "--steps", "hrlmg=80000", "qlearning=800000", "--seeds", "0", "1", "--out", "x/fig"]
-    experiment = sweep.sweep_experiment(sweep.parse_args([*argv, "--n-envs", "8"]))
+    argv = ["--m", "0", "5", "19", "--steps", "hrlmg=500000", "qlearning=5000000", "--seeds", "0", "1"]
+    argv += ["--out", "x/fig"]
+    fig4_options = [
+        "--n-envs", "8", "--qlearning-n-envs", "1024", "--qlearning-batch-episodes", "200000",
+        "--converged-success", "0.95", "--hyperparams", '{"max_updates_per_step": 0.1}',
+    ]  # fmt: skip
+    experiment = sweep.sweep_experiment(sweep.parse_args([*argv, *fig4_options]))
     assert experiment.name == "fig"
     assert [g.name for g in experiment.groups] == [f"{a}_m{m}" for m in (0, 5, 19) for a in ("hrlmg", "qlearning")]
     fig4 = load_experiment("fig4")
@@ -360,7 +367,7 @@ def test_maze_sweep_builds_fig4s_cells() -> None:
     open_grid = sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", json.dumps(layout)]))
     for group, maze_group in zip(open_grid.groups, experiment.groups, strict=True):
         assert dict(group.env_kwargs) == {**maze_group.env_kwargs, **layout}
-        budget = {"hrlmg": 80000, "qlearning": 800000}[group.algo]
+        budget = {"hrlmg": 500_000, "qlearning": 5_000_000}[group.algo]
         assert group.protocol.max_steps == maze_step_budget(budget, group.env_kwargs) > maze_group.protocol.max_steps
     with pytest.raises(SystemExit, match="without m and n_goals"):
         sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", '{"m": 3}']))
