@@ -63,9 +63,14 @@ class FallRecorder(gym.Wrapper):
         return result
 
 
-def chain_report(model: Any, env_id: str, n_goals: int, episodes: int, seed: int) -> dict[str, Any]:
-    """Play ``episodes`` deterministic episodes and split their success along the goal chain."""
-    env = FallRecorder(gym.make(env_id, n_goals=n_goals))
+def chain_report(
+    model: Any, env_id: str, n_goals: int, episodes: int, seed: int, env_kwargs: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Play ``episodes`` deterministic episodes and split their success along the goal chain.
+
+    :param env_kwargs: further keyword arguments of the environment (the maze's ``m`` and ``layout``).
+    """
+    env = FallRecorder(gym.make(env_id, n_goals=n_goals, **(env_kwargs or {})))
     falls: list[bool] = []
     fall_goals: list[int] = []  # goals already reached when the fall happened
     records = []
@@ -263,13 +268,18 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=30_000, help="seed of the first episode (then +1 each)")
     parser.add_argument("--load-kwargs", default="{}", help="JSON keyword arguments of load (e.g. test torques)")
+    parser.add_argument(
+        "--env-kwargs", default="{}", help="JSON keyword arguments of the environment, e.g. the maze's m and layout"
+    )
     parser.add_argument("--json", default=None, help="write the report here as JSON")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     algorithm = {"hrlmg": HRLMG, "hac": HAC}[args.algo]
     model = algorithm.load(args.model, **json.loads(args.load_kwargs))
-    report = chain_report(model, args.env, args.n_goals, args.episodes, args.seed)
+    env_kwargs = json.loads(args.env_kwargs)
+    report = chain_report(model, args.env, args.n_goals, args.episodes, args.seed, env_kwargs)
     report["model"] = args.model
+    report["env_kwargs"] = env_kwargs
     report["load_kwargs"] = json.loads(args.load_kwargs)
     print(format_report(report), flush=True)
     if args.json:

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import gymnasium as gym
+
 from sb3_hrlmg import HRLMG
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,6 +38,15 @@ def test_chain_report_links_add_up() -> None:
     assert report["success_rate"] * 4 == second["reached"]
     assert report["failed_fallen"] + report["failed_standing"] == 4 - second["reached"]
     assert "goal 2" in module.format_report(report)
+
+
+def test_chain_report_plays_the_maze_with_its_keywords() -> None:
+    module = load_diagnosis()
+    maze = {"m": 0, "layout": "room"}
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", n_goals=2, **maze), seed=0, selector="nearest")
+    report = module.chain_report(model, "Maze2DMultiGoal-v0", n_goals=2, episodes=2, seed=0, env_kwargs=maze)
+    assert report["links"][0]["episodes_at_start"] == 2 and report["fell_over_rate"] == 0.0
+    assert "rooms" not in report
 
 
 def test_rooms_report_accounts_for_every_option_and_time_out() -> None:
