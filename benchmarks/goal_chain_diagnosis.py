@@ -116,10 +116,29 @@ def chain_report(
         "fell_over_rate": float(np.mean(fell)),
         "failed_fallen": int(np.sum(failed & fell)),
         "failed_standing": int(np.sum(failed & ~fell)),
+        # a deadlock (the same subgoal proposed again and again from the same state) barely moves
+        "failed_standing_last_steps": LAST_STEPS,
+        "failed_standing_spread_mean": _mean_or_nan(
+            [last_steps_spread(r) for r, down in zip(records, fell, strict=True) if not down and not r.success]
+        ),
         "falls_by_goals_reached_before": {str(k): fall_goals.count(k) for k in range(n_goals)},
         "links": links,
         **({"rooms": rooms} if rooms is not None else {}),
     }
+
+
+#: the steps at the end of a timed-out episode over which :func:`last_steps_spread` measures its movement
+LAST_STEPS = 100
+
+
+def last_steps_spread(record: Any) -> float:
+    """The farthest (x, y) distance from the episode's final position over its last :data:`LAST_STEPS` steps."""
+    path = np.asarray(record.path)[-LAST_STEPS:, :2]
+    return float(np.max(np.linalg.norm(path - path[-1], axis=1)))
+
+
+def _mean_or_nan(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
 
 
 def option_segments(record: Any) -> list[tuple[int, int, int, bool]]:
@@ -230,6 +249,8 @@ def format_report(report: dict[str, Any]) -> str:
         f"fell over in {report['fell_over_rate']:.2f}",
         f"failed episodes: {report['failed_fallen']} fallen, {report['failed_standing']} standing at the step limit; "
         f"falls after 0, 1, ... goals: {report['falls_by_goals_reached_before']}",
+        f"  those standing moved at most {report['failed_standing_spread_mean']:.2f} (mean, (x, y) distance from the "
+        f"final position) in their last {report['failed_standing_last_steps']} steps",
     ]
     for link in report["links"]:
         lines.append(
