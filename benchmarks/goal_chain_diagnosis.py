@@ -107,6 +107,8 @@ def chain_report(
     fell = np.array(falls)
     arena = getattr(env.unwrapped, "arena", None)
     rooms = rooms_report(records, falls, arena) if hasattr(arena, "room_of") else None
+    goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
+    subgoals = subgoal_report(records, falls, goal_spec.subgoal_test) if goal_spec.subgoal_dim == 2 else None
     return {
         "env": env_id,
         "n_goals": n_goals,
@@ -124,6 +126,43 @@ def chain_report(
         "falls_by_goals_reached_before": {str(k): fall_goals.count(k) for k in range(n_goals)},
         "links": links,
         **({"rooms": rooms} if rooms is not None else {}),
+        **({"bottom_subgoals": subgoals} if subgoals is not None else {}),
+    }
+
+
+def subgoal_report(records: list[Any], falls: list[bool], subgoal_test: Any) -> dict[str, Any]:
+    """The bottom level's subgoals in the successful and in the timed-out episodes: how many were
+    proposed (changes of the bottom level's goal, ``EpisodeRecord.subgoals``), the share the bottom
+    level reached before the next proposal, and how many distinct ones the last :data:`LAST_STEPS`
+    steps of a timed-out episode had (few: the upper level cycles among them).
+
+    Only for 2-D subgoals, which the episode's (x, y) path can be tested against (the maze's cells).
+    """
+    groups: dict[str, dict[str, list[float]]] = {
+        name: {"proposed": [], "reached": [], "distinct_last": []} for name in ("success", "timed_out")
+    }
+    for record, fell in zip(records, falls, strict=True):
+        if fell:
+            continue
+        bottom = [(int(step), np.asarray(goal, float)) for step, level, goal in record.subgoals if level == 0]
+        reached = 0
+        for index, (step, goal) in enumerate(bottom):
+            end = bottom[index + 1][0] if index + 1 < len(bottom) else record.length
+            window = np.asarray(record.path)[step + 1 : end + 1, :2]
+            reached += bool(window.size and np.any(subgoal_test(window, goal[None, :])))
+        late = {tuple(np.round(goal, 6)) for step, goal in bottom if step >= record.length - LAST_STEPS}
+        group = groups["success" if record.success else "timed_out"]
+        group["proposed"].append(len(bottom))
+        group["reached"].append(reached / len(bottom) if bottom else float("nan"))
+        group["distinct_last"].append(len(late))
+    return {
+        name: {
+            "episodes": len(values["proposed"]),
+            "proposed_mean": _mean_or_nan(values["proposed"]),
+            "reached_share_mean": float(np.nanmean(values["reached"])) if values["reached"] else float("nan"),
+            "distinct_in_last_steps_mean": _mean_or_nan(values["distinct_last"]),
+        }
+        for name, values in groups.items()
     }
 
 
@@ -252,6 +291,12 @@ def format_report(report: dict[str, Any]) -> str:
         f"  those standing moved at most {report['failed_standing_spread_mean']:.2f} (mean, (x, y) distance from the "
         f"final position) in their last {report['failed_standing_last_steps']} steps",
     ]
+    for name, group in report.get("bottom_subgoals", {}).items():
+        lines.append(
+            f"  bottom subgoals, {name} ({group['episodes']} episodes): {group['proposed_mean']:.1f} proposed, "
+            f"{group['reached_share_mean']:.2f} of them reached, {group['distinct_in_last_steps_mean']:.1f} distinct "
+            f"in the last {report['failed_standing_last_steps']} steps"
+        )
     for link in report["links"]:
         lines.append(
             f"  goal {link['goal']}: reached in {link['reached']} of {link['episodes_at_start']} "
