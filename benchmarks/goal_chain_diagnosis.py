@@ -139,7 +139,8 @@ def subgoal_report(records: list[Any], falls: list[bool], subgoal_test: Any) -> 
     Only for 2-D subgoals, which the episode's (x, y) path can be tested against (the maze's cells).
     """
     groups: dict[str, dict[str, list[float]]] = {
-        name: {"proposed": [], "reached": [], "distinct_last": []} for name in ("success", "timed_out")
+        name: {"proposed": [], "reached": [], "distinct_last": [], "cycling": [], "period": []}
+        for name in ("success", "timed_out")
     }
     for record, fell in zip(records, falls, strict=True):
         if fell:
@@ -152,6 +153,11 @@ def subgoal_report(records: list[Any], falls: list[bool], subgoal_test: Any) -> 
             reached += bool(window.size and np.any(subgoal_test(window, goal[None, :])))
         late = {tuple(np.round(goal, 6)) for step, goal in bottom if step >= record.length - LAST_STEPS}
         group = groups["success" if record.success else "timed_out"]
+        if not record.success:
+            period = subgoal_cycle_period([goal for _, goal in bottom])
+            group["cycling"].append(float(period is not None))
+            if period is not None:
+                group["period"].append(float(period))
         group["proposed"].append(len(bottom))
         group["reached"].append(reached / len(bottom) if bottom else float("nan"))
         group["distinct_last"].append(len(late))
@@ -161,9 +167,30 @@ def subgoal_report(records: list[Any], falls: list[bool], subgoal_test: Any) -> 
             "proposed_mean": _mean_or_nan(values["proposed"]),
             "reached_share_mean": float(np.nanmean(values["reached"])) if values["reached"] else float("nan"),
             "distinct_in_last_steps_mean": _mean_or_nan(values["distinct_last"]),
+            # timed-out episodes only: the share whose last subgoals repeat with a short period
+            "cycling_share": _mean_or_nan(values["cycling"]),
+            "cycle_period_mean": _mean_or_nan(values["period"]),
         }
         for name, values in groups.items()
     }
+
+
+#: :func:`subgoal_cycle_period` looks for periods up to this, repeated :data:`CYCLE_REPEATS` times
+MAX_CYCLE_PERIOD, CYCLE_REPEATS = 8, 3
+
+
+def subgoal_cycle_period(subgoals: list[np.ndarray]) -> int | None:
+    """The shortest period ``p <= MAX_CYCLE_PERIOD`` with which the last ``CYCLE_REPEATS * p`` subgoals
+    repeat (each equal to the one ``p`` before it), or ``None``: a deterministic hierarchy in such a cycle
+    proposes the same few subgoals until the step limit."""
+    for period in range(1, MAX_CYCLE_PERIOD + 1):
+        span = CYCLE_REPEATS * period
+        if len(subgoals) < span + period:
+            break
+        tail = subgoals[-(span + period) :]
+        if all(np.allclose(tail[i], tail[i + period]) for i in range(span)):
+            return period
+    return None
 
 
 #: the steps at the end of a timed-out episode over which :func:`last_steps_spread` measures its movement
@@ -296,6 +323,11 @@ def format_report(report: dict[str, Any]) -> str:
             f"  bottom subgoals, {name} ({group['episodes']} episodes): {group['proposed_mean']:.1f} proposed, "
             f"{group['reached_share_mean']:.2f} of them reached, {group['distinct_in_last_steps_mean']:.1f} distinct "
             f"in the last {report['failed_standing_last_steps']} steps"
+            + (
+                f"; {group['cycling_share']:.2f} end in a cycle (period {group['cycle_period_mean']:.1f} on average)"
+                if name == "timed_out" and group["episodes"]
+                else ""
+            )
         )
     for link in report["links"]:
         lines.append(

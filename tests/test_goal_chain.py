@@ -8,6 +8,7 @@ from pathlib import Path
 from types import ModuleType
 
 import gymnasium as gym
+import numpy as np
 
 from sb3_hrlmg import HRLMG
 
@@ -47,6 +48,16 @@ def test_chain_report_plays_the_maze_with_its_keywords() -> None:
     report = module.chain_report(model, "Maze2DMultiGoal-v0", n_goals=2, episodes=2, seed=0, env_kwargs=maze)
     assert report["links"][0]["episodes_at_start"] == 2 and report["fell_over_rate"] == 0.0
     assert "rooms" not in report
+
+
+def test_subgoal_cycles_are_found_by_their_period() -> None:
+    module = load_diagnosis()
+    a, b, c = (np.array([float(i), 2.0]) for i in range(3))
+    assert module.subgoal_cycle_period([c, a, b, a, b, a, b, a, b]) == 2
+    assert module.subgoal_cycle_period([a] * 4) == 1
+    assert module.subgoal_cycle_period([a, b, c, a, b, c, a, b, c, a, b, c]) == 3
+    assert module.subgoal_cycle_period([a, b, a, c, a, b, a]) is None
+    assert module.subgoal_cycle_period([]) is None
 
 
 def test_rooms_report_accounts_for_every_option_and_time_out() -> None:
