@@ -372,3 +372,86 @@ def test_the_maze_levels_optimizer_state_survives_save_load_and_resumes(tmp_path
     assert new_updates > 0
     state = loaded.bottom.model.policy.optimizer.state
     assert {float(moments["step"]) for moments in state.values()} == {steps + new_updates}
+
+
+@pytest.mark.parametrize("propose_goal", [True, False])
+def test_upper_level_proposes_its_goal_when_the_bottom_level_can_reach_it(propose_goal: bool) -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), seed=0, propose_reachable_goal=propose_goal, **TINY)
+    assert model.actuator.propose_reachable_goal is propose_goal
+    cells = model.upper.subgoal_cells
+    assert cells is not None
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1)
+    obs, _ = env.reset(seed=0)
+    goal = obs["desired_goals"][0]
+    goal_index = int(model.upper.subgoal_action(goal)[0])
+    # the upper level's network prefers another cell that the bottom level reaches too
+    preferred = (goal_index + 1) % len(cells)
+    if np.array_equal(cells[preferred], obs["achieved_goal"]):
+        preferred = (goal_index + 2) % len(cells)
+    n_cells = len(cells)
+
+    def upper_outputs(inputs: np.ndarray) -> np.ndarray:
+        outputs = np.zeros((inputs.shape[0], n_cells))
+        outputs[:, preferred] = 1.0
+        return outputs
+
+    model.upper._network = upper_outputs  # type: ignore[method-assign]
+    threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
+
+    def proposal(reachable: list[int]) -> int:
+        def goal_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+            values = np.full((*np.shape(states)[:-1], len(goals)), threshold - 1.0)
+            values[..., reachable] = threshold
+            return values
+
+        model.bottom.goal_values = goal_values  # type: ignore[method-assign]
+        _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
+        assert state is not None
+        return int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
+
+    assert proposal([goal_index, preferred]) == (goal_index if propose_goal else preferred)
+    # an unreachable goal is never forced: the network's choice among the reachable cells
+    assert proposal([preferred]) == preferred
+
+
+def test_the_goal_proposal_leaves_exploration_and_random_draws_alone() -> None:
+    env = Maze2DMultiGoalEnv(m=0)
+    level = maze_upper_level(env)
+    cells = level.subgoal_cells
+    assert cells is not None
+    state = env.reset(seed=0)[0]["observation"]
+    goal = cells[3]
+    greedy_cells = np.array([3])
+    allowed = np.ones((1, len(cells)), dtype=bool)
+    explore = np.array([True])
+    draws = {}
+    for forced in (None, greedy_cells):
+        rng = np.random.default_rng(7)
+        draws[forced is None] = [
+            int(level.act_rows(state[None], goal[None], explore, rng, allowed=allowed, greedy_cells=forced)[1][0, 0])
+            for _ in range(200)
+        ]
+        # the random stream is consumed the same way: the same draws come next
+        draws[(forced is None, "next")] = float(rng.random())
+    assert draws[(True, "next")] == draws[(False, "next")]
+    # exploratory (random) choices are the same; only the greedy ones become the goal cell
+    free, forced_draws = np.array(draws[True]), np.array(draws[False])
+    differs = free != forced_draws
+    assert np.all(forced_draws[differs] == 3) and 0 < differs.sum() < 200
+    assert len(set(forced_draws.tolist())) > 10
+
+
+def test_propose_reachable_goal_needs_reachable_subgoals() -> None:
+    with pytest.raises(ValueError, match="propose_reachable_goal=True needs reachable_subgoals"):
+        HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), reachable_subgoals=False, propose_reachable_goal=True, **TINY)
+    # off with the reachability test it uses; on by default on the maze
+    without_reachability = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), reachable_subgoals=False, **TINY)
+    assert not without_reachability.actuator.propose_reachable_goal
+    assert HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), **TINY).propose_reachable_goal is True
+    assert HRLMG("PointMultiGoal-v0", **TINY).propose_reachable_goal is False
+
+
+def test_a_maze_model_saved_before_the_goal_proposal_loads_without_it() -> None:
+    published = Path(__file__).resolve().parent.parent / "models" / "hrlmg_maze5.zip"
+    assert HRLMG.load(published).actuator.propose_reachable_goal is False
+    assert HRLMG.load(published, propose_reachable_goal=True).actuator.propose_reachable_goal is True

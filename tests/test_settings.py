@@ -72,6 +72,7 @@ BAD_VALUES = [
     ("discrete_subgoals", "yes", "None, True or False"),
     ("one_hot_cells", 1, "None, True or False"),
     ("reachable_subgoals", 1, "None, True or False"),
+    ("propose_reachable_goal", "yes", "None, True or False"),
     ("null_subgoal_redraws", -1, "integer >= 0"),
     ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("her_ratio", 1.1, r"in \[0, 1\]"),
@@ -130,11 +131,12 @@ def test_the_grid_options_follow_the_subgoal_cells() -> None:
     assert (point.discrete_subgoals, point.one_hot_cells, point.reachable_subgoals) == (False, False, False)
     maze = ActuatorSettings().resolve(maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0})
     assert (maze.discrete_subgoals, maze.one_hot_cells, maze.reachable_subgoals) == (True, True, True)
+    assert maze.propose_reachable_goal is True and point.propose_reachable_goal is False
     continuous = ActuatorSettings(discrete_subgoals=False).resolve(
         maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0}
     )
     assert continuous.reachable_subgoals is False and continuous.one_hot_cells is True
-    for name in ("discrete_subgoals", "one_hot_cells", "reachable_subgoals"):
+    for name in ("discrete_subgoals", "one_hot_cells", "reachable_subgoals", "propose_reachable_goal"):
         with pytest.raises(ValueError, match=rf"{name}=True needs an environment whose goal_spec lists subgoal_cells"):
             ActuatorSettings(**{name: True}).resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 0})
 

@@ -146,6 +146,11 @@ class GoalHierarchy:
     :param hindsight_action: store the achieved subgoal as the action when the child missed.
     :param reachable_subgoals: restrict the greedy proposals of levels over discrete subgoal cells
         to the cells the level below can reach by its own Q-values (it must be a discrete level).
+    :param propose_reachable_goal: with ``reachable_subgoals``, a level over discrete subgoal cells
+        whose own goal is one of those cells and reachable by the level below (by the same test)
+        proposes that goal in every greedy choice, instead of its network's argmax: the subgoal that
+        ends its pursuit on the child's attempt, the best action there is, whose value the level need
+        not learn to rank above the hundreds of other cells (its exploratory draws are unchanged).
     :param redraw_without_progress: a level whose child is still where it was (within the child's
         goal test) when the level last proposed draws its next proposal again, as a null proposal is
         (``LevelConfig.null_subgoal_redraws`` times at most, the first one always): from an unchanged
@@ -168,6 +173,7 @@ class GoalHierarchy:
         reachable_subgoals: bool = False,
         redraw_without_progress: bool = False,
         deterministic_action_scale: float = 1.0,
+        propose_reachable_goal: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -180,7 +186,12 @@ class GoalHierarchy:
         self.subgoal_test_rate = subgoal_test_rate
         self.subgoal_penalty = subgoal_penalty
         self.hindsight_action = hindsight_action
+        if propose_reachable_goal and not reachable_subgoals:
+            raise ValueError(
+                "propose_reachable_goal=True needs reachable_subgoals=True: it proposes a goal that test passes"
+            )
         self.reachable_subgoals = reachable_subgoals
+        self.propose_reachable_goal = propose_reachable_goal
         self.redraw_without_progress = redraw_without_progress
         self.deterministic_action_scale = deterministic_action_scale
         if reachable_subgoals:
@@ -219,6 +230,21 @@ class GoalHierarchy:
         limit = self.limits[index - 1]
         assert limit is not None
         return child.goal_values(states, cells) >= child.value_of_reaching_in(limit)
+
+    @staticmethod
+    def _reachable_goal_cells(level: GoalLevel, goals: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """For ``m`` rows of ``level`` (over subgoal cells) with goals ``(m, goal_dim)`` and reachable cells
+        ``allowed`` ``(m, n_cells)``: the index of the cell each goal is, where that cell is reachable,
+        else -1; ``(m,)`` int64. A goal that is no cell (another goal space) gives -1."""
+        cells = level.subgoal_cells
+        assert cells is not None
+        goals = np.asarray(goals, dtype=np.float64)
+        if goals.shape[-1] != cells.shape[-1]:
+            return np.full(goals.shape[0], -1, dtype=np.int64)
+        nearest = level.subgoal_actions(goals)  # (m,)
+        is_cell = np.all(cells[nearest] == goals, axis=1)  # (m,)
+        reachable = allowed[np.arange(goals.shape[0]), nearest]  # (m,)
+        return np.where(is_cell & reachable, nearest, -1).astype(np.int64)
 
     # ----------------------------------------------------------- the rows
     def new_rows(self, n_envs: int, state_dim: int, n_goals: int) -> HierarchyRows:
@@ -286,6 +312,9 @@ class GoalHierarchy:
                 # NaN anchors (no proposal yet in the pursuit) never pass a goal test
                 stuck = self.tests[index - 1](achieved, rows.anchors[index - 1][proposing])  # (m,)
             rows.anchors[index - 1][proposing] = achieved
+            greedy_cells = None
+            if self.propose_reachable_goal and allowed is not None:
+                greedy_cells = self._reachable_goal_cells(level, rows.goals[index][proposing], allowed)
             subgoals, buffer_actions = level.act_rows(
                 at,
                 rows.goals[index][proposing],
@@ -294,6 +323,7 @@ class GoalHierarchy:
                 achieved_subgoals=achieved,
                 allowed=allowed,
                 stuck=stuck,
+                greedy_cells=greedy_cells,
             )
             testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
             if training and self.subgoal_testing:

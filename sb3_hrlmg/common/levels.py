@@ -419,11 +419,15 @@ class GoalLevel:
         achieved_subgoals: np.ndarray | None = None,
         allowed: np.ndarray | None = None,
         stuck: np.ndarray | None = None,
+        greedy_cells: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`act` for ``m`` rows at once (one network call): ``states`` ``(m, state_dim)``, ``goals``
         ``(m, goal_dim)``, ``explore`` ``(m,)`` bool, ``achieved_subgoals`` ``(m, subgoal_dim)``,
         ``allowed`` ``(m, n_actions)`` bool; ``stuck`` ``(m,)`` bool: rows whose proposal is drawn again
-        as a null one is, at least once (``GoalHierarchy(redraw_without_progress=True)``).
+        as a null one is, at least once (``GoalHierarchy(redraw_without_progress=True)``);
+        ``greedy_cells`` ``(m,)`` int: over subgoal cells, the cell a row's greedy (non-random) choice
+        takes instead of the network's argmax, or -1 for the argmax
+        (``GoalHierarchy(propose_reachable_goal=True)``).
 
         Returns the actions in environment units ``(m, action_dim)`` (``(m,)`` indices for a discrete
         level without subgoal cells) and in the buffer's units ``(m, buffer_action_dim)``. The random
@@ -446,6 +450,8 @@ class GoalLevel:
                 if explore[row] and rng.random() < self.config.random_action_prob:
                     index = int(rng.integers(output.shape[0] - (skip >= 0)))
                     index += int(0 <= skip <= index)  # skip the excluded cell
+                elif greedy_cells is not None and greedy_cells[row] >= 0:
+                    index = int(greedy_cells[row])
                 else:
                     if allowed is not None:
                         restricted = np.where(allowed[row], output, -np.inf)

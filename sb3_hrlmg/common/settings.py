@@ -26,7 +26,7 @@ from sb3_hrlmg.envs.core import GoalSpec
 
 #: settings that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
 #: ``None`` turns them on exactly there
-GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals")
+GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals", "propose_reachable_goal")
 
 #: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
 RESOLVED_FIELDS = (
@@ -53,6 +53,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "deterministic_action_scale": 1.0,
     "terminate_on_fall": False,
     "max_updates_per_step": math.inf,
+    "propose_reachable_goal": False,
 }
 
 
@@ -118,6 +119,15 @@ class ActuatorSettings:
         cells. Without it a deterministic hierarchy can wait out the episode: the upper level keeps
         proposing a far cell, the bottom level, with equal Q-values for every action there, keeps
         walking into a wall. ``None``: whenever subgoals are discrete.
+    :param propose_reachable_goal: with ``reachable_subgoals``, a level over subgoal cells whose goal
+        is a cell the level below values as reachable proposes that goal in its greedy choices (beyond
+        the paper; its random exploratory proposals are unchanged). Why: proposing the goal ends the
+        pursuit on the next attempt, the best action there is, but the level's network must learn to
+        rank it above hundreds of cells whose values differ by less than its errors; on the m = 10
+        room the trained upper level proposed the goal in 29% of its greedy choices where it lay
+        within 15 steps, and its failed test episodes ended in a cycle of a few cells
+        (``results/README.md``, session 20). ``None``: whenever ``reachable_subgoals`` is on; a model
+        saved before the setting existed loads with False, as it was trained.
     :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
         the level below has already achieved where it stands (the subgoal test passes before it
         acts): such a proposal ends the attempt after one primitive action without progress, and a
@@ -193,6 +203,7 @@ class ActuatorSettings:
     discrete_subgoals: bool | None = None
     one_hot_cells: bool | None = None
     reachable_subgoals: bool | None = None
+    propose_reachable_goal: bool | None = None
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool | None = None
@@ -210,6 +221,11 @@ class ActuatorSettings:
                 raise ValueError(f"{name} must be None, True or False, got {choice!r}")
         if self.reachable_subgoals and self.discrete_subgoals is False:
             raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
+        if self.propose_reachable_goal and self.reachable_subgoals is False:
+            raise ValueError(
+                "propose_reachable_goal=True needs reachable_subgoals (None or True): it proposes a goal that "
+                "test passes"
+            )
         for name in ("horizon", "batch_size", "buffer_size"):
             value = getattr(self, name)
             if name != "buffer_size" and value is None:
@@ -368,6 +384,7 @@ class ActuatorSettings:
             discrete_subgoals=discrete,
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
+            propose_reachable_goal=reachable and discrete and settings.propose_reachable_goal is not False,
             # without a listed default, every proposal is kept and the policy's actions are taken
             # as they are (the paper's behaviour)
             null_subgoal_redraws=redraws if redraws is not None else 0,
@@ -422,4 +439,5 @@ class ActuatorSettings:
             reachable_subgoals=bool(self.reachable_subgoals),
             redraw_without_progress=bool(self.redraw_without_progress),
             deterministic_action_scale=float(self.deterministic_action_scale or 1.0),
+            propose_reachable_goal=bool(self.propose_reachable_goal),
         )
