@@ -61,8 +61,11 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         },
         # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
         # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned
-        # far slower (results/README.md, "The maze learner")
-        "Maze2DMultiGoal-v0": {"batch_size": 256},
+        # far slower (results/README.md, "The maze learner"). At most 0.1 updates per level per
+        # primitive step: the 40 of a long episode (up to 400 steps) unchanged, fewer once episodes
+        # are short, where a converged policy's 20-step episodes made learn 3.4x slower per step
+        # (results/README.md, session 19); every Fig. 4 room cell of HRL-MG ran with it
+        "Maze2DMultiGoal-v0": {"batch_size": 256, "max_updates_per_step": 0.1},
     },
     "HAC": {
         "AntMultiGoal-v0": {"learning_starts": 25_000},

@@ -896,6 +896,8 @@ class GroupSummary:
     :param timesteps_per_cell: mean primitive training steps per cell.
     :param wall_time_s_per_cell: mean wall-clock seconds per cell.
     :param source_cost: for a transfer group: its source group's steps and wall-clock per cell.
+    :param counted: the cells the metrics and costs average: the finished ones, or, before any has
+        finished, every cell with a batch (their latest batch).
     """
 
     group: CellGroup
@@ -904,6 +906,12 @@ class GroupSummary:
     timesteps_per_cell: float
     wall_time_s_per_cell: float
     source_cost: dict[str, float] | None = None
+    counted: list[str] = field(default_factory=list)
+
+    @property
+    def partial(self) -> bool:
+        """Whether the numbers come from cells still running (none of the group has finished)."""
+        return bool(self.cells) and not any(cell.finished for cell in self.cells)
 
     def to_dict(self) -> dict[str, Any]:
         group = self.group
@@ -928,29 +936,38 @@ class GroupSummary:
             "timesteps_per_cell": self.timesteps_per_cell,
             "wall_time_s_per_cell": self.wall_time_s_per_cell,
             "metrics": self.metrics,
+            "counted": list(self.counted),
+            "partial": self.partial,
             "cells": [asdict(cell) for cell in self.cells],
         }
 
 
 def summarize_groups(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> list[GroupSummary]:
-    """The table's rows for the groups of ``cells``, read from the cells' folders."""
+    """The table's rows for the groups of ``cells``, read from the cells' folders.
+
+    A group's numbers average its finished cells only, so that a seed stopped part-way does not pull
+    the mean of finished ones; before any cell of the group has finished, they average every cell's
+    latest batch (marked partial in the table).
+    """
     results = {cell.name: cell_result(root, cell) for cell in cells}
     summaries: dict[str, GroupSummary] = {}
     for group in experiment.groups:
         mine = [results[c.name] for c in cells if c.group == group.name and results[c.name].batches]
         if not any(c.group == group.name for c in cells):
             continue
+        counted = [cell for cell in mine if cell.finished] or mine
         metrics: dict[str, dict[str, Any]] = {}
         for key in TABLE_METRICS:
-            values = [cell.final[key] for cell in mine if key in cell.final]
+            values = [cell.final[key] for cell in counted if key in cell.final]
             if values:
                 metrics[key] = {"mean": float(np.mean(values)), "std": float(np.std(values)), "per_seed": values}
         summaries[group.name] = GroupSummary(
             group=group,
             cells=mine,
             metrics=metrics,
-            timesteps_per_cell=float(np.mean([c.timesteps for c in mine])) if mine else 0.0,
-            wall_time_s_per_cell=float(np.mean([c.wall_time_s for c in mine])) if mine else 0.0,
+            timesteps_per_cell=float(np.mean([c.timesteps for c in counted])) if counted else 0.0,
+            wall_time_s_per_cell=float(np.mean([c.wall_time_s for c in counted])) if counted else 0.0,
+            counted=[cell.name for cell in counted],
         )
     for summary in summaries.values():
         source = summary.group.actuator_from
@@ -975,7 +992,8 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
         "",
         experiment.description,
         "",
-        "Final batch's deterministic test episodes, mean ± std over seeds (population std).",
+        "Final batch's deterministic test episodes, mean ± std over the finished seeds (population std); "
+        "a group none of whose seeds has finished shows their latest batch, marked partial.",
         "",
         "| group | algorithm | env | goals | seeds (finished) | batches | success | goals reached | goals fraction "
         "| paper | steps per cell | wall-clock per cell | notes |",
@@ -996,6 +1014,11 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
                     f" (source: {s.source_cost['timesteps_per_cell']:,.0f} steps, "
                     f"{s.source_cost['wall_time_s_per_cell'] / 3600:.1f} h per cell)"
                 )
+        unfinished = len(s.cells) - sum(c.finished for c in s.cells)
+        if s.partial:
+            notes += f"{'; ' if notes else ''}partial: no seed finished, the latest batch of each"
+        elif unfinished:
+            notes += f"{'; ' if notes else ''}{unfinished} unfinished seed(s) not in the mean"
         if g.protocol.converged_success is not None:
             # the final row is the last of a streak that met the bar: say so beside the number
             notes += (

@@ -495,3 +495,34 @@ def test_recorded_settings_read_the_runners_rows_too() -> None:
     }
     with pytest.raises(ValueError, match="no run_args"):
         reproduce.recorded_settings({})
+
+
+def test_a_groups_numbers_average_its_finished_seeds_only(tmp_path: Path) -> None:
+    grid = {
+        "description": "two seeds, one stopped part-way",
+        "defaults": {"algo": "hrlmg", "env": "PointMultiGoal-v0", "seeds": [0, 1], "protocol": {"max_batches": 2}},
+        "groups": {"point": {"env_kwargs": {"n_goals": 2}}},
+    }
+    experiment = parse_experiment("two_seeds", grid)
+    cells = experiment.cells()
+
+    def write(seed: int, successes: list[float]) -> None:
+        folder = reproduce.cell_folder(tmp_path, next(c for c in cells if c.seed == seed))
+        folder.mkdir(parents=True, exist_ok=True)
+        rows = [
+            {"batch": b + 1, "timesteps": 100 * (b + 1), "wall_time_s": 1.0, "success_rate": rate}
+            for b, rate in enumerate(successes)
+        ]
+        (folder / f"curve_seed{seed}.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+
+    write(1, [0.0])  # stopped at batch 1 of 2: nothing finished yet, its latest batch is shown
+    (partial,) = reproduce.summarize_groups(experiment, cells, tmp_path)
+    assert partial.partial and partial.metrics["success_rate"]["mean"] == 0.0
+    assert "partial: no seed finished" in reproduce.markdown_table(experiment, [partial])
+    write(0, [0.5, 1.0])  # seed 0 finished: the mean is its number alone
+    (summary,) = reproduce.summarize_groups(experiment, cells, tmp_path)
+    assert not summary.partial and summary.counted == ["point_s0"]
+    assert summary.metrics["success_rate"] == {"mean": 1.0, "std": 0.0, "per_seed": [1.0]}
+    assert summary.timesteps_per_cell == 200.0
+    table = reproduce.markdown_table(experiment, [summary])
+    assert "| 2 (1) |" in table and "1 unfinished seed(s) not in the mean" in table

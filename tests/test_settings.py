@@ -172,9 +172,11 @@ def test_the_model_attributes_read_the_resolved_settings() -> None:
 
 # ------------------------------------------------------------------------------------- one rule for both
 def test_hrlmg_and_hac_build_the_same_levels_from_the_same_settings() -> None:
-    # null_subgoal_redraws given: its default differs between the two (HRL-MG 10, the HAC baseline 0)
+    # null_subgoal_redraws and max_updates_per_step given: their defaults differ between the two
+    # (HRL-MG 10 redraws and, on the maze, 0.1 updates per step; the HAC baseline 0 and no cap)
     given = {**TINY, "horizon": 6, "gamma": 0.9, "tau": 0.5, "net_arch": (8, 8), "critic_bound": 4.0}
     given["null_subgoal_redraws"] = 2
+    given["max_updates_per_step"] = 0.5
     settings = ActuatorSettings(**given)  # type: ignore[arg-type]
     for env_id in ("PointMultiGoal-v0", "Maze2DMultiGoal-v0"):
         env_kwargs = {"m": 0} if env_id.startswith("Maze") else {}

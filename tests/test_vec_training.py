@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -255,6 +256,11 @@ def test_vec_normalize_is_refused_with_the_reason() -> None:
         HRLMG(env)
 
 
+def test_the_maze_caps_its_updates_per_step_by_default() -> None:
+    assert HRLMG("Maze2DMultiGoal-v0").max_updates_per_step == 0.1
+    assert HRLMG("PointMultiGoal-v0").max_updates_per_step == math.inf
+
+
 def test_max_updates_per_step_arithmetic() -> None:
     model = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=0.1)
     phases = []
@@ -263,7 +269,7 @@ def test_max_updates_per_step_arithmetic() -> None:
         phases.append(model._phase_gradient_steps())
     # 2.5 -> 2 (0.5 carried), 0.5 + 2.5 -> 3, 100 -> the 40 of gradient_steps (surplus dropped), 0.5 -> 0
     assert phases == [2, 3, 40, 0]
-    uncapped = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40)
+    uncapped = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=math.inf)
     uncapped._steps_since_phase = 1
     assert uncapped._phase_gradient_steps() == 40
 
@@ -280,7 +286,7 @@ def test_max_updates_per_step_caps_the_updates_of_short_episodes() -> None:
         model.learn(2_000)
         return model
 
-    uncapped, capped = trained(), trained(max_updates_per_step=0.1)
+    uncapped, capped = trained(max_updates_per_step=math.inf), trained(max_updates_per_step=0.1)
     for model in (uncapped, capped):
         assert model._episode_num >= 10
     # without the cap every phase of a warm level runs gradient_steps updates

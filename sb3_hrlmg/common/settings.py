@@ -85,8 +85,8 @@ class ActuatorSettings:
         updates per step, and the cost per step, grow with the success (the maze's 20-step episodes
         of a converged run cost 40 updates each). Long episodes keep ``gradient_steps`` exactly. HRL-MG's
         selector follows the same share of its ``selector_gradient_steps``. ``None``: the environment's
-        value in ``sb3_hrlmg.defaults``, ``math.inf`` where none is listed; a model saved before the
-        setting existed loads with ``math.inf``, as it was trained.
+        value in ``sb3_hrlmg.defaults`` (0.1 for HRL-MG on the maze), ``math.inf`` where none is listed; a
+        model saved before the setting existed loads with ``math.inf``, as it was trained.
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
     :param gamma: discount factor of the goal levels.

@@ -1,0 +1,47 @@
+"""benchmarks/upper_level_choices.py: the upper level's proposals measured against the maze's shortest paths."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from sb3_hrlmg import HRLMG
+
+ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("upper_level_choices", ROOT / "benchmarks" / "upper_level_choices.py")
+assert spec is not None and spec.loader is not None
+choices = importlib.util.module_from_spec(spec)
+sys.modules["upper_level_choices"] = choices
+spec.loader.exec_module(choices)
+
+
+def test_the_report_counts_every_pair_once() -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=1, layout="room"), seed=0)
+    report = choices.choices_report(model, {"m": 1, "layout": "room"}, pairs=300, near=6, seed=0)
+    assert sum(band["pairs"] for band in report["bands"]) == 300
+    assert 0 <= report["pairs_near"] <= 300
+    assert all(0.0 <= band["no_progress"] <= 1.0 for band in report["bands"])
+    # a chain of hops is worth at most 0 (its goal reached on the first), less the longer it is
+    values = [band["value_shortest_chain"] for band in report["bands"]]
+    assert all(value <= 0.0 for value in values) and values == sorted(values, reverse=True)
+    assert "free cells" in choices.format_report(report)
+
+
+def test_an_upper_level_that_only_values_the_goal_always_proposes_it() -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=1, layout="room"), seed=0)
+    upper = model.actuator.levels[-1]
+    cells = upper.subgoal_cells
+    assert cells is not None
+    # every cell reachable; the network's input is the goal cell and its only high output that cell
+    model.actuator.reachable_cells = lambda index, states: np.ones((len(states), len(cells)), dtype=bool)  # type: ignore[method-assign]
+    upper._policy_input = lambda states, goals: np.asarray(goals, dtype=np.float64)  # type: ignore[method-assign]
+    upper._network = lambda goals: np.where((goals[:, None, :] == cells[None]).all(axis=2), 0.0, -1.0)  # type: ignore[method-assign]
+    report = choices.choices_report(model, {"m": 1, "layout": "room"}, pairs=200, near=6, seed=1)
+    assert report["pairs_near"] > 0
+    assert report["goal_share"] == 1.0 and report["goal_rank_mean"] == 0.0
+    # one hop straight to the goal: every proposal makes all the progress there is
+    assert all(band["no_progress"] == 0.0 for band in report["bands"])
