@@ -57,3 +57,4 @@ Maze2DMultiGoal-v0:
   learning_starts: 5000
   batch_size: 256
   gradient_steps: 40
+  max_updates_per_step: 0.1
