@@ -241,6 +241,22 @@ def test_greedy_choice_keeps_to_allowed_cells_and_exploration_does_not() -> None
     assert not explored <= set(np.flatnonzero(allowed))
 
 
+def first_proposal(model: HRLMG, obs: dict[str, np.ndarray], reachable: list[int]) -> int:
+    """The cell index the upper level proposes first from ``obs`` in a deterministic episode, with the
+    bottom level made to value exactly the cells ``reachable`` as reachable within H."""
+    threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
+
+    def goal_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        values = np.full((*np.shape(states)[:-1], len(goals)), threshold - 1.0)
+        values[..., reachable] = threshold
+        return values
+
+    model.bottom.goal_values = goal_values  # type: ignore[method-assign]
+    _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
+    assert state is not None
+    return int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
+
+
 @pytest.mark.parametrize("reachable", [True, False])
 def test_upper_level_proposes_only_cells_the_bottom_level_can_reach(reachable: bool) -> None:
     # one goal: the selector's choice is known
@@ -257,19 +273,7 @@ def test_upper_level_proposes_only_cells_the_bottom_level_can_reach(reachable: b
     )
     # pretend the bottom level reaches exactly one cell within H, not the one the upper level prefers
     reachable_index = (greedy + 1) % len(cells)
-    threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
-
-    def goal_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        values = np.full((*np.shape(states)[:-1], len(goals)), threshold - 1.0)
-        values[..., reachable_index] = threshold
-        return values
-
-    model.bottom.goal_values = goal_values  # type: ignore[method-assign]
-    _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
-    assert state is not None
-    subgoal = np.asarray(state)[0, model.actuator._subgoal_slice(0)]
-    proposed = int(model.upper.subgoal_action(subgoal)[0])
-    assert (proposed == reachable_index) is reachable
+    assert (first_proposal(model, obs, [reachable_index]) == reachable_index) is reachable
 
 
 def test_reachable_subgoals_errors_name_the_parameter() -> None:
@@ -396,22 +400,10 @@ def test_upper_level_proposes_its_goal_when_the_bottom_level_can_reach_it(propos
         return outputs
 
     model.upper._network = upper_outputs  # type: ignore[method-assign]
-    threshold = model.bottom.value_of_reaching_in(model.horizon)  # type: ignore[arg-type]
-
-    def proposal(reachable: list[int]) -> int:
-        def goal_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
-            values = np.full((*np.shape(states)[:-1], len(goals)), threshold - 1.0)
-            values[..., reachable] = threshold
-            return values
-
-        model.bottom.goal_values = goal_values  # type: ignore[method-assign]
-        _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
-        assert state is not None
-        return int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
-
-    assert proposal([goal_index, preferred]) == (goal_index if propose_goal else preferred)
+    proposed = first_proposal(model, obs, [goal_index, preferred])
+    assert proposed == (goal_index if propose_goal else preferred)
     # an unreachable goal is never forced: the network's choice among the reachable cells
-    assert proposal([preferred]) == preferred
+    assert first_proposal(model, obs, [preferred]) == preferred
 
 
 def test_the_goal_proposal_leaves_exploration_and_random_draws_alone() -> None:
