@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import gymnasium as gym
 import pytest
+from benchmark_scripts import load_benchmark
 
 from sb3_hrlmg import HRLMG
 
@@ -16,13 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SMALL = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 16, "buffer_size": 5_000}
 
 
-def load_script(name: str):  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+load_script = load_benchmark
 
 
 def write_old_layout(out: Path, steps: int, curve_steps: int) -> None:

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("plot_fig4", ROOT / "benchmarks" / "plot_fig4.py")
-assert spec is not None and spec.loader is not None
-plot_fig4 = importlib.util.module_from_spec(spec)
-sys.modules["plot_fig4"] = plot_fig4
-spec.loader.exec_module(plot_fig4)
+from benchmark_scripts import load_benchmark
+
+plot_fig4 = load_benchmark("plot_fig4")
 
 
 def group(label: str, m: int, rates: list[float] | None, paper: float | None = None) -> dict[str, Any]:

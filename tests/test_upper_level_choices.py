@@ -2,21 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
+from benchmark_scripts import load_benchmark
 
 from sb3_hrlmg import HRLMG
 
-ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("upper_level_choices", ROOT / "benchmarks" / "upper_level_choices.py")
-assert spec is not None and spec.loader is not None
-choices = importlib.util.module_from_spec(spec)
-sys.modules["upper_level_choices"] = choices
-spec.loader.exec_module(choices)
+choices = load_benchmark("upper_level_choices")
 
 
 def test_the_report_counts_every_pair_once() -> None:
