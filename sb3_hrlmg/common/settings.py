@@ -124,7 +124,7 @@ class ActuatorSettings:
         the paper; its random exploratory proposals are unchanged). Why: proposing the goal ends the
         pursuit on the next attempt, the best action there is, but the level's network must learn to
         rank it above hundreds of cells whose values differ by less than its errors; on the m = 10
-        room the trained upper level proposed the goal in 29% of its greedy choices where it lay
+        room the trained upper level proposed the goal in 31% of its greedy choices where it lay
         within 15 steps, and its failed test episodes ended in a cycle of a few cells
         (``results/README.md``, session 20). ``None``: whenever ``reachable_subgoals`` is on; a model
         saved before the setting existed loads with False, as it was trained.
