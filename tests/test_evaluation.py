@@ -6,16 +6,15 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_scripts import load_benchmark
 from stable_baselines3 import DDPG
 
 from sb3_hrlmg import HAC, HRLMG
@@ -243,16 +242,8 @@ def test_evaluation_report_one_layout_for_records_and_plain_episodes(point_hrlmg
         evaluation_report([], **common)
 
 
-def load_compare() -> Any:
-    spec = importlib.util.spec_from_file_location("compare_script", ROOT / "benchmarks" / "compare.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_compare_script(tmp_path: Path) -> None:
-    compare = load_compare()
+    compare = load_benchmark("compare")
     write_curves(tmp_path / "fast", {0: [0.2, 0.95, 1.0], 1: [0.1, 0.6, 0.91]})
     write_curves(tmp_path / "slow", {0: [0.0, 0.1, 0.3], 1: [0.0, 0.2, 0.4]})
     out = tmp_path / "cmp"
@@ -341,7 +332,7 @@ def test_read_tensorboard_curves(tmp_path: Path) -> None:
 
 
 def test_compare_script_reads_zoo_and_tensorboard_logs(tmp_path: Path) -> None:
-    compare = load_compare()
+    compare = load_benchmark("compare")
     write_zoo_run(tmp_path / "logs" / "hrlmg" / "PointMultiGoal-v0_1", [[0, 0], [1, 1], [1, 1]])
     write_tensorboard_run(tmp_path / "tb" / "HAC_1", [0.0, 0.5])
     write_curves(tmp_path / "own", {0: [0.2, 0.95]})

@@ -2,33 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
-
 import gymnasium as gym
 import numpy as np
+from benchmark_scripts import load_benchmark
 
 from sb3_hrlmg import HRLMG
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_diagnosis() -> ModuleType:
-    """The benchmark script as a module (benchmarks/ is not a package)."""
-    spec = importlib.util.spec_from_file_location(
-        "goal_chain_diagnosis", ROOT / "benchmarks" / "goal_chain_diagnosis.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["goal_chain_diagnosis"] = module
-    spec.loader.exec_module(module)
-    return module
-
 
 def test_chain_report_links_add_up() -> None:
-    module = load_diagnosis()
+    module = load_benchmark("goal_chain_diagnosis")
 
     model = HRLMG("PointMultiGoal-v0", seed=0, selector="nearest")
     report = module.chain_report(model, "PointMultiGoal-v0", n_goals=2, episodes=4, seed=0)
@@ -42,7 +24,7 @@ def test_chain_report_links_add_up() -> None:
 
 
 def test_chain_report_plays_the_maze_with_its_keywords() -> None:
-    module = load_diagnosis()
+    module = load_benchmark("goal_chain_diagnosis")
     maze = {"m": 0, "layout": "room"}
     model = HRLMG(gym.make("Maze2DMultiGoal-v0", n_goals=2, **maze), seed=0, selector="nearest")
     report = module.chain_report(model, "Maze2DMultiGoal-v0", n_goals=2, episodes=2, seed=0, env_kwargs=maze)
@@ -51,7 +33,7 @@ def test_chain_report_plays_the_maze_with_its_keywords() -> None:
 
 
 def test_subgoal_cycles_are_found_by_their_period() -> None:
-    module = load_diagnosis()
+    module = load_benchmark("goal_chain_diagnosis")
     a, b, c = (np.array([float(i), 2.0]) for i in range(3))
     assert module.subgoal_cycle_period([c, a, b, a, b, a, b, a, b]) == 2
     assert module.subgoal_cycle_period([a] * 4) == 1
@@ -61,7 +43,7 @@ def test_subgoal_cycles_are_found_by_their_period() -> None:
 
 
 def test_rooms_report_accounts_for_every_option_and_time_out() -> None:
-    module = load_diagnosis()
+    module = load_benchmark("goal_chain_diagnosis")
 
     model = HRLMG("PointFourRoomsMultiGoal-v0", seed=0, selector="nearest")
     report = module.chain_report(model, "PointFourRoomsMultiGoal-v0", n_goals=2, episodes=3, seed=0)

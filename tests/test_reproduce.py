@@ -6,7 +6,6 @@ benchmarks/compare.py --train) on tiny budgets."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import shutil
 import signal
@@ -16,18 +15,16 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import gymnasium as gym
 import pytest
+from benchmark_scripts import load_benchmark
 
 import sb3_hrlmg
 from sb3_hrlmg import reproduce
 from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, train_cell
 from sb3_hrlmg.reproduce import load_experiment, main, maze_step_budget, parse_experiment
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -> None:
@@ -334,20 +331,12 @@ def test_smoke_experiment_end_to_end_on_ray(
 
 
 # ------------------------------------------------------------------- the scripts that front the runner
-def load_script(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(f"{name}_script", ROOT / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def curve(folder: Path, seed: int = 0) -> list[dict[str, Any]]:
     return [json.loads(line) for line in (folder / f"curve_seed{seed}.jsonl").read_text().splitlines()]
 
 
 def test_maze_sweep_builds_fig4s_cells() -> None:
-    sweep = load_script("maze_sweep")
+    sweep = load_benchmark("maze_sweep")
     argv = ["--m", "0", "5", "19", "--steps", "hrlmg=500000", "qlearning=5000000", "--seeds", "0", "1"]
     argv += ["--out", "x/fig"]
     fig4_options = [
@@ -374,7 +363,7 @@ def test_maze_sweep_builds_fig4s_cells() -> None:
 
 
 def test_maze_sweep_runs_through_the_runner(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    sweep = load_script("maze_sweep")
+    sweep = load_benchmark("maze_sweep")
     out = tmp_path / "sweep"
     hyperparams = {"learning_starts": 20, "batch_size": 16, "gradient_steps": 1, "buffer_size": 1000}
     argv = [
@@ -398,7 +387,7 @@ def test_maze_sweep_runs_through_the_runner(tmp_path: Path, capsys: pytest.Captu
 
 
 def test_compare_train_runs_through_the_runner(tmp_path: Path) -> None:
-    compare = load_script("compare")
+    compare = load_benchmark("compare")
     out = tmp_path / "cmp"
     tiny = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 10000}
     argv = [
