@@ -896,6 +896,8 @@ class HierarchicalAlgorithm(CheckedLoad):
                         "this model (same environment and arguments)"
                     )
         for name, level in self._goal_levels().items():
+            # the hindsight window is the hierarchy's setting, not the saved buffer's
+            buffers[name].future_window = level.buffer.future_window
             level.buffer = buffers[name]
             level.model.replay_buffer = buffers[name]
             if truncate_last_traj:

@@ -112,6 +112,10 @@ class GoalSequenceBuffer(DictReplayBuffer):
     :param her_ratio: share of sampled transitions that get a hindsight goal, in [0, 1]
         (SB3's ``n_sampled_goal=k`` corresponds to ``k / (k + 1)``).
     :param goal_selection_strategy: "future" or "final".
+    :param future_window: "future" hindsight goals are achieved at most this many transitions
+        later, counting the transition itself; ``None``: anywhere later in its sequence (SB3's
+        "future"). With sequences longer than a level's attempts (a hierarchy's
+        ``hindsight_across_subgoals``) it keeps the relabelled goals within the level's reach.
     :param optimize_memory_usage: unsupported, must be False.
     :param handle_timeout_termination: unused; time limits never set ``done`` here.
     """
@@ -126,6 +130,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
         n_envs: int = 1,
         her_ratio: float = 0.8,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
+        future_window: int | None = None,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = False,
     ) -> None:
@@ -135,12 +140,18 @@ class GoalSequenceBuffer(DictReplayBuffer):
             raise ValueError(f"GoalSequenceBuffer supports n_envs=1 only, got {n_envs}")
         if not 0.0 <= her_ratio <= 1.0:
             raise ValueError(f"her_ratio must be in [0, 1], got {her_ratio}")
+        window_ok = future_window is None or (
+            isinstance(future_window, int | np.integer) and not isinstance(future_window, bool) and future_window >= 1
+        )
+        if not window_ok:
+            raise ValueError(f"future_window must be an integer >= 1 or None, got {future_window!r}")
         if optimize_memory_usage:
             raise ValueError("GoalSequenceBuffer does not support optimize_memory_usage=True")
         super().__init__(buffer_size, observation_space, action_space, device, n_envs=1)
         self.goal_test = goal_test
         self.her_ratio = float(her_ratio)
         self.goal_selection_strategy = GoalSelectionStrategy(goal_selection_strategy)
+        self.future_window = None if future_window is None else int(future_window)
         goal_dim = int(np.prod(observation_space["desired_goal"].shape or (1,)))
         self.next_achieved = np.zeros((self.buffer_size, goal_dim), dtype=np.float32)
         self.seq_end = np.zeros(self.buffer_size, dtype=np.int64)
@@ -153,6 +164,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
         # (positions _seq_start.. of length _seq_len): close it there with the old arithmetic
         seq_start, seq_len = state.pop("_seq_start", None), state.pop("_seq_len", 0)
         self.__dict__.update(state)
+        self.__dict__.setdefault("future_window", None)  # pickled before the window existed
         if "_open" not in state:
             self._open = {}
             if seq_start is not None and seq_len > 0:
@@ -245,6 +257,8 @@ class GoalSequenceBuffer(DictReplayBuffer):
         return len(sequence)
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """``batch_size`` transitions, a share ``her_ratio`` of them with hindsight goals (within
+        ``future_window`` transitions where that is set)."""
         upper = self.buffer_size if self.full else self.pos
         if upper == 0:
             raise ValueError("cannot sample from an empty GoalSequenceBuffer")
@@ -258,6 +272,8 @@ class GoalSequenceBuffer(DictReplayBuffer):
             rows = indices[relabel]
             # later transitions of the same sequence, counted through the ring
             remaining = (self.seq_end[rows] - rows) % self.buffer_size
+            if self.future_window is not None:
+                remaining = np.minimum(remaining, self.future_window - 1)
             if self.goal_selection_strategy is GoalSelectionStrategy.FUTURE:
                 offsets = (np.random.random(rows.size) * (remaining + 1)).astype(np.int64)
             else:

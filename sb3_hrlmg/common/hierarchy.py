@@ -159,6 +159,12 @@ class GoalHierarchy:
     :param deterministic_action_scale: in prediction, a continuous bottom level that acts without
         exploration (``deterministic``) scales its actions about the action box's centre by this
         factor, in (0, 1]; training is unchanged.
+    :param hindsight_across_subgoals: a level below the top keeps one hindsight sequence per attempt
+        of the top level (an option's pursuit of its end goal), not one per goal it was given, and
+        draws its "future" hindsight goals from its next ``limits[level]`` transitions whatever goals
+        they pursued: goals it achieved within its H actions across a change of subgoal. With a
+        sequence per subgoal a level that is given near subgoals only ever sees near hindsight goals,
+        and its values call the rest of its reach unreachable (beyond the paper; off by default).
     """
 
     def __init__(
@@ -174,6 +180,7 @@ class GoalHierarchy:
         redraw_without_progress: bool = False,
         deterministic_action_scale: float = 1.0,
         propose_reachable_goal: bool = False,
+        hindsight_across_subgoals: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -194,6 +201,9 @@ class GoalHierarchy:
         self.propose_reachable_goal = propose_reachable_goal
         self.redraw_without_progress = redraw_without_progress
         self.deterministic_action_scale = deterministic_action_scale
+        self.hindsight_across_subgoals = hindsight_across_subgoals
+        for level, limit in zip(self.levels[:-1], self.limits[:-1], strict=True):
+            level.buffer.future_window = limit if hindsight_across_subgoals else None
         if reachable_subgoals:
             for child, level in zip(self.levels[:-1], self.levels[1:], strict=True):
                 if level.subgoal_cells is not None and not child.discrete:
@@ -431,7 +441,8 @@ class GoalHierarchy:
             Ant made with ``terminate_on_fall`` fell over); ``None``: none did.
 
         The attempts end by :meth:`end_attempts`. The bottom level stores its transition on every
-        row; where a level's attempt ended its sequence is closed, and the level above stores its
+        row; where a level's attempt ended its sequence is closed (below the top, with
+        ``hindsight_across_subgoals``, only where the top level's attempt ended), and the level above stores its
         transition with the hindsight action, and the penalty transition when the attempt was a
         missed subgoal test. On a ``failed`` row every level's transition of the step is a penalty
         transition instead (reward ``subgoal_penalty``, the critics' lower bound, no bootstrap, never
@@ -456,6 +467,8 @@ class GoalHierarchy:
                 row=row,
             )
         ends: list[PursuitEnd] = []
+        # (n_envs,) bool: rows whose top-level attempt ended (``ended`` stops at the highest level that ended)
+        top_ended = ended[top] if len(ended) == self.n_levels else np.zeros(n_envs, dtype=bool)
         for index, level_ended in enumerate(ended):
             level = self.levels[index]
             if index > 0:
@@ -465,7 +478,8 @@ class GoalHierarchy:
                 )
             for row in map(int, np.flatnonzero(level_ended)):
                 if index < top:
-                    level.buffer.end_sequence(row=row)
+                    if not self.hindsight_across_subgoals or top_ended[row]:
+                        level.buffer.end_sequence(row=row)
                     continue
                 goal_index = int(rows.end_goal_index[row])
                 first_reached = int(rows.first_reached[row])

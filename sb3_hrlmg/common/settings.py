@@ -176,6 +176,10 @@ class ActuatorSettings:
         saved before the setting existed loads with False.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
     :param goal_selection_strategy: "future" or "final".
+    :param hindsight_across_subgoals: the levels below the top draw their "future" hindsight goals
+        from their next H transitions across the subgoals of one option, not from the transitions
+        of one subgoal only (beyond the paper; see
+        :class:`~sb3_hrlmg.common.hierarchy.GoalHierarchy`).
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
         fastest on one thread, which leaves the other core to the simulation); ``None`` leaves it.
     """
@@ -212,6 +216,7 @@ class ActuatorSettings:
     terminate_on_fall: bool | None = None
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
+    hindsight_across_subgoals: bool = False
     torch_num_threads: int | None = 1
 
     def __post_init__(self) -> None:
@@ -252,6 +257,8 @@ class ActuatorSettings:
             raise ValueError(
                 f"redraw_without_progress must be None, True or False, got {self.redraw_without_progress!r}"
             )
+        if not isinstance(self.hindsight_across_subgoals, bool | np.bool_):
+            raise ValueError(f"hindsight_across_subgoals must be True or False, got {self.hindsight_across_subgoals!r}")
         if self.terminate_on_fall is not None and not isinstance(self.terminate_on_fall, bool | np.bool_):
             raise ValueError(f"terminate_on_fall must be None, True or False, got {self.terminate_on_fall!r}")
         for name in ("primitive_action_scale", "deterministic_action_scale"):
@@ -440,4 +447,5 @@ class ActuatorSettings:
             redraw_without_progress=bool(self.redraw_without_progress),
             deterministic_action_scale=float(self.deterministic_action_scale or 1.0),
             propose_reachable_goal=bool(self.propose_reachable_goal),
+            hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
         )
