@@ -12,7 +12,9 @@ actions, never its own cell) and measures it with the maze's breadth-first dista
   than from the state (a deterministic chain of such proposals can cycle);
 * the greedy values over all cells and over the reachable ones, against the value of the shortest
   chain of H-step hops (``-(1 - gamma ** (hops - 1)) / (1 - gamma)``), where a model with
-  ``propose_reachable_goal`` would not ask its network at all for goals within reach.
+  ``propose_reachable_goal`` would not ask its network at all for goals within reach;
+* ``bottom_reach``: the cells the bottom level's values call reachable within H actions (the cells
+  the upper level may propose) against the cells within H steps, by distance.
 
 Example (the fig4_room m = 10 cell before the goal proposal; ``results/README.md``, session 20)::
 
@@ -109,7 +111,43 @@ def choices_report(model: Any, env_kwargs: dict[str, Any], pairs: int, near: int
                 "value_shortest_chain": float(true_value[band].mean()),
             }
         )
+    report["bottom_reach"] = bottom_reach_report(hierarchy, unwrapped, states, cells, rng)
     return report
+
+
+def bottom_reach_report(
+    hierarchy: Any, unwrapped: Any, states: np.ndarray, cells: np.ndarray, rng: np.random.Generator, sources: int = 200
+) -> dict[str, Any]:
+    """The reach test the upper level's proposals go through (``GoalHierarchy.reachable_cells``: the
+    level below values a cell as reached within its H actions) against the maze's shortest paths, from
+    ``sources`` random free cells ``states`` ``(n_cells, state_dim)`` to every free cell ``cells``.
+
+    ``precision``: the share of cells called reachable that lie within H steps; ``recall``: the share of
+    the cells within H steps called reachable; ``called_reachable_by_distance[d - 1]``: the share of the
+    cells d steps away called reachable, for d = 1 .. H + 5 (d > H cannot be reached in H actions).
+    """
+    n_cells = len(cells)
+    chosen = rng.choice(n_cells, size=min(sources, n_cells), replace=False)  # (k,)
+    called = hierarchy.reachable_cells(len(hierarchy.levels) - 1, states[chosen])  # (k, n_cells)
+    if called is None:
+        raise ValueError("the model's hierarchy has no reach test (reachable_subgoals is off)")
+    xy = cells.astype(np.int64)
+    distance = np.stack([unwrapped.distances_from(cells[i])[xy[:, 1], xy[:, 0]] for i in chosen])  # (k, n_cells)
+    horizon = int(hierarchy.limits[0])
+    other = distance > 0  # a level never proposes the cell it stands on
+    within = other & (distance <= horizon)
+    called = called & other
+    by_distance = [
+        float(called[distance == d].mean()) if np.any(distance == d) else float("nan") for d in range(1, horizon + 6)
+    ]
+    return {
+        "sources": len(chosen),
+        "called_reachable_mean": float(called.sum(axis=1).mean()),
+        "within_horizon_mean": float(within.sum(axis=1).mean()),
+        "precision": float((called & within).sum() / max(called.sum(), 1)),
+        "recall": float((called & within).sum() / max(within.sum(), 1)),
+        "called_reachable_by_distance": by_distance,
+    }
 
 
 def format_report(report: dict[str, Any]) -> str:
@@ -126,6 +164,13 @@ def format_report(report: dict[str, Any]) -> str:
             f"progress {band['progress_mean']:.1f} steps; greedy value {band['value_reachable']:.2f} "
             f"(all cells {band['value_all']:.2f}) vs shortest chain {band['value_shortest_chain']:.2f}"
         )
+    reach = report["bottom_reach"]
+    shares = ", ".join(f"{share:.2f}" for share in reach["called_reachable_by_distance"])
+    lines.append(
+        f"the bottom level's reach test from {reach['sources']} cells: {reach['called_reachable_mean']:.1f} cells "
+        f"called reachable, {reach['within_horizon_mean']:.1f} within H steps (precision {reach['precision']:.2f}, "
+        f"recall {reach['recall']:.2f}); called reachable at distance 1 .. H + 5: {shares}"
+    )
     return "\n".join(lines)
 
 

@@ -21,6 +21,32 @@ def test_the_report_counts_every_pair_once() -> None:
     values = [band["value_shortest_chain"] for band in report["bands"]]
     assert all(value <= 0.0 for value in values) and values == sorted(values, reverse=True)
     assert "free cells" in choices.format_report(report)
+    reach = report["bottom_reach"]
+    assert 0.0 <= reach["precision"] <= 1.0 and 0.0 <= reach["recall"] <= 1.0
+    assert len(reach["called_reachable_by_distance"]) == int(model.actuator.limits[0]) + 5
+
+
+def test_a_reach_test_that_calls_exactly_the_cells_within_h_steps_scores_one() -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=1, layout="room"), seed=0)
+    env = gym.make("Maze2DMultiGoal-v0", m=1, layout="room").unwrapped
+    cells = model.actuator.levels[-1].subgoal_cells
+    assert cells is not None
+    horizon = int(model.actuator.limits[0])
+    xy = cells.astype(np.int64)
+
+    def exact(index: int, states: np.ndarray) -> np.ndarray:
+        # the state's first two entries are its cell (x, y) on the maze
+        return np.stack(
+            [((d := env.distances_from(state[:2])[xy[:, 1], xy[:, 0]]) > 0) & (d <= horizon) for state in states]
+        )
+
+    model.actuator.reachable_cells = exact  # type: ignore[method-assign]
+    states = env.observation_table[xy[:, 1], xy[:, 0]]
+    reach = choices.bottom_reach_report(model.actuator, env, states, cells, np.random.default_rng(0), sources=40)
+    assert reach["precision"] == 1.0 and reach["recall"] == 1.0
+    shares = reach["called_reachable_by_distance"]
+    assert all(share == 1.0 for share in shares[:horizon] if share == share)
+    assert all(share == 0.0 for share in shares[horizon:] if share == share)
 
 
 def test_an_upper_level_that_only_values_the_goal_always_proposes_it() -> None:
