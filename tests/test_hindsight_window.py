@@ -13,7 +13,6 @@ from gymnasium import spaces
 from envs.core import GoalTest
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.common.buffers import GoalSequenceBuffer
-from sb3_hrlmg.common.settings import ActuatorSettings
 
 
 def _line_buffer(length: int, future_window: int | None) -> GoalSequenceBuffer:
@@ -52,11 +51,6 @@ def test_future_goals_stay_within_the_window(future_window: int | None) -> None:
 def test_a_bad_future_window_is_named(future_window: object) -> None:
     with pytest.raises(ValueError, match="future_window must be an integer >= 1 or None"):
         _line_buffer(2, future_window)  # type: ignore[arg-type]
-
-
-def test_the_setting_must_be_a_bool() -> None:
-    with pytest.raises(ValueError, match="hindsight_across_subgoals must be True or False"):
-        ActuatorSettings(hindsight_across_subgoals="yes")  # type: ignore[arg-type]
 
 
 def _sequence_count(buffer: GoalSequenceBuffer) -> int:

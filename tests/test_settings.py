@@ -78,6 +78,7 @@ BAD_VALUES = [
     ("her_ratio", 1.1, r"in \[0, 1\]"),
     ("goal_selection_strategy", "episode", r"one of \['future', 'final'\]"),
     ("torch_num_threads", 0, "integer >= 1, or None"),
+    ("hindsight_across_subgoals", "yes", "True or False"),
 ]
 
 
