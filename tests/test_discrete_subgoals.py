@@ -447,3 +447,68 @@ def test_a_maze_model_saved_before_the_goal_proposal_loads_without_it() -> None:
     published = Path(__file__).resolve().parent.parent / "models" / "hrlmg_maze5.zip"
     assert HRLMG.load(published).actuator.propose_reachable_goal is False
     assert HRLMG.load(published, propose_reachable_goal=True).actuator.propose_reachable_goal is True
+
+
+def proposals_when_every_subgoal_is_reached(model: HRLMG, steps: int) -> list[int]:
+    """The cells a deterministic upper level proposes in turn when its agent stands on each proposal at
+    the next prediction (as a bottom level that always arrives would leave it), from the reset cell."""
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1)
+    obs, _ = env.reset(seed=0)
+    table = env.unwrapped.observation_table  # type: ignore[attr-defined]
+    cells = model.upper.subgoal_cells
+    assert cells is not None
+    state, start, proposals = None, np.ones(1, dtype=bool), []
+    for _ in range(steps):
+        _, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(1, dtype=bool)
+        index = int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
+        proposals.append(index)
+        x, y = cells[index].astype(np.int64)
+        obs = {**obs, "observation": table[y, x].copy(), "achieved_goal": cells[index].copy()}
+    return proposals
+
+
+@pytest.mark.parametrize("avoid", [True, False])
+def test_a_deterministic_upper_level_does_not_cycle_with_avoid_repeated_subgoals(avoid: bool) -> None:
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), seed=0, avoid_repeated_subgoals=avoid, **TINY)
+    assert model.actuator.avoid_repeated_subgoals is avoid
+    cells = model.upper.subgoal_cells
+    assert cells is not None
+    # every cell reachable, the goal not among the preferred ones; the network ranks cells 0, 1, 2, ... first
+    model.bottom.goal_values = lambda states, goals: np.zeros((*np.shape(states)[:-1], len(goals)))  # type: ignore[method-assign]
+    model.actuator.propose_reachable_goal = False
+    preference = -np.arange(len(cells), dtype=np.float64)
+    model.upper._network = lambda inputs: np.tile(preference, (inputs.shape[0], 1))  # type: ignore[method-assign]
+    limit = model.actuator.limits[-1]  # subgoals per attempt of the top level (an option)
+    assert limit == 4
+    proposals = proposals_when_every_subgoal_is_reached(model, steps=limit + 1)
+    if avoid:
+        # never a cell proposed (or stood on) before in the attempt: the next-ranked fresh cell; the
+        # next attempt starts afresh
+        assert proposals == [0, 1, 2, 3, 0]
+    else:
+        # from cell 0 its best is cell 1, from cell 1 cell 0 again: a cycle to the step limit
+        assert proposals == [0, 1, 0, 1, 0]
+
+
+def test_avoid_repeated_subgoals_is_a_prediction_rule_on_the_maze_only() -> None:
+    with pytest.raises(ValueError, match="avoid_repeated_subgoals=True needs reachable_subgoals"):
+        HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), reachable_subgoals=False, avoid_repeated_subgoals=True, **TINY)
+    assert HRLMG(gym.make("Maze2DMultiGoal-v0", m=0), **TINY).avoid_repeated_subgoals is True
+    assert HRLMG("PointMultiGoal-v0", **TINY).avoid_repeated_subgoals is False
+    # training's rows keep no memory of their proposals: its choices are unchanged
+    model = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), seed=0, **TINY)
+    model.learn(200)
+    plain = HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), seed=0, avoid_repeated_subgoals=False, **TINY)
+    plain.learn(200)
+    for level, plain_level in zip(model.actuator.levels, plain.actuator.levels, strict=True):
+        assert level.buffer.pos == plain_level.buffer.pos
+        np.testing.assert_array_equal(
+            level.buffer.actions[: level.buffer.pos], plain_level.buffer.actions[: level.buffer.pos]
+        )
+
+
+def test_a_maze_model_saved_before_avoid_repeated_subgoals_loads_without_it() -> None:
+    published = Path(__file__).resolve().parent.parent / "models" / "hrlmg_maze5.zip"
+    assert HRLMG.load(published).actuator.avoid_repeated_subgoals is False
+    assert HRLMG.load(published, avoid_repeated_subgoals=True).actuator.avoid_repeated_subgoals is True

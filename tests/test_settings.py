@@ -15,7 +15,7 @@ import pytest
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.settings import RESOLVED_FIELDS, ActuatorSettings
+from sb3_hrlmg.common.settings import GRID_OPTIONS, RESOLVED_FIELDS, ActuatorSettings
 from sb3_hrlmg.envs.core import GoalSpec
 from sb3_hrlmg.protocol import resolved_hyperparameters
 
@@ -73,6 +73,7 @@ BAD_VALUES = [
     ("one_hot_cells", 1, "None, True or False"),
     ("reachable_subgoals", 1, "None, True or False"),
     ("propose_reachable_goal", "yes", "None, True or False"),
+    ("avoid_repeated_subgoals", 2, "None, True or False"),
     ("null_subgoal_redraws", -1, "integer >= 0"),
     ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("her_ratio", 1.1, r"in \[0, 1\]"),
@@ -133,11 +134,12 @@ def test_the_grid_options_follow_the_subgoal_cells() -> None:
     maze = ActuatorSettings().resolve(maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0})
     assert (maze.discrete_subgoals, maze.one_hot_cells, maze.reachable_subgoals) == (True, True, True)
     assert maze.propose_reachable_goal is True and point.propose_reachable_goal is False
+    assert maze.avoid_repeated_subgoals is True and point.avoid_repeated_subgoals is False
     continuous = ActuatorSettings(discrete_subgoals=False).resolve(
         maze_spec(), 50, 2, {**UPDATES, "learning_starts": 0}
     )
     assert continuous.reachable_subgoals is False and continuous.one_hot_cells is True
-    for name in ("discrete_subgoals", "one_hot_cells", "reachable_subgoals", "propose_reachable_goal"):
+    for name in GRID_OPTIONS:
         with pytest.raises(ValueError, match=rf"{name}=True needs an environment whose goal_spec lists subgoal_cells"):
             ActuatorSettings(**{name: True}).resolve(point_spec(), 200, 2, {**UPDATES, "learning_starts": 0})
 

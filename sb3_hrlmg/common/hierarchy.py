@@ -33,7 +33,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -109,6 +109,9 @@ class HierarchyRows:
         a child that is still there when level ``i`` proposes again made no progress in the attempt.
     :param subgoals_needed: some row's bottom level has no goal (its attempt ended, or the pursuit
         just began): a level above must propose before the next primitive action.
+    :param proposed_cells: per level (bottom first), for a level over subgoal cells under
+        ``GoalHierarchy(avoid_repeated_subgoals=True)``, the cells it proposed, or stood on when it
+        proposed, in its current attempt, ``(n_envs, n_cells)`` bool; ``None`` for the other levels.
     """
 
     goals: list[np.ndarray]
@@ -124,6 +127,7 @@ class HierarchyRows:
     child_hits: np.ndarray
     anchors: list[np.ndarray]
     subgoals_needed: bool = True
+    proposed_cells: list[np.ndarray | None] = field(default_factory=list)
 
     @property
     def n_envs(self) -> int:
@@ -165,6 +169,11 @@ class GoalHierarchy:
         they pursued: goals it achieved within its H actions across a change of subgoal. With a
         sequence per subgoal a level that is given near subgoals only ever sees near hindsight goals,
         and its values call the rest of its reach unreachable (beyond the paper; off by default).
+    :param avoid_repeated_subgoals: with ``reachable_subgoals``, in prediction a level over subgoal
+        cells never proposes a cell it already proposed, or stood on when it proposed, in its current
+        attempt, while a reachable cell it has not is left (the goal proposed by
+        ``propose_reachable_goal`` excepted): a deterministic upper level whose values are flat far from
+        its goal otherwise cycles between two or three cells to the step limit. Training is unchanged.
     """
 
     def __init__(
@@ -181,6 +190,7 @@ class GoalHierarchy:
         deterministic_action_scale: float = 1.0,
         propose_reachable_goal: bool = False,
         hindsight_across_subgoals: bool = False,
+        avoid_repeated_subgoals: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -202,6 +212,11 @@ class GoalHierarchy:
         self.redraw_without_progress = redraw_without_progress
         self.deterministic_action_scale = deterministic_action_scale
         self.hindsight_across_subgoals = hindsight_across_subgoals
+        if avoid_repeated_subgoals and not reachable_subgoals:
+            raise ValueError(
+                "avoid_repeated_subgoals=True needs reachable_subgoals=True: it narrows the cells that test passes"
+            )
+        self.avoid_repeated_subgoals = avoid_repeated_subgoals
         for level, limit in zip(self.levels[:-1], self.limits[:-1], strict=True):
             level.buffer.future_window = limit if hindsight_across_subgoals else None
         if reachable_subgoals:
@@ -242,6 +257,13 @@ class GoalHierarchy:
         return child.goal_values(states, cells) >= child.value_of_reaching_in(limit)
 
     @staticmethod
+    def _unrepeated_cells(allowed: np.ndarray, proposed: np.ndarray) -> np.ndarray:
+        """``allowed`` ``(m, n_cells)`` less the cells ``proposed`` ``(m, n_cells)`` in the attempt, on the
+        rows where some allowed cell is left; the other rows keep ``allowed``."""
+        fresh = allowed & ~proposed  # (m, n_cells)
+        return np.where(fresh.any(axis=1, keepdims=True), fresh, allowed)
+
+    @staticmethod
     def _reachable_goal_cells(level: GoalLevel, goals: np.ndarray, allowed: np.ndarray) -> np.ndarray:
         """For ``m`` rows of ``level`` (over subgoal cells) with goals ``(m, goal_dim)`` and reachable cells
         ``allowed`` ``(m, n_cells)``: the index of the cell each goal is, where that cell is reachable,
@@ -272,6 +294,12 @@ class GoalHierarchy:
             child_attempts=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
             child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
             anchors=[np.full((n_envs, self.goal_spec.subgoal_dim), np.nan) for _ in range(self.n_levels - 1)],
+            proposed_cells=[
+                np.zeros((n_envs, len(level.subgoal_cells)), dtype=bool)
+                if self.avoid_repeated_subgoals and level.subgoal_cells is not None
+                else None
+                for level in self.levels
+            ],
         )
 
     def begin(self, rows: HierarchyRows, row: int, end_goal: np.ndarray, end_goal_index: int) -> None:
@@ -289,6 +317,9 @@ class GoalHierarchy:
         rows.child_hits[:, row] = 0
         for anchor in rows.anchors:
             anchor[row] = np.nan
+        for proposed in rows.proposed_cells:
+            if proposed is not None:
+                proposed[row] = False
         rows.subgoals_needed = True
 
     def actions(
@@ -325,16 +356,27 @@ class GoalHierarchy:
             greedy_cells = None
             if self.propose_reachable_goal and allowed is not None:
                 greedy_cells = self._reachable_goal_cells(level, rows.goals[index][proposing], allowed)
+            proposed = rows.proposed_cells[index] if rows.proposed_cells else None  # (n_envs, n_cells) or None
+            choosable = allowed
+            if proposed is not None and allowed is not None and not training:
+                choosable = self._unrepeated_cells(allowed, proposed[proposing])
             subgoals, buffer_actions = level.act_rows(
                 at,
                 rows.goals[index][proposing],
                 ~rows.testing[index, proposing],
                 rng,
                 achieved_subgoals=achieved,
-                allowed=allowed,
+                allowed=choosable,
                 stuck=stuck,
                 greedy_cells=greedy_cells,
             )
+            if proposed is not None:
+                here = level.subgoal_actions(achieved)  # (m,): the cell the child stands on
+                proposed[proposing, here] = True
+                proposed[proposing, buffer_actions[:, 0].astype(np.int64)] = True
+            child_proposed = rows.proposed_cells[index - 1] if rows.proposed_cells else None
+            if child_proposed is not None:
+                child_proposed[proposing] = False  # the child's attempt under a new goal begins
             testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
             if training and self.subgoal_testing:
                 for k in range(proposing.size):
@@ -618,7 +660,21 @@ class GoalHierarchy:
 
     def _anchor_slice(self) -> slice:
         """The prediction state's columns of the anchors (``HierarchyRows.anchors``, bottom first)."""
+        return self._state_columns[-3]
+
+    def _proposed_slice(self) -> slice:
+        """The prediction state's columns of the cells proposed in the current attempts
+        (``HierarchyRows.proposed_cells``, the levels that keep them, bottom first; empty without
+        ``avoid_repeated_subgoals``)."""
         return self._state_columns[-2]
+
+    @functools.cached_property
+    def _proposed_widths(self) -> list[int]:
+        """Per level (bottom first), how many cells its ``proposed_cells`` keeps (0: none)."""
+        return [
+            len(level.subgoal_cells) if self.avoid_repeated_subgoals and level.subgoal_cells is not None else 0
+            for level in self.levels
+        ]
 
     def _reached_slice(self) -> slice:
         """The prediction state's columns of the end goals reached (the last ones)."""
@@ -627,12 +683,14 @@ class GoalHierarchy:
     @functools.cached_property
     def _state_columns(self) -> list[slice]:
         """The prediction state's columns of each subgoal (bottom first), then of all anchors, then of
-        the goals reached (computed once: :meth:`predict` reads them on every call)."""
+        the cells proposed, then of the goals reached (computed once: :meth:`predict` reads them on
+        every call)."""
         dim, start = self.goal_spec.subgoal_dim, 1 + self.n_levels
         below_top = self.n_levels - 1
         columns = [slice(start + level * dim, start + (level + 1) * dim) for level in range(below_top)]
         anchors = slice(start + below_top * dim, start + 2 * below_top * dim)
-        return [*columns, anchors, slice(anchors.stop, None)]
+        proposed = slice(anchors.stop, anchors.stop + sum(self._proposed_widths))
+        return [*columns, anchors, proposed, slice(proposed.stop, None)]
 
     def pack_state(self, rows: HierarchyRows, reached: np.ndarray) -> np.ndarray:
         """The prediction state of ``rows``, ``(n_envs, state_size)``, with the end goals ``reached``
@@ -640,7 +698,8 @@ class GoalHierarchy:
 
         A row holds ``[end goal index (-1: none), actions taken by each level under its current goal
         (bottom first), the goal of each level below the top (bottom first)..., the anchor of each
-        level above the bottom (NaN: none)..., reached...]``: what
+        level above the bottom (NaN: none)..., the cells proposed by each level that keeps them
+        (0 / 1)..., reached...]``: what
         :meth:`unpack_state` needs to go on (between two predictions every level of a row with an end
         goal has a goal; testing and the pending transitions are training's).
         """
@@ -651,6 +710,9 @@ class GoalHierarchy:
         for level in range(n_levels - 1):
             state[:, self._subgoal_slice(level)] = rows.goals[level]
         state[:, self._anchor_slice()] = np.concatenate(rows.anchors, axis=1)
+        kept = [proposed for proposed in rows.proposed_cells if proposed is not None]
+        if kept:
+            state[:, self._proposed_slice()] = np.concatenate(kept, axis=1)
         state[:, self._reached_slice()] = reached
         return state
 
@@ -670,6 +732,13 @@ class GoalHierarchy:
             rows.goals[level] = state[:, self._subgoal_slice(level)].copy()
         anchors = state[:, self._anchor_slice()]  # (n_envs, top * subgoal_dim)
         rows.anchors = [a.copy() for a in np.split(anchors, top, axis=1)]
+        if any(self._proposed_widths):
+            proposed = state[:, self._proposed_slice()] > 0  # (n_envs, total cells kept)
+            bounds = np.cumsum([0, *self._proposed_widths])
+            rows.proposed_cells = [
+                proposed[:, bounds[level] : bounds[level + 1]].copy() if width else None
+                for level, width in enumerate(self._proposed_widths)
+            ]
         rows.goals[top][pursuing] = obs["desired_goals"][pursuing, goal_index[pursuing]]
         reached = np.asarray(obs["reached"], dtype=bool)
         previous = state[:, self._reached_slice()] > 0

@@ -26,7 +26,13 @@ from sb3_hrlmg.envs.core import GoalSpec
 
 #: settings that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
 #: ``None`` turns them on exactly there
-GRID_OPTIONS = ("discrete_subgoals", "one_hot_cells", "reachable_subgoals", "propose_reachable_goal")
+GRID_OPTIONS = (
+    "discrete_subgoals",
+    "one_hot_cells",
+    "reachable_subgoals",
+    "propose_reachable_goal",
+    "avoid_repeated_subgoals",
+)
 
 #: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
 RESOLVED_FIELDS = (
@@ -54,6 +60,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "terminate_on_fall": False,
     "max_updates_per_step": math.inf,
     "propose_reachable_goal": False,
+    "avoid_repeated_subgoals": False,
 }
 
 
@@ -128,6 +135,14 @@ class ActuatorSettings:
         within 15 steps, and its failed test episodes ended in a cycle of a few cells
         (``results/README.md``, session 20). ``None``: whenever ``reachable_subgoals`` is on; a model
         saved before the setting existed loads with False, as it was trained.
+    :param avoid_repeated_subgoals: with ``reachable_subgoals``, in prediction a level over subgoal
+        cells never proposes a cell it already proposed, or stood on when it proposed, in its current
+        attempt, while a reachable cell it has not is left (beyond the paper; a test-time rule, training
+        is unchanged). Why: far from its goal a trained upper level's values are flat, and its
+        deterministic argmax cycles between two or three cells to the step limit; on the perfect
+        m = 5 maze that was 3 in 4 of the failed test episodes, and the same model went from 0.73 to
+        0.97 on 100 test episodes with the rule (``results/README.md``, session 21). ``None``: whenever
+        ``reachable_subgoals`` is on; a model saved before the setting existed loads with False.
     :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
         the level below has already achieved where it stands (the subgoal test passes before it
         acts): such a proposal ends the attempt after one primitive action without progress, and a
@@ -208,6 +223,7 @@ class ActuatorSettings:
     one_hot_cells: bool | None = None
     reachable_subgoals: bool | None = None
     propose_reachable_goal: bool | None = None
+    avoid_repeated_subgoals: bool | None = None
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool | None = None
@@ -226,6 +242,11 @@ class ActuatorSettings:
                 raise ValueError(f"{name} must be None, True or False, got {choice!r}")
         if self.reachable_subgoals and self.discrete_subgoals is False:
             raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
+        if self.avoid_repeated_subgoals and self.reachable_subgoals is False:
+            raise ValueError(
+                "avoid_repeated_subgoals=True needs reachable_subgoals (None or True): it narrows the cells that "
+                "test passes"
+            )
         if self.propose_reachable_goal and self.reachable_subgoals is False:
             raise ValueError(
                 "propose_reachable_goal=True needs reachable_subgoals (None or True): it proposes a goal that "
@@ -392,6 +413,7 @@ class ActuatorSettings:
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
             propose_reachable_goal=reachable and discrete and settings.propose_reachable_goal is not False,
+            avoid_repeated_subgoals=reachable and discrete and settings.avoid_repeated_subgoals is not False,
             # without a listed default, every proposal is kept and the policy's actions are taken
             # as they are (the paper's behaviour)
             null_subgoal_redraws=redraws if redraws is not None else 0,
@@ -447,5 +469,6 @@ class ActuatorSettings:
             redraw_without_progress=bool(self.redraw_without_progress),
             deterministic_action_scale=float(self.deterministic_action_scale or 1.0),
             propose_reachable_goal=bool(self.propose_reachable_goal),
+            avoid_repeated_subgoals=bool(self.avoid_repeated_subgoals),
             hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
         )
