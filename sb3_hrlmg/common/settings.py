@@ -140,9 +140,10 @@ class ActuatorSettings:
         attempt, while a reachable cell it has not is left (beyond the paper; a test-time rule, training
         is unchanged). Why: far from its goal a trained upper level's values are flat, and its
         deterministic argmax cycles between two or three cells to the step limit; on the perfect
-        m = 5 maze that was 3 in 4 of the failed test episodes, and the same model went from 0.73 to
-        0.97 on 100 test episodes with the rule (``results/README.md``, session 21). ``None``: whenever
-        ``reachable_subgoals`` is on; a model saved before the setting existed loads with False.
+        m = 5 maze that was 3 in 4 of the failed test episodes, and two trained models went from 0.58
+        to 0.86 and from 0.36 to 0.71 on 100 test episodes with the rule (``results/README.md``, session
+        21). ``None``: whenever ``reachable_subgoals`` is on; a model saved before the setting existed
+        loads with False.
     :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
         the level below has already achieved where it stands (the subgoal test passes before it
         acts): such a proposal ends the attempt after one primitive action without progress, and a
