@@ -295,10 +295,7 @@ class GoalHierarchy:
             child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
             anchors=[np.full((n_envs, self.goal_spec.subgoal_dim), np.nan) for _ in range(self.n_levels - 1)],
             proposed_cells=[
-                np.zeros((n_envs, len(level.subgoal_cells)), dtype=bool)
-                if self.avoid_repeated_subgoals and level.subgoal_cells is not None
-                else None
-                for level in self.levels
+                np.zeros((n_envs, width), dtype=bool) if width else None for width in self._proposed_widths
             ],
         )
 
@@ -356,9 +353,11 @@ class GoalHierarchy:
             greedy_cells = None
             if self.propose_reachable_goal and allowed is not None:
                 greedy_cells = self._reachable_goal_cells(level, rows.goals[index][proposing], allowed)
-            proposed = rows.proposed_cells[index] if rows.proposed_cells else None  # (n_envs, n_cells) or None
+            # only prediction reads the cells proposed: training neither keeps nor uses them
+            tracked = rows.proposed_cells if rows.proposed_cells and not training else None
+            proposed = tracked[index] if tracked else None  # (n_envs, n_cells) or None
             choosable = allowed
-            if proposed is not None and allowed is not None and not training:
+            if proposed is not None and allowed is not None:
                 choosable = self._unrepeated_cells(allowed, proposed[proposing])
             subgoals, buffer_actions = level.act_rows(
                 at,
@@ -374,7 +373,7 @@ class GoalHierarchy:
                 here = level.subgoal_actions(achieved)  # (m,): the cell the child stands on
                 proposed[proposing, here] = True
                 proposed[proposing, buffer_actions[:, 0].astype(np.int64)] = True
-            child_proposed = rows.proposed_cells[index - 1] if rows.proposed_cells else None
+            child_proposed = tracked[index - 1] if tracked else None
             if child_proposed is not None:
                 child_proposed[proposing] = False  # the child's attempt under a new goal begins
             testing = rows.testing[index, proposing]  # (m,), a copy: a tested level tests all below it
