@@ -379,9 +379,10 @@ def main() -> None:
     report["model"] = args.model
     report["env_kwargs"] = env_kwargs
     report["load_kwargs"] = json.loads(args.load_kwargs)
-    print(format_report(report), flush=True)
+    # the report is written before it is printed: a closed stdout (``| head``) must not lose it
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    print(format_report(report), flush=True)
 
 
 if __name__ == "__main__":

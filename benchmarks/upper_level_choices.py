@@ -189,9 +189,10 @@ def main() -> None:
     model = {"hrlmg": HRLMG, "hac": HAC}[args.algo].load(args.model)
     report = choices_report(model, json.loads(args.env_kwargs), args.pairs, args.near, args.seed)
     report["model"] = args.model
-    print(format_report(report), flush=True)
+    # written before it is printed: a closed stdout (``| head``) must not lose it
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    print(format_report(report), flush=True)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,10 @@
 # 20 deterministic test episodes per batch (50 at 10 goals would cost half the training's steps again).
 # The `_nearest` / `_listed` groups replace the learned selector by a fixed rule (what the learned
 # selector adds when the order matters); the `_from_n2` groups start from the actuator of the same
-# seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector; the `_as_built` groups
+# seed's 2-goal model (actuator transfer, beyond the paper), with a fresh selector, for 5 batches (a
+# quarter of the from-scratch protocol; 5 batches of the 10-goal reacher or the 8-goal four rooms fit one
+# session of the 2-core machine, 10 did not, and a stopped cell's checkpoint is not always kept between
+# sessions); the `_as_built` groups
 # test such a model without training it (protocol max_batches 0), under a fixed selector rule: what the
 # 2-goal actuator brings to more goals by itself, at the cost of the test episodes only.
 # Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
@@ -20,7 +23,7 @@
 description: >-
   Table 3: HRL-MG on AntMultiGoal-v0 with 2, 5 and 10 goals and AntFourRoomsMultiGoal-v0 with 2, 5 and
   8 goals, 2 seeds each, 20 batches of 100 training episodes; heuristic-selector rows (nearest, listed)
-  for 5 and 10 goals; actuator-transfer rows for the largest goal counts.
+  for 5 and 10 goals; actuator-transfer rows (5 batches) for 5 goals and more.
 defaults:
   algo: hrlmg
   seeds: [1, 2]
@@ -91,15 +94,23 @@ groups:
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 10}
     actuator_from: ant_reacher_n2
-    protocol: {max_batches: 10}
+    protocol: {max_batches: 5}
     paper: {success_rate: 0.8, text: "> 80% (from scratch)"}
+  ant_fourrooms_n5_from_n2:
+    label: HRL-MG, actuator from 2 goals
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    seeds: [0, 1]
+    actuator_from: ant_fourrooms_n2
+    protocol: {max_batches: 5}
+    paper: {success_rate: 0.6, text: "about 60% (from scratch)"}
   ant_fourrooms_n8_from_n2:
     label: HRL-MG, actuator from 2 goals
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 8}
     seeds: [0, 1]
     actuator_from: ant_fourrooms_n2
-    protocol: {max_batches: 10}
+    protocol: {max_batches: 5}
     paper: {success_rate: 0.37, text: "37% (from scratch)"}
   ant_reacher_n5_from_n2_nearest_as_built:
     label: HRL-MG, actuator from 2 goals, nearest selector, not trained
