@@ -9,7 +9,10 @@
 # session of the 2-core machine, 10 did not, and a stopped cell's checkpoint is not always kept between
 # sessions); the `_as_built` groups
 # test such a model without training it (protocol max_batches 0), under a fixed selector rule: what the
-# 2-goal actuator brings to more goals by itself, at the cost of the test episodes only.
+# 2-goal actuator brings to more goals by itself, at the cost of the test episodes only. The `_swap_`
+# groups test a finished transfer cell's model (its actuator trained on the larger goal count) with its
+# learned selector replaced by a fixed rule, untrained (max_batches 0): the same actuator under either
+# selector, so the difference is the learned selector's alone.
 # Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
 # 50 test episodes per batch), whose seeds 1 and 2 kept their final models for transfer.
 # Four rooms: seeds 0 and 1. ant_fourrooms_n2 adopts the runs of today's four-rooms defaults (falls as
@@ -155,4 +158,48 @@ groups:
     seeds: [0, 1]
     hyperparams: {selector: nearest}
     actuator_from: ant_fourrooms_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n5_from_n2_swap_nearest:
+    label: HRL-MG, the 5-goal transfer cell's model, nearest selector for its learned selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: nearest}
+    actuator_from: ant_reacher_n5_from_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n5_from_n2_swap_listed:
+    label: HRL-MG, the 5-goal transfer cell's model, listed order for its learned selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {selector: listed}
+    actuator_from: ant_reacher_n5_from_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n10_from_n2_swap_nearest:
+    label: HRL-MG, the 10-goal transfer cell's model, nearest selector for its learned selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: nearest}
+    actuator_from: ant_reacher_n10_from_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n10_from_n2_swap_listed:
+    label: HRL-MG, the 10-goal transfer cell's model, listed order for its learned selector, not trained
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {selector: listed}
+    actuator_from: ant_reacher_n10_from_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n5_from_n2_swap_nearest:
+    label: HRL-MG, the 5-goal transfer cell's model, nearest selector for its learned selector, not trained
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    seeds: [0, 1]
+    hyperparams: {selector: nearest}
+    actuator_from: ant_fourrooms_n5_from_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n8_from_n2_swap_nearest:
+    label: HRL-MG, the 8-goal transfer cell's model, nearest selector for its learned selector, not trained
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 8}
+    seeds: [0, 1]
+    hyperparams: {selector: nearest}
+    actuator_from: ant_fourrooms_n8_from_n2
     protocol: {max_batches: 0}
