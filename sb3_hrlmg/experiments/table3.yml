@@ -160,35 +160,35 @@ groups:
     actuator_from: ant_fourrooms_n2
     protocol: {max_batches: 0}
   ant_reacher_n5_from_n2_swap_nearest:
-    label: HRL-MG, the 5-goal transfer cell's model, nearest selector for its learned selector, not trained
+    label: HRL-MG, the 5-goal transfer cell's model, its learned selector swapped for the nearest-first rule, not trained
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 5}
     hyperparams: {selector: nearest}
     actuator_from: ant_reacher_n5_from_n2
     protocol: {max_batches: 0}
   ant_reacher_n5_from_n2_swap_listed:
-    label: HRL-MG, the 5-goal transfer cell's model, listed order for its learned selector, not trained
+    label: HRL-MG, the 5-goal transfer cell's model, its learned selector swapped for the listed order, not trained
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 5}
     hyperparams: {selector: listed}
     actuator_from: ant_reacher_n5_from_n2
     protocol: {max_batches: 0}
   ant_reacher_n10_from_n2_swap_nearest:
-    label: HRL-MG, the 10-goal transfer cell's model, nearest selector for its learned selector, not trained
+    label: HRL-MG, the 10-goal transfer cell's model, its learned selector swapped for the nearest-first rule, not trained
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 10}
     hyperparams: {selector: nearest}
     actuator_from: ant_reacher_n10_from_n2
     protocol: {max_batches: 0}
   ant_reacher_n10_from_n2_swap_listed:
-    label: HRL-MG, the 10-goal transfer cell's model, listed order for its learned selector, not trained
+    label: HRL-MG, the 10-goal transfer cell's model, its learned selector swapped for the listed order, not trained
     env: AntMultiGoal-v0
     env_kwargs: {n_goals: 10}
     hyperparams: {selector: listed}
     actuator_from: ant_reacher_n10_from_n2
     protocol: {max_batches: 0}
   ant_fourrooms_n5_from_n2_swap_nearest:
-    label: HRL-MG, the 5-goal transfer cell's model, nearest selector for its learned selector, not trained
+    label: HRL-MG, the 5-goal transfer cell's model, its learned selector swapped for the nearest-first rule, not trained
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 5}
     seeds: [0, 1]
@@ -196,7 +196,7 @@ groups:
     actuator_from: ant_fourrooms_n5_from_n2
     protocol: {max_batches: 0}
   ant_fourrooms_n8_from_n2_swap_nearest:
-    label: HRL-MG, the 8-goal transfer cell's model, nearest selector for its learned selector, not trained
+    label: HRL-MG, the 8-goal transfer cell's model, its learned selector swapped for the nearest-first rule, not trained
     env: AntFourRoomsMultiGoal-v0
     env_kwargs: {n_goals: 8}
     seeds: [0, 1]
