@@ -43,12 +43,14 @@ class OptionOutcome(NamedTuple):
     :param newly_reached: goals reached during the option, shape ``(n_goals,)`` bool.
     :param first_reached: the first goal reached during the option (-1 if none).
     :param mission_done: whether every goal is reached at the end of the option.
+    :param steps: the primitive steps the option took.
     """
 
     chosen: int
     newly_reached: np.ndarray
     first_reached: int
     mission_done: bool
+    steps: int = 0
 
 
 class StagedTransition(NamedTuple):
@@ -315,7 +317,26 @@ class OptionReplayBuffer(DictReplayBuffer):
     dynamic goal test on, an option that reached another unreached goal instead of the chosen one is
     stored as if that goal had been chosen (the paper's relabelling of the selector transition), with
     the reward recomputed; with it off, the chosen goal and its reward are kept.
+
+    Each transition also keeps the option's primitive steps. With :attr:`step_gamma` set (HRL-MG's
+    ``selector_step_gamma``), samples carry the discount ``step_gamma ** steps`` of their option, which
+    SB3's DQN uses instead of its ``gamma`` (SMDP Q-learning); ``None``: the DQN's ``gamma`` per option,
+    the paper's target.
     """
+
+    #: the per-step discount of the samples' options (``None``: the DQN's ``gamma`` per option)
+    step_gamma: float | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.option_steps = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # a buffer saved before the steps were kept: its options count as 0 steps (discount 1 under
+        # step_gamma, which such models were not trained with)
+        self.__dict__.update(state)
+        if "option_steps" not in state:
+            self.option_steps = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
 
     def add_option(
         self,
@@ -337,6 +358,7 @@ class OptionReplayBuffer(DictReplayBuffer):
         reward = selector_reward(outcome, action)
         batched_obs = {key: value[None] for key, value in obs.items()}
         batched_next = {key: value[None] for key, value in next_obs.items()}
+        self.option_steps[self.pos] = outcome.steps  # before add() moves pos on
         super().add(
             batched_obs,
             batched_next,
@@ -346,3 +368,14 @@ class OptionReplayBuffer(DictReplayBuffer):
             [{}],
         )
         return action, relabelled
+
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> DictReplayBufferSamples:
+        samples = super()._get_samples(batch_inds, env)
+        if self.step_gamma is None:
+            return samples
+        if self.n_envs != 1:
+            raise ValueError(f"step_gamma needs the selector's one-environment buffer, got n_envs={self.n_envs}")
+        steps = self.option_steps[batch_inds, 0].reshape(-1, 1)  # (batch, 1), as the rewards
+        return samples._replace(discounts=self.to_torch(np.power(self.step_gamma, steps, dtype=np.float32)))

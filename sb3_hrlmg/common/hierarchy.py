@@ -52,6 +52,7 @@ class PursuitEnd(NamedTuple):
     :param relabelled_transitions: top-level transitions rewritten by the dynamic goal test.
     :param child_attempts: subgoals proposed by each level ``i >= 1`` (index ``i - 1``).
     :param child_hits: how many of them the level below reached.
+    :param steps: the primitive steps the pursuit took.
     """
 
     row: int
@@ -61,6 +62,7 @@ class PursuitEnd(NamedTuple):
     relabelled_transitions: int
     child_attempts: tuple[int, ...]
     child_hits: tuple[int, ...]
+    steps: int = 0
 
 
 class AttemptEnds(NamedTuple):
@@ -104,6 +106,7 @@ class HierarchyRows:
     :param child_attempts: ``(n_levels - 1, n_envs)``: subgoals proposed by level ``i + 1`` in it.
     :param child_hits: ``(n_levels - 1, n_envs)``: how many of them level ``i`` reached (training's
         statistics, as the three above).
+    :param pursuit_steps: ``(n_envs,)``: primitive steps taken in the current pursuit (training's, as above).
     :param anchors: per level ``i >= 1`` (entry ``i - 1``), the goal its child had achieved when level
         ``i`` last proposed in the current pursuit, ``(n_envs, subgoal_dim)`` (NaN: no proposal yet):
         a child that is still there when level ``i`` proposes again made no progress in the attempt.
@@ -125,6 +128,7 @@ class HierarchyRows:
     first_reached: np.ndarray
     child_attempts: np.ndarray
     child_hits: np.ndarray
+    pursuit_steps: np.ndarray
     anchors: list[np.ndarray]
     subgoals_needed: bool = True
     proposed_cells: list[np.ndarray | None] = field(default_factory=list)
@@ -293,6 +297,7 @@ class GoalHierarchy:
             first_reached=np.full(n_envs, -1, dtype=np.int64),
             child_attempts=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
             child_hits=np.zeros((self.n_levels - 1, n_envs), dtype=np.int64),
+            pursuit_steps=np.zeros(n_envs, dtype=np.int64),
             anchors=[np.full((n_envs, self.goal_spec.subgoal_dim), np.nan) for _ in range(self.n_levels - 1)],
             proposed_cells=[
                 np.zeros((n_envs, width), dtype=bool) if width else None for width in self._proposed_widths
@@ -312,6 +317,7 @@ class GoalHierarchy:
         rows.first_reached[row] = -1
         rows.child_attempts[:, row] = 0
         rows.child_hits[:, row] = 0
+        rows.pursuit_steps[row] = 0
         for anchor in rows.anchors:
             anchor[row] = np.nan
         for proposed in rows.proposed_cells:
@@ -395,6 +401,7 @@ class GoalHierarchy:
             steady = rows.testing[0]  # (n_envs,) bool: the rows acting without exploration
             actions[steady] = bottom.unscale(buffer_actions[steady] * self.deterministic_action_scale)
         rows.taken[0] += 1
+        rows.pursuit_steps += 1
         rows.proposal_state[0] = states
         rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)
         return actions
@@ -539,6 +546,7 @@ class GoalHierarchy:
                         relabelled,
                         tuple(int(n) for n in rows.child_attempts[:, row]),
                         tuple(int(n) for n in rows.child_hits[:, row]),
+                        int(rows.pursuit_steps[row]),
                     )
                 )
         return ends

@@ -69,6 +69,12 @@ class HRLMG(HierarchicalAlgorithm):
     :param selector_gradient_steps: selector updates after every training episode.
     :param selector_learning_starts: options stored before the selector trains.
     :param selector_gamma: the selector's discount per option.
+    :param selector_step_gamma: a discount per primitive step instead (beyond the paper; ``None``: the
+        paper's ``selector_gamma`` per option): an option of k steps is discounted by
+        ``selector_step_gamma ** k`` (SMDP Q-learning), in (0, 1]. Why: with the paper's reward and a
+        discount per option, every order of goals earns the same return when every option succeeds, so
+        the learned selector has no reason to prefer a short order; per-step discounting values an
+        order by the steps it takes.
     :param selector_target_update_interval: options between the selector's target-network copies.
     :param selector_exploration_fraction: share of training over which its epsilon decays.
     :param selector_exploration_initial_eps: its initial epsilon.
@@ -104,6 +110,7 @@ class HRLMG(HierarchicalAlgorithm):
         selector_gradient_steps: int = 10,
         selector_learning_starts: int = 200,
         selector_gamma: float = 0.9,
+        selector_step_gamma: float | None = None,
         selector_target_update_interval: int = 200,
         selector_exploration_fraction: float = 0.3,
         selector_exploration_initial_eps: float = 1.0,
@@ -128,6 +135,7 @@ class HRLMG(HierarchicalAlgorithm):
         self._selector_update_credit = 0.0
         self.selector_learning_starts = selector_learning_starts
         self.selector_gamma = selector_gamma
+        self.selector_step_gamma = selector_step_gamma
         self.selector_target_update_interval = selector_target_update_interval
         self.selector_exploration_fraction = selector_exploration_fraction
         self.selector_exploration_initial_eps = selector_exploration_initial_eps
@@ -170,6 +178,11 @@ class HRLMG(HierarchicalAlgorithm):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
+        step_gamma = self.selector_step_gamma
+        if step_gamma is not None and (
+            isinstance(step_gamma, bool) or not isinstance(step_gamma, int | float) or not 0.0 < step_gamma <= 1.0
+        ):
+            raise ValueError(f"selector_step_gamma must be None or in (0, 1], got {step_gamma!r}")
         interval = self.selector_target_update_interval
         if isinstance(interval, bool) or not isinstance(interval, int | np.integer) or interval < 1:
             raise ValueError(
@@ -293,7 +306,7 @@ class HRLMG(HierarchicalAlgorithm):
     ) -> None:
         # an episode also terminates on a failure (an Ant made with terminate_on_fall fell over)
         mission_done = terminated and bool(np.all(final_obs["reached"]))
-        outcome = OptionOutcome(end.end_goal_index, end.newly_reached, end.first_reached, mission_done)
+        outcome = OptionOutcome(end.end_goal_index, end.newly_reached, end.first_reached, mission_done, end.steps)
         relabelled = self._store_option(option_obs, final_obs, outcome, terminated)
         self._total_options += 1
         self._relabelled_options += int(relabelled)
@@ -318,6 +331,8 @@ class HRLMG(HierarchicalAlgorithm):
             self._selector_update_credit = credit - updates
             if updates > 0:
                 self.selector._current_progress_remaining = progress
+                # set on every phase: a buffer loaded with load_replay_buffer is a new object
+                selector_buffer.step_gamma = self.selector_step_gamma  # type: ignore[attr-defined]
                 self.selector.train(updates, self.selector_batch_size)
 
     # ------------------------------------------------------------- prediction
