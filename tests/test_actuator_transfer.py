@@ -55,3 +55,32 @@ def test_incompatible_sources_are_refused(source_path: str) -> None:
         HRLMG("PointMultiGoal-v0", horizon=7, actuator_from=source_path, **SMALL)
     with pytest.raises(ValueError, match="networks of level"):
         HRLMG("PointMultiGoal-v0", net_arch=(32, 32), actuator_from=source_path, **SMALL)
+
+
+def test_transfer_selector_copies_the_learned_selector(source_path: str) -> None:
+    source = HRLMG.load(source_path)
+    model = HRLMG(
+        gym.make("PointMultiGoal-v0", n_goals=2), seed=1, actuator_from=source_path, transfer_selector=True, **SMALL
+    )
+    mine, theirs = model.selector.policy.state_dict(), source.selector.policy.state_dict()
+    assert mine.keys() == theirs.keys()
+    assert all(th.equal(mine[key], theirs[key]) for key in theirs)
+    assert model.transfer_selector
+    # the same greedy choices as the source on the same observation
+    observation = gym.make("PointMultiGoal-v0", n_goals=2).reset(seed=3)[0]
+    assert (
+        model.predict(observation, deterministic=True)[0].tolist()
+        == source.predict(observation, deterministic=True)[0].tolist()
+    )
+    # without it the selector is fresh: its weights differ from the source's
+    fresh = HRLMG(gym.make("PointMultiGoal-v0", n_goals=2), seed=1, actuator_from=source_path, **SMALL)
+    assert not all(th.equal(fresh.selector.policy.state_dict()[key], theirs[key]) for key in theirs)
+
+
+def test_transfer_selector_refuses_other_goal_counts_and_rules(source_path: str) -> None:
+    with pytest.raises(ValueError, match=r"same number of goals.*among 2 goals.*has 4"):
+        HRLMG(gym.make("PointMultiGoal-v0", n_goals=4), actuator_from=source_path, transfer_selector=True, **SMALL)
+    with pytest.raises(ValueError, match=r"selector='nearest'.*both must be 'dqn'"):
+        HRLMG("PointMultiGoal-v0", selector="nearest", actuator_from=source_path, transfer_selector=True, **SMALL)
+    with pytest.raises(ValueError, match="transfer_selector=True needs actuator_from"):
+        HRLMG("PointMultiGoal-v0", transfer_selector=True, **SMALL)

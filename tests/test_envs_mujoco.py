@@ -51,6 +51,26 @@ def test_env_checkers(env_id: str, size: str) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_episodes_after_a_seed_do_not_depend_on_the_steps_taken(env_id: str) -> None:
+    # why: two models tested on one seed meet the same episodes (goals and start), which the
+    # paired selector comparisons of Table 3 (the _swap_ and _learned_as_built rows) rely on
+    def episode_starts(steps_per_episode: tuple[int, ...]) -> list[np.ndarray]:
+        env = gym.make(env_id, n_goals=3)
+        env.reset(seed=10_001)
+        env.action_space.seed(0)
+        starts = []
+        for steps in steps_per_episode:
+            for _ in range(steps):
+                env.step(env.action_space.sample())
+            obs, _ = env.reset()
+            starts.append(np.concatenate([obs["desired_goals"].ravel(), obs["observation"]]))
+        return starts
+
+    for short, long in zip(episode_starts((2, 40, 1)), episode_starts((60, 1, 9)), strict=True):
+        np.testing.assert_array_equal(short, long)
+
+
 def test_spaces_and_goal_spec() -> None:
     ant = make("AntMultiGoal-v0")
     obs, _ = ant.reset(seed=3)

@@ -51,7 +51,7 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     rules = {
         (g.env_kwargs["n_goals"], g.hyperparams.get("selector"))
         for g in table3.groups
-        if g.hyperparams and g.env_id == "AntMultiGoal-v0"
+        if "selector" in g.hyperparams and g.env_id == "AntMultiGoal-v0"
     }
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
     assert table3.group("ant_reacher_n2").adopt == fig5_adopt == "results/ant2_steady_grad80"
@@ -60,6 +60,10 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     fourrooms_seeds = {tuple(g.seeds) for g in table3.groups if g.env_id == "AntFourRoomsMultiGoal-v0"}
     assert fourrooms_seeds == {(0, 1)}
     assert {g.protocol.max_batches for g in table3.groups if g.name.endswith("_as_built")} == {0}
+    # every swap row has its paired learned row on the same source (transfer_selector)
+    swapped = {g.actuator_from for g in table3.groups if "_swap_" in g.name}
+    learned = {g.actuator_from for g in table3.groups if g.hyperparams.get("transfer_selector")}
+    assert swapped == learned and swapped
     fig5 = load_experiment("fig5")
     assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg"]
     assert all(len(g.seeds) >= 3 and g.env_kwargs == {"n_goals": 2} for g in fig5.groups)

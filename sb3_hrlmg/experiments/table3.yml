@@ -12,7 +12,10 @@
 # 2-goal actuator brings to more goals by itself, at the cost of the test episodes only. The `_swap_`
 # groups test a finished transfer cell's model (its actuator trained on the larger goal count) with its
 # learned selector replaced by a fixed rule, untrained (max_batches 0): the same actuator under either
-# selector, so the difference is the learned selector's alone.
+# selector, so the difference is the learned selector's alone. The `_learned_as_built` groups test the
+# same finished model with its learned selector kept (transfer_selector), untrained: with the same seed
+# they meet the same test episodes as the `_swap_` rows (the test environment is seeded with
+# 10,000 + seed), so learned against rule is compared episode by episode.
 # Seeds 1 and 2: ant_reacher_n2 adopts the runs of the Ant issue's final defaults (results/ant2_steady_grad80,
 # 50 test episodes per batch), whose seeds 1 and 2 kept their final models for transfer.
 # Four rooms: seeds 0 and 1. ant_fourrooms_n2 adopts the runs of today's four-rooms defaults (falls as
@@ -201,5 +204,35 @@ groups:
     env_kwargs: {n_goals: 8}
     seeds: [0, 1]
     hyperparams: {selector: nearest}
+    actuator_from: ant_fourrooms_n8_from_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n5_from_n2_learned_as_built:
+    label: HRL-MG, the 5-goal transfer cell's model with its learned selector, not trained (pairs with the swap rows)
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    hyperparams: {transfer_selector: true}
+    actuator_from: ant_reacher_n5_from_n2
+    protocol: {max_batches: 0}
+  ant_reacher_n10_from_n2_learned_as_built:
+    label: HRL-MG, the 10-goal transfer cell's model with its learned selector, not trained (pairs with the swap rows)
+    env: AntMultiGoal-v0
+    env_kwargs: {n_goals: 10}
+    hyperparams: {transfer_selector: true}
+    actuator_from: ant_reacher_n10_from_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n5_from_n2_learned_as_built:
+    label: HRL-MG, the 5-goal transfer cell's model with its learned selector, not trained (pairs with the swap rows)
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 5}
+    seeds: [0, 1]
+    hyperparams: {transfer_selector: true}
+    actuator_from: ant_fourrooms_n5_from_n2
+    protocol: {max_batches: 0}
+  ant_fourrooms_n8_from_n2_learned_as_built:
+    label: HRL-MG, the 8-goal transfer cell's model with its learned selector, not trained (pairs with the swap rows)
+    env: AntFourRoomsMultiGoal-v0
+    env_kwargs: {n_goals: 8}
+    seeds: [0, 1]
+    hyperparams: {transfer_selector: true}
     actuator_from: ant_fourrooms_n8_from_n2
     protocol: {max_batches: 0}

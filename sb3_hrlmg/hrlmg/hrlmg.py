@@ -85,6 +85,11 @@ class HRLMG(HierarchicalAlgorithm):
         number of goals, only the selector's input does, so a model trained on 2 goals can start a
         10-goal one. The goal spaces, tests, state space, ``actuator_levels``, ``horizon`` and network
         shapes must match (a clear ``ValueError`` says which does not). Beyond the paper.
+    :param transfer_selector: with ``actuator_from``, copy the source's learned selector too (its Q-networks
+        and optimiser), so the new model is the source on this environment: both must use the learned
+        selector (``selector="dqn"``) over the same number of goals. Why: a model tested as built this way
+        meets the same test episodes as the source's actuator under a fixed rule (``selector="nearest"``),
+        a paired comparison of the selectors.
     :param _init_setup_model: build the networks at construction (False only for loading, which
         ignores ``actuator_from``).
     :param kwargs: the actuator's settings, by keyword (``horizon=10``, ``learning_rate=1e-3``) or as
@@ -117,11 +122,14 @@ class HRLMG(HierarchicalAlgorithm):
         selector_exploration_final_eps: float = 0.05,
         selector_net_arch: tuple[int, ...] | list[int] = (64, 64),
         actuator_from: str | Path | None = None,
+        transfer_selector: bool = False,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
         if actuator_levels not in (2, 3):
             raise ValueError(f"actuator_levels must be 2 or 3, got {actuator_levels!r}")
+        if transfer_selector and actuator_from is None:
+            raise ValueError("transfer_selector=True needs actuator_from (the saved model whose selector to copy)")
         # set before the shared constructor, which reads the environment and builds the model with them
         self.actuator_levels = actuator_levels
         self.option_attempts = option_attempts
@@ -146,9 +154,11 @@ class HRLMG(HierarchicalAlgorithm):
         self._relabelled_upper_transitions = 0
         #: the saved model the actuator was transferred from (``actuator_from``), kept for the record
         self.actuator_source: str | None = None
+        #: whether the selector came from ``actuator_source`` too (``transfer_selector``)
+        self.transfer_selector = bool(transfer_selector)
         super().__init__(env, policy, _init_setup_model=_init_setup_model, **kwargs)
         if _init_setup_model and actuator_from is not None:
-            self.transfer_actuator(actuator_from)
+            self.transfer_actuator(actuator_from, include_selector=self.transfer_selector)
 
     # --------------------------------------------------------------- set-up
     def _check_arguments(self) -> None:
@@ -221,10 +231,13 @@ class HRLMG(HierarchicalAlgorithm):
             other_policies={"selector": self.selector.policy},
         )
 
-    def transfer_actuator(self, path: str | Path) -> None:
+    def transfer_actuator(self, path: str | Path, include_selector: bool = False) -> None:
         """Copy the actuator (weights and optimiser states of every goal level) of the HRLMG saved at
-        ``path`` into this model; the selector is left as it is. See ``actuator_from``."""
+        ``path`` into this model; the selector is left as it is unless ``include_selector``
+        (see ``actuator_from`` and ``transfer_selector``)."""
         source = HRLMG.load(path, device=self.device)
+        if include_selector:
+            self._check_selector_source(source, path)
         assert source.goal_spec is not None and self.goal_spec is not None
         horizon = source.actuator_settings.horizon
         checks = {
@@ -253,7 +266,24 @@ class HRLMG(HierarchicalAlgorithm):
             for owner in ["policy"] if level.discrete else ["actor", "critic"]:
                 getattr(mine, owner).optimizer.load_state_dict(getattr(theirs, owner).optimizer.state_dict())
             level.refresh_inference()
+        if include_selector:
+            self.selector.policy.load_state_dict(source.selector.policy.state_dict())
+            self.selector.policy.optimizer.load_state_dict(source.selector.policy.optimizer.state_dict())
         self.actuator_source = str(path)
+
+    def _check_selector_source(self, source: HRLMG, path: str | Path) -> None:
+        """Refuse to copy a selector that this model would not use, or one over another number of goals."""
+        if source.selector_rule != "dqn" or self.selector_rule != "dqn":
+            raise ValueError(
+                f"transfer_selector copies a learned selector: the source {path} uses selector="
+                f"{source.selector_rule!r} and this model selector={self.selector_rule!r}; both must be 'dqn'"
+            )
+        theirs, mine = source.selector.action_space.n, self.selector.action_space.n  # type: ignore[attr-defined]
+        if theirs != mine:
+            raise ValueError(
+                f"transfer_selector needs the same number of goals: the source {path} selects among {theirs} "
+                f"goals, this environment has {mine}"
+            )
 
     @property
     def level_names(self) -> tuple[str, ...]:
