@@ -1045,6 +1045,7 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
             f"| {_spread(s.metrics, 'fell_over_rate')} | {_spread(s.metrics, 'nearest_order_rate')} "
             f"| {_spread(s.metrics, 'nearest_choice_rate')} |"
         )
+    lines += paired_comparison_lines(summaries)
     lines += [
         "",
         "Goals fraction: goals reached / n goals. Path length: (x, y) distance travelled. Fell over: share of "
@@ -1053,6 +1054,64 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
         "goal choices that picked the nearest unreached goal (HRL-MG, HAC).",
     ]
     return "\n".join(lines) + "\n"
+
+
+def paired_comparisons(summaries: Sequence[GroupSummary]) -> dict[str, list[GroupSummary]]:
+    """The groups tested as built (protocol ``max_batches`` 0) on one source group's models and one test
+    environment, keyed by the source's name and the goal count, where there are at least two: a seed's
+    cells of such groups meet the same test episodes (the test environment is seeded with
+    ``10_000 + seed``), so their differences are paired by seed. The group that keeps the source's learned
+    selector (``transfer_selector``) comes first, as the reference."""
+    by_source: dict[tuple[str, str], list[GroupSummary]] = {}
+    for summary in summaries:
+        group = summary.group
+        if group.protocol.max_batches == 0 and group.actuator_from is not None and summary.cells:
+            test_env = f"{group.env_id} {json.dumps(dict(group.env_kwargs), sort_keys=True)}"
+            by_source.setdefault((group.actuator_from, test_env), []).append(summary)
+    return {
+        f"{source}, {members[0].group.env_kwargs.get('n_goals', '-')} goals": sorted(
+            members, key=lambda s: not s.group.hyperparams.get("transfer_selector", False)
+        )
+        for (source, _), members in by_source.items()
+        if len(members) >= 2
+    }
+
+
+def paired_comparison_lines(summaries: Sequence[GroupSummary]) -> list[str]:
+    """Markdown lines of :func:`paired_comparisons`: per row, the mean over the seeds every row of its
+    source has finished, and its difference from the reference row, mean ± std of the per-seed differences."""
+    comparisons = paired_comparisons(summaries)
+    if not comparisons:
+        return []
+    lines = [
+        "",
+        "Untrained rows on one source model, paired by seed (the same test episodes); differences from the "
+        "first row of each source, mean ± std over the seeds:",
+        "",
+        "| source, goals | seeds | row | success | success - first row | episode length | episode length - first row |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for source, members in comparisons.items():
+        finals = [{cell.seed: cell.final for cell in member.cells if cell.finished} for member in members]
+        seeds = sorted(set.intersection(*(set(final) for final in finals)))
+        if not seeds:
+            continue
+        for member, final in zip(members, finals, strict=True):
+            cells = []
+            for key in ("success_rate", "ep_len"):
+                values = np.array([final[seed].get(key, np.nan) for seed in seeds])
+                reference = np.array([finals[0][seed].get(key, np.nan) for seed in seeds])
+                digits = 2 if key == "success_rate" else 0
+                difference = values - reference
+                cells.append(f"{np.mean(values):.{digits}f}")
+                cells.append(
+                    "-"
+                    if member is members[0]
+                    else f"{np.mean(difference):+.{digits}f} ± {np.std(difference):.{digits}f}"
+                )
+            seed_list = ", ".join(str(seed) for seed in seeds)
+            lines.append(f"| {source} | {seed_list} | {member.group.name} | {' | '.join(cells)} |")
+    return lines
 
 
 def write_figure(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> Path | None:

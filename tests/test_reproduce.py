@@ -519,3 +519,36 @@ def test_a_groups_numbers_average_its_finished_seeds_only(tmp_path: Path) -> Non
     assert summary.timesteps_per_cell == 200.0
     table = reproduce.markdown_table(experiment, [summary])
     assert "| 2 (1) |" in table and "1 unfinished seed(s) not in the mean" in table
+
+
+def test_untrained_rows_on_one_source_are_compared_paired_by_seed(tmp_path: Path) -> None:
+    tested = {"protocol": {"max_batches": 0}, "actuator_from": "big", "env_kwargs": {"n_goals": 3}}
+    grid = {
+        "description": "a model under its learned selector and under a rule, on the same test episodes",
+        "defaults": {"algo": "hrlmg", "env": "PointMultiGoal-v0", "seeds": [0, 1], "protocol": {"max_batches": 1}},
+        "groups": {
+            "big": {"env_kwargs": {"n_goals": 3}},
+            "rule": {**tested, "hyperparams": {"selector": "nearest"}},
+            "learned": {**tested, "hyperparams": {"transfer_selector": True}},
+            "other_count": {**tested, "env_kwargs": {"n_goals": 4}},
+        },
+    }
+    experiment = parse_experiment("pairs", grid)
+    cells = experiment.cells()
+    results = {("rule", 0): (1.0, 300), ("rule", 1): (0.8, 500), ("learned", 0): (0.9, 400), ("learned", 1): (0.8, 700)}
+    for (group, seed), (success, length) in results.items() | {("other_count", 0): (0.0, 9)}.items():
+        folder = reproduce.cell_folder(tmp_path, next(c for c in cells if c.group == group and c.seed == seed))
+        folder.mkdir(parents=True)
+        row = {"batch": 0, "timesteps": 0, "wall_time_s": 1.0, "success_rate": success, "ep_len": length}
+        (folder / f"curve_seed{seed}.jsonl").write_text(json.dumps(row) + "\n")
+    summaries = reproduce.summarize_groups(experiment, cells, tmp_path)
+    comparisons = reproduce.paired_comparisons(summaries)
+    # the 4-goal row has no partner on its test environment; the learned selector is the reference
+    assert {key: [s.group.name for s in members] for key, members in comparisons.items()} == {
+        "big, 3 goals": ["learned", "rule"]
+    }
+    lines = reproduce.paired_comparison_lines(summaries)
+    assert "| big, 3 goals | 0, 1 | learned | 0.85 | - | 550 | - |" in lines
+    # per-seed differences: success +0.1 and 0.0, episode length -100 and -200
+    assert "| big, 3 goals | 0, 1 | rule | 0.90 | +0.05 ± 0.05 | 400 | -150 ± 50 |" in lines
+    assert "paired by seed" in reproduce.markdown_table(experiment, summaries)
