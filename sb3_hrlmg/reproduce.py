@@ -139,8 +139,9 @@ STEPS_PER_SECOND: dict[tuple[str, str], float] = {
     ("hrlmg", "AntFourRoomsMultiGoal-v0"): 310.0,  # guess: HAC's four-rooms / reacher ratio
     ("hrlmg", "PointMultiGoal-v0"): 360.0,
     ("hrlmg", "PointFourRoomsMultiGoal-v0"): 300.0,  # guess
-    # 8 envs, max_updates_per_step 0.1, m = 5, beside an Ant run: 817,360 steps in 751 s (results/maze_room_m5_cap)
-    ("hrlmg", "Maze2DMultiGoal-v0"): 1_000.0,
+    # finished Fig. 4 cells with m >= 5 (results/reproduce/fig4*, 8 envs, beside another run): 1,240 to 4,100
+    # steps/s (``timesteps / wall_time_s``), median about 2,100; 1,700 is their lower half. m = 0 ran 850-1,500.
+    ("hrlmg", "Maze2DMultiGoal-v0"): 1_700.0,
     ("hac", "AntMultiGoal-v0"): 250.0,
     ("hac", "AntFourRoomsMultiGoal-v0"): 186.0,
     ("hac", "PointMultiGoal-v0"): 570.0,
