@@ -5,6 +5,10 @@
 #   make main          the project's main job (see MAIN below)
 #   make test          the test suite (without the `slow` tests)
 #   make check         lint + type + test
+#   make lint / format / type   ruff check, ruff format, mypy
+#   make test-slow     the `slow` learning checks (minutes each)
+#   make example       a random rollout on an environment (examples/random_rollout.py)
+#   make bench-envs    environment step-rate benchmark
 #
 # Every Python command goes through $(PYTHON), so `make test PYTHON=.venv/bin/python` works.
 
@@ -36,7 +40,7 @@ LINT_PATHS ?= .
 .PHONY: help install system-deps main example test test-slow lint format type check bench-envs
 
 help:
-	@sed -n '2,9p' Makefile
+	@sed -n '2,13p' Makefile
 
 install:
 	$(PIP) install "$(TORCH_SPEC)" "$(BUILD_SPEC)"
