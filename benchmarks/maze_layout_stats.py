@@ -44,9 +44,8 @@ def layout_stats(layout: str, m: int, episodes: int, n_goals: int, seed: int, ma
     cells = maze.free_cells()  # (free cells, 2) as (x, y)
     limit = maze.max_episode_steps
 
-    def path(a: int, b: int) -> int:
-        x, y = cells[b]
-        return int(maze.distances_from(cells[a])[y, x])
+    def path(a: int, b: int) -> int:  # a, b: free-cell numbers (rows of ``cells``)
+        return maze.shortest_path_length(cells[a], cells[b])
 
     tours, detours, in_one_hop = [], [], []
     for start, episode_goals in zip(starts.tolist(), goals.tolist(), strict=True):

@@ -45,3 +45,21 @@ def test_the_script_writes_its_rows_and_refuses_bad_input(tmp_path: Path, capsys
     assert [r["m"] for r in json.loads(out.read_text())["rows"]] == [0]
     with pytest.raises(SystemExit):
         stats.main(["--episodes", "0"])
+
+
+def test_with_two_goals_the_tour_takes_the_shorter_order() -> None:
+    row = stats.layout_stats("maze", m=2, episodes=40, n_goals=2, seed=5, maze_seed=0)
+    env = gym.make("Maze2DMultiGoal-v0", m=2, n_goals=2, layout="maze", maze_seed=0).unwrapped
+    env.reset(seed=5)
+    starts, goals = env.draw_episodes(40, rng=np.random.default_rng(5))
+    cells = env.free_cells()
+
+    def path(a: int, b: int) -> int:
+        return env.shortest_path_length(cells[a], cells[b])
+
+    episodes = list(zip(starts.tolist(), goals.tolist(), strict=True))
+    listed = [path(s, g) + path(g, h) for s, (g, h) in episodes]
+    best = [min(t, path(s, h) + path(h, g)) for t, (s, (g, h)) in zip(listed, episodes, strict=True)]
+    assert any(b < t for b, t in zip(best, listed, strict=True))  # the draws hold episodes where the order matters
+    assert row["tour_mean"] == pytest.approx(np.mean(best))
+    assert row["tour_mean"] < np.mean(listed)
