@@ -684,6 +684,16 @@ def recover_checkpoint(out: Path, seed: int) -> Path | None:
     return final if (final / STATE_FILE).exists() else None
 
 
+def has_checkpoint(out: str | Path, seed: int) -> bool:
+    """Whether a seed has a checkpoint a resumed run would continue from, without changing anything on
+    disk: a complete ``checkpoint_seed<seed>/`` folder, one set aside by a kill between renames, or the
+    old layout's zip (which a resume refuses, naming it).
+
+    A fresh clone keeps a stopped run's curve but not its checkpoint (gitignored): that run starts again.
+    """
+    return read_state(out, seed) is not None or _old_layout(Path(out), seed)
+
+
 def find_checkpoint_model(out: Path, seed: int) -> Path:
     """The model file of a seed's last complete checkpoint, without changing anything on disk: the
     folder's ``model.zip``, the one set aside by a kill between renames, or the old layout's zip.

@@ -85,6 +85,7 @@ from sb3_hrlmg.protocol import (
     final_model_path,
     find_checkpoint_model,
     git_commit,
+    has_checkpoint,
     is_finished,
     make_model,
     make_training_env,
@@ -789,8 +790,10 @@ class CellEstimate:
     :param seconds: a rough wall-clock time of what is left: a new cell's ``train_steps`` over
         :func:`steps_per_second` (an estimate that assumes a cell steps as fast on ``n_envs`` environments
         as on one, counted over all of them, and Q-learning's agents at their measured speed); a stopped
-        cell's remaining steps at the speed of its own last batches (:func:`measured_steps_per_second`).
-    :param status: ``new``, ``stopped at batch k`` or ``finished``.
+        cell's remaining steps at the speed of its own last batches (:func:`measured_steps_per_second`),
+        and a restarting cell's whole ``train_steps`` at that speed.
+    :param status: ``new``, ``stopped at batch k``, ``restarts (curve to batch k, no checkpoint)`` (a
+        stopped cell's curve without its checkpoint, as on a fresh clone) or ``finished``.
     """
 
     cell: Cell
@@ -833,11 +836,16 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
         status = "finished"
     elif cell.adopt is not None:  # copied, not trained
         return CellEstimate(cell, limit, 0, 0, 0.0, f"adopt from {cell.adopt}")
+    elif rows and not has_checkpoint(cell_folder(root, cell), cell.seed):
+        # a fresh clone keeps a stopped cell's curve, not its checkpoint: the cell starts again, and its
+        # old batches' speed is the best guess of the new run's
+        status = f"restarts (curve to batch {len(rows)}, no checkpoint)"
     else:
         status = f"stopped at batch {len(rows)}" if rows else "new"
     measured = None if status == "finished" else measured_steps_per_second(rows)
     if measured is not None:
-        remaining = max(0, train - int(rows[-1]["timesteps"]))
+        restarts = status.startswith("restarts")
+        remaining = train if restarts else max(0, train - int(rows[-1]["timesteps"]))
         status += f", at {measured:,.0f} steps/s"
         return CellEstimate(cell, limit, train, test, remaining / measured, status)
     # a cell that only tests (max_batches 0) costs its test episodes
@@ -878,7 +886,8 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         f"To run: {len(todo)} of {len(estimates)} cells, ≤ {sum(e.train_steps for e in todo):,} training steps, "
         f"about {_hours(total)} of one process, about {_hours(total / max(1, min(max_parallel, len(todo) or 1)))} "
         f"with {max_parallel} at once (upper bounds: episodes that succeed end early; a stopped cell's wall-clock "
-        "is its remaining steps at the speed of its last batches, a new cell's uses the rough "
+        "is its remaining steps at the speed of its last batches (a restarting one's, all its steps), a new "
+        "cell's uses the rough "
         "steps-per-second estimates of sb3_hrlmg.reproduce.steps_per_second, which assume a cell on n_envs "
         "environments makes as many steps per second, counted over all of them, as on one, and Q-learning's "
         "n_envs agents their measured speed).",

@@ -23,7 +23,7 @@ from benchmark_scripts import load_benchmark
 
 import sb3_hrlmg
 from sb3_hrlmg import reproduce
-from sb3_hrlmg.protocol import ALGORITHMS, BatchProtocol, train_cell
+from sb3_hrlmg.protocol import ALGORITHMS, STATE_FILE, BatchProtocol, checkpoint_dir, train_cell
 from sb3_hrlmg.reproduce import load_experiment, main, maze_step_budget, parse_experiment
 
 
@@ -217,6 +217,13 @@ def test_a_stopped_cells_estimate_is_its_remaining_steps_at_its_last_batches_spe
         {"batch": b, "timesteps": 10_000 + 1_000 * (b - 1), "wall_time_s": 10.0 + 10.0 * (b - 1)} for b in (2, 3, 4, 5)
     ]
     (folder / "curve_seed0.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    # the curve without its checkpoint (a fresh clone: checkpoints are gitignored) starts again
+    cost = reproduce.estimate(cell, tmp_path)
+    assert cost.status == "restarts (curve to batch 5, no checkpoint), at 100 steps/s"
+    assert cost.seconds == pytest.approx(cost.train_steps / 100.0)
+    checkpoint = checkpoint_dir(folder, 0)
+    checkpoint.mkdir()
+    (checkpoint / STATE_FILE).write_text(json.dumps({"batch": 5, "num_timesteps": 14_000, "rows": rows}))
     cost = reproduce.estimate(cell, tmp_path)
     assert cost.status == "stopped at batch 5, at 100 steps/s"
     assert cost.seconds == pytest.approx((cost.train_steps - 14_000) / 100.0)
