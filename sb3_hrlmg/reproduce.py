@@ -832,11 +832,12 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
     test = (batches if cell.protocol.max_batches else 1) * cell.protocol.test_episodes * limit
     rate = steps_per_second(cell.algo, cell.env_id, cell.n_envs)
     rows = cell_rows(root, cell)
+    restarts = bool(rows) and not has_checkpoint(cell_folder(root, cell), cell.seed)
     if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
         status = "finished"
     elif cell.adopt is not None:  # copied, not trained
         return CellEstimate(cell, limit, 0, 0, 0.0, f"adopt from {cell.adopt}")
-    elif rows and not has_checkpoint(cell_folder(root, cell), cell.seed):
+    elif restarts:
         # a fresh clone keeps a stopped cell's curve, not its checkpoint: the cell starts again, and its
         # old batches' speed is the best guess of the new run's
         status = f"restarts (curve to batch {len(rows)}, no checkpoint)"
@@ -844,7 +845,6 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
         status = f"stopped at batch {len(rows)}" if rows else "new"
     measured = None if status == "finished" else measured_steps_per_second(rows)
     if measured is not None:
-        restarts = status.startswith("restarts")
         remaining = train if restarts else max(0, train - int(rows[-1]["timesteps"]))
         status += f", at {measured:,.0f} steps/s"
         return CellEstimate(cell, limit, train, test, remaining / measured, status)
@@ -887,10 +887,9 @@ def dry_run_text(experiment: Experiment, cells: Sequence[Cell], root: str | Path
         f"about {_hours(total)} of one process, about {_hours(total / max(1, min(max_parallel, len(todo) or 1)))} "
         f"with {max_parallel} at once (upper bounds: episodes that succeed end early; a stopped cell's wall-clock "
         "is its remaining steps at the speed of its last batches (a restarting one's, all its steps), a new "
-        "cell's uses the rough "
-        "steps-per-second estimates of sb3_hrlmg.reproduce.steps_per_second, which assume a cell on n_envs "
-        "environments makes as many steps per second, counted over all of them, as on one, and Q-learning's "
-        "n_envs agents their measured speed).",
+        "cell's uses the rough steps-per-second estimates of sb3_hrlmg.reproduce.steps_per_second, which assume "
+        "a cell on n_envs environments makes as many steps per second, counted over all of them, as on one, "
+        "and Q-learning's n_envs agents their measured speed).",
     ]
     return "\n".join(lines) + "\n"
 
