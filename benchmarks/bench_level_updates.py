@@ -6,7 +6,7 @@ ways, in the same process on the same warm buffers, ``--repeats`` times in alter
 the machine's load hits both alike), and prints one JSON object with the medians:
 
 * ``sb3``: ``TD3.train`` (DDPG's update) with Adam's per-parameter loop, as the levels ran before;
-* ``batched``: ``GoalLevel._train_actor_critic`` (``sb3_hrlmg.common.actor_critic_update``: the
+* ``batched``: ``GoalLevel._train_actor_critic`` (``sb3_hrlmg.hierarchy.fast.actor_critic``: the
   phase's minibatches drawn and encoded once, the actor's gradient alone, ``_foreach`` Polyak updates)
   with torch's fused Adam, the levels' optimizer now.
 
@@ -31,7 +31,7 @@ import torch as th
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common.levels import GoalLevel
+from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.protocol import git_commit
 
 

@@ -9,7 +9,7 @@ machine's load hits all alike); the rate is the median over the repeats:
   goal-value batches of ``reachable_subgoals`` then contended with the other processes for the cores);
 * ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
   smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``) in numpy
-  (``sb3_hrlmg.common.dqn_update.numpy_dqn_updates``), goal values on one BLAS thread, on
+  (``sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates``), goal values on one BLAS thread, on
   ``--n-envs`` environments of a ``DummyVecEnv`` stepped together, with ``--hyperparams`` over the
   defaults (e.g. another ``batch_size``);
 * ``after_torch``: ``after`` with the hand-written updates in torch (``mlp_dqn_updates``, the CPU's
@@ -68,7 +68,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common import levels
+from sb3_hrlmg.hierarchy import levels
 from sb3_hrlmg.protocol import git_commit
 
 #: the learner's update settings before the maze had its own defaults

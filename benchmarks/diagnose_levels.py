@@ -26,8 +26,8 @@ import numpy as np
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.evaluation import run_episodes
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 
 
 def load(path: str, **kwargs: Any) -> HierarchicalAlgorithm:

@@ -8,7 +8,7 @@ raw or one-hot coordinates at its input, and we report the share of pairs whose 
 best one. This isolates representation from exploration and bootstrapping: a network that cannot
 fit the exact values cannot learn them by TD either.
 
-Example (the numbers quoted in ``sb3_hrlmg/common/encoding.py`` and the README)::
+Example (the numbers quoted in ``sb3_hrlmg/hierarchy/fast/encoding.py`` and the README)::
 
     python benchmarks/fit_maze_q.py --m 5 --steps 40000 --configs raw:64,64,64 one_hot:64,64,64 raw:256,256
 """
@@ -24,8 +24,8 @@ import numpy as np
 import torch as th
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.common.encoding import CellOneHot
 from sb3_hrlmg.envs.maze import ACTION_OFFSETS
+from sb3_hrlmg.hierarchy.fast.encoding import CellOneHot
 
 
 def path_lengths(walls: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

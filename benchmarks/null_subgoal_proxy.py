@@ -3,7 +3,7 @@
 A deterministic goal hierarchy can stall for the rest of an episode: standing still, its upper level
 proposes a subgoal the bottom level already achieves there (the 5-D subgoal test passes before it
 acts), the attempt ends after one primitive action that does not move the robot, and the same state
-gives the same proposal again. ``null_subgoal_redraws`` (``sb3_hrlmg.common.settings``) draws such a
+gives the same proposal again. ``null_subgoal_redraws`` (``sb3_hrlmg.hierarchy.settings``) draws such a
 proposal again with the level's exploration.
 
 This script loads one saved model several times, with ``null_subgoal_redraws`` overridden to each

@@ -39,8 +39,8 @@ import numpy as np
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
 from sb3_hrlmg.evaluation import EpisodeRecord, evaluation_report, format_summary, run_episodes, summarize
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 from sb3_hrlmg.plotting import plot_episode
 
 ALGOS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}

@@ -1,6 +1,7 @@
 """sb3_hrlmg: hierarchical multi-goal navigation with sparse rewards for Stable-Baselines3."""
 
-from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her, make_dqn_her
+from sb3_hrlmg.baselines.her import FlatGoalEnv, make_ddpg_her, make_dqn_her
+from sb3_hrlmg.common.compat import install_module_aliases
 from sb3_hrlmg.envs import ENV_ENTRY_POINTS, register_envs
 from sb3_hrlmg.hac import HAC
 from sb3_hrlmg.hrlmg import HRLMG
@@ -8,6 +9,7 @@ from sb3_hrlmg.qlearning import QLearning
 from sb3_hrlmg.version import __version__
 
 register_envs()
+install_module_aliases()
 
 __all__ = [
     "ENV_ENTRY_POINTS",

@@ -57,10 +57,10 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her
-from sb3_hrlmg.common.wrappers import episode_step_limit
+from sb3_hrlmg.baselines.her import FlatGoalEnv, make_ddpg_her
 from sb3_hrlmg.evaluation import episode_metrics, run_episodes
 from sb3_hrlmg.hac import HAC
+from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hrlmg import HRLMG
 from sb3_hrlmg.qlearning import QLearning
 

@@ -75,8 +75,8 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_hrlmg
-from sb3_hrlmg.common.settings import LEGACY_SETTING_VALUES
 from sb3_hrlmg.evaluation import read_learning_curves
+from sb3_hrlmg.hierarchy.settings import LEGACY_SETTING_VALUES
 from sb3_hrlmg.protocol import (
     ALGORITHMS,
     BatchProtocol,

@@ -193,7 +193,7 @@ ALGORITHMS: dict[str, ZooAlgorithm] = {
         ZooAlgorithm(
             "ddpg_her",
             "stable_baselines3:DDPG",
-            requires=("sb3_hrlmg.common.flat_goal_env",),
+            requires=("sb3_hrlmg.baselines.her",),
             adapt=False,
             sampler=_zoo_ddpg_sampler,
             converter=_zoo_ddpg_converter,

@@ -11,8 +11,8 @@ from samples import concatenate_samples
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common import levels
-from sb3_hrlmg.common.actor_critic_update import supports_actor_critic_updates
+from sb3_hrlmg.hierarchy import levels
+from sb3_hrlmg.hierarchy.fast.actor_critic import supports_actor_critic_updates
 
 
 def _state(level: levels.GoalLevel) -> dict[str, object]:

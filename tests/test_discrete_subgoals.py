@@ -14,13 +14,13 @@ from samples import concatenate_samples
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common import levels
-from sb3_hrlmg.common.dqn_update import supports_mlp_dqn_updates, supports_numpy_dqn_updates
-from sb3_hrlmg.common.hierarchy import GoalHierarchy
-from sb3_hrlmg.common.levels import GoalLevel, LevelConfig
-from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
 from sb3_hrlmg.evaluation import run_episodes, summarize
+from sb3_hrlmg.hierarchy import levels
+from sb3_hrlmg.hierarchy.actuator import GoalHierarchy
+from sb3_hrlmg.hierarchy.fast.dqn import supports_mlp_dqn_updates, supports_numpy_dqn_updates
+from sb3_hrlmg.hierarchy.levels import GoalLevel, LevelConfig
+from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedQNetwork
 
 TINY = dict(
     horizon=4,

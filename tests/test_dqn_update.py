@@ -11,7 +11,7 @@ import torch as th
 from torch import nn
 
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common.dqn_update import (
+from sb3_hrlmg.hierarchy.fast.dqn import (
     mlp_dqn_updates,
     numpy_dqn_updates,
     numpy_greedy_values,

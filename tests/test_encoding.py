@@ -9,7 +9,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
+from sb3_hrlmg.hierarchy.fast.encoding import CellOneHot, CellOneHotExtractor
 
 TINY = dict(learning_starts=50, batch_size=16, buffer_size=2_000, gradient_steps=2)
 

@@ -16,7 +16,7 @@ from stable_baselines3 import DDPG, DQN, HerReplayBuffer
 from stable_baselines3.common.env_checker import _check_goal_env_compute_reward, _check_goal_env_obs, check_env
 
 import sb3_hrlmg
-from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv, make_ddpg_her, make_dqn_her
+from sb3_hrlmg.baselines.her import FlatGoalEnv, make_ddpg_her, make_dqn_her
 
 CONFIG = Path(__file__).resolve().parents[1] / "zoo_configs" / "ddpg_her.yml"
 
@@ -130,7 +130,7 @@ def test_zoo_config_covers_every_env_and_builds() -> None:
     assert set(sb3_hrlmg.ENV_ENTRY_POINTS) <= set(entries)
     for env_id, entry in entries.items():
         entry = dict(entry)
-        assert entry.pop("env_wrapper") == "sb3_hrlmg.common.flat_goal_env.FlatGoalEnv"
+        assert entry.pop("env_wrapper") == "sb3_hrlmg.baselines.her.FlatGoalEnv"
         assert entry.pop("replay_buffer_class") == "HerReplayBuffer"
         assert entry.pop("n_timesteps") > 0
         env = FlatGoalEnv(gym.make(env_id, **entry.pop("env_kwargs", {})))

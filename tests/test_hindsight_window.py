@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from envs.core import GoalTest
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.buffers import GoalSequenceBuffer
+from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
 
 
 def _line_buffer(length: int, future_window: int | None) -> GoalSequenceBuffer:

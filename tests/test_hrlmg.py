@@ -15,7 +15,7 @@ from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common.base import _Collection
+from sb3_hrlmg.hierarchy.algorithm import _Collection
 
 #: a small, fast configuration for tests that only need the machinery to run
 TINY = dict(
@@ -336,7 +336,7 @@ def test_learns_cheaply() -> None:
 
 
 def test_reference_selectors_choose_by_their_rule_and_survive_save_load(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from sb3_hrlmg.common.selectors import first_unreached, nearest_unreached
+    from sb3_hrlmg.hierarchy.selectors import first_unreached, nearest_unreached
 
     obs = {
         "achieved_goal": np.array([0.0, 0.0]),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.settings import ActuatorSettings
+from sb3_hrlmg.hierarchy.settings import ActuatorSettings
 
 PUBLISHED_POINT = Path(__file__).resolve().parent.parent / "models" / "hrlmg_point2.zip"
 

@@ -12,10 +12,10 @@ import pytest
 
 import sb3_hrlmg
 from sb3_hrlmg import HAC, QLearning
-from sb3_hrlmg.common.flat_goal_env import FlatGoalEnv
-from sb3_hrlmg.common.policies import random_unreached
-from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS, first_unreached, first_unreached_goal
+from sb3_hrlmg.baselines.her import FlatGoalEnv
 from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS, GoalTest, check_multi_goal_space, goal_reward
+from sb3_hrlmg.hierarchy.policies import random_unreached
+from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS, first_unreached, first_unreached_goal
 
 #: reached masks of three goals and their first unreached goal (the last goal when all are reached)
 MASKS = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 1], [1, 0, 1], [1, 1, 1]], dtype=np.int8)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.common.buffers import OptionOutcome, OptionReplayBuffer
+from sb3_hrlmg.hierarchy.buffers import OptionOutcome, OptionReplayBuffer
 
 SMALL = dict(
     buffer_size=5_000,

@@ -15,8 +15,8 @@ import pytest
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.settings import GRID_OPTIONS, RESOLVED_FIELDS, ActuatorSettings
 from sb3_hrlmg.envs.core import GoalSpec
+from sb3_hrlmg.hierarchy.settings import GRID_OPTIONS, RESOLVED_FIELDS, ActuatorSettings
 from sb3_hrlmg.protocol import resolved_hyperparameters
 
 ROOT = Path(__file__).resolve().parents[1]

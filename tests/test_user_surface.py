@@ -18,8 +18,8 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, StopT
 
 import sb3_hrlmg
 from sb3_hrlmg import HAC, HRLMG, QLearning
-from sb3_hrlmg.common.policies import HierarchyPolicy
 from sb3_hrlmg.envs.point import PointMultiGoalEnv
+from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
 
 #: small networks and buffers: these tests only need the machinery to run
 TINY: dict[str, Any] = dict(
@@ -124,7 +124,7 @@ def test_policy_predict_is_the_hierarchys(make: Any) -> None:
 
 def test_flat_goal_baselines_are_exported_at_the_top() -> None:
     from sb3_hrlmg import FlatGoalEnv, make_ddpg_her, make_dqn_her
-    from sb3_hrlmg.common import flat_goal_env
+    from sb3_hrlmg.baselines import her as flat_goal_env
 
     assert (FlatGoalEnv, make_ddpg_her, make_dqn_her) == (
         flat_goal_env.FlatGoalEnv,

@@ -19,9 +19,9 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvWrapper, VecNormalize
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.common.base import HierarchicalAlgorithm, _Collection
-from sb3_hrlmg.common.buffers import GoalSequenceBuffer
-from sb3_hrlmg.common.hierarchy import PursuitEnd
+from sb3_hrlmg.hierarchy.actuator import PursuitEnd
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, _Collection
+from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
 
 TINY = dict(buffer_size=20_000, batch_size=64, gradient_steps=2, net_arch=(32, 32))
 SELECTOR = dict(selector_batch_size=16, selector_learning_starts=5, selector_gradient_steps=2, selector_net_arch=(16,))

@@ -348,7 +348,7 @@ BASELINES: dict[str, dict[str, Any]] = {
         "params": ["learning_starts:50", "batch_size:32", "gradient_steps:2"],
     },
     "ddpg_her": {
-        "module": "sb3_hrlmg.common.flat_goal_env",
+        "module": "sb3_hrlmg.baselines.her",
         "env": ENV_ID,
         "params": ["learning_starts:50", "batch_size:32"],
     },

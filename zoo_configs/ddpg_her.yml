@@ -1,5 +1,5 @@
 # RL-Zoo hyperparameters of the DDPG + HER baseline: stock SB3 with HerReplayBuffer on the flat
-# goal-env view sb3_hrlmg.common.flat_goal_env.FlatGoalEnv (goals taken one at a time in listed
+# goal-env view sb3_hrlmg.baselines.her.FlatGoalEnv (goals taken one at a time in listed
 # order; reward 0 on reaching the current target, else -1). One entry per environment id.
 #
 # Algorithm per entry: DDPG for the four continuous-action ids; DQN for Maze2DMultiGoal-v0 (DDPG
@@ -18,7 +18,7 @@ AntMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
-  env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
+  env_wrapper: sb3_hrlmg.baselines.her.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   policy_kwargs: "dict(net_arch=[64, 64, 64])"
@@ -38,7 +38,7 @@ AntFourRoomsMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
-  env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
+  env_wrapper: sb3_hrlmg.baselines.her.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   policy_kwargs: "dict(net_arch=[64, 64, 64])"
@@ -58,7 +58,7 @@ PointMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
-  env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
+  env_wrapper: sb3_hrlmg.baselines.her.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   policy_kwargs: "dict(net_arch=[64, 64, 64])"
@@ -78,7 +78,7 @@ PointFourRoomsMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
-  env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
+  env_wrapper: sb3_hrlmg.baselines.her.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   policy_kwargs: "dict(net_arch=[64, 64, 64])"
@@ -99,7 +99,7 @@ Maze2DMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
-  env_wrapper: sb3_hrlmg.common.flat_goal_env.FlatGoalEnv
+  env_wrapper: sb3_hrlmg.baselines.her.FlatGoalEnv
   replay_buffer_class: HerReplayBuffer
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   policy_kwargs: "dict(net_arch=[64, 64, 64])"

@@ -12,7 +12,7 @@ from typing import Any
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hrlmg.common.policies import HierarchyPolicy
+from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
 
 
 def names_policy(value: object, policy_aliases: Mapping[str, type]) -> bool:

@@ -7,9 +7,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hrlmg.common.base import HierarchicalAlgorithm
-from sb3_hrlmg.common.levels import GoalLevel
-from sb3_hrlmg.common.selectors import first_unreached
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
+from sb3_hrlmg.hierarchy.levels import GoalLevel
+from sb3_hrlmg.hierarchy.selectors import first_unreached
 
 
 class HAC(HierarchicalAlgorithm):
@@ -20,7 +20,7 @@ class HAC(HierarchicalAlgorithm):
     hindsight goal and action transitions and subgoal testing; the top level is conditioned on the
     end goal and runs until it is reached or the episode ends, each level below takes at most
     ``horizon`` actions per goal. It composes the same level components as HRL-MG's actuator
-    (:class:`~sb3_hrlmg.common.hierarchy.GoalHierarchy`). On a multi-goal task the end goal is the
+    (:class:`~sb3_hrlmg.hierarchy.actuator.GoalHierarchy`). On a multi-goal task the end goal is the
     first unreached goal in the environment's listed order; there is no learned goal selection.
 
     Defaults follow the HAC ant tasks: 3 x 64 networks, Adam 1e-3, gamma 0.98, critics bounded to
@@ -35,8 +35,8 @@ class HAC(HierarchicalAlgorithm):
     :param n_levels: 2 or 3 goal levels; the root of the default ``horizon`` (8 on the Ant reacher
         with 3 levels, where the reference used 10).
     :param kwargs: the arguments every hierarchy shares: the levels' settings, by keyword (``tau=1.0``)
-        or as ``actuator_settings=`` (:class:`~sb3_hrlmg.common.settings.ActuatorSettings`), and SB3's
-        (:class:`~sb3_hrlmg.common.base.HierarchicalAlgorithm`).
+        or as ``actuator_settings=`` (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`), and SB3's
+        (:class:`~sb3_hrlmg.hierarchy.algorithm.HierarchicalAlgorithm`).
     """
 
     def __init__(

@@ -10,13 +10,13 @@ from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hrlmg.common.base import HierarchicalAlgorithm, same_goal_spec
-from sb3_hrlmg.common.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
-from sb3_hrlmg.common.hierarchy import PursuitEnd
-from sb3_hrlmg.common.levels import GoalLevel, check_learning_rate, check_net_arch
-from sb3_hrlmg.common.policies import MaskedDQN, MaskedDQNPolicy
-from sb3_hrlmg.common.selectors import REFERENCE_SELECTORS
-from sb3_hrlmg.common.wrappers import SelectorOptionEnv
+from sb3_hrlmg.hierarchy.actuator import PursuitEnd
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, same_goal_spec
+from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
+from sb3_hrlmg.hierarchy.levels import GoalLevel, check_learning_rate, check_net_arch
+from sb3_hrlmg.hierarchy.option_env import SelectorOptionEnv
+from sb3_hrlmg.hierarchy.policies import MaskedDQN, MaskedDQNPolicy
+from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS
 
 
 class LevelBuffers(NamedTuple):
@@ -93,8 +93,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param _init_setup_model: build the networks at construction (False only for loading, which
         ignores ``actuator_from``).
     :param kwargs: the actuator's settings, by keyword (``horizon=10``, ``learning_rate=1e-3``) or as
-        ``actuator_settings=`` (:class:`~sb3_hrlmg.common.settings.ActuatorSettings` documents each),
-        and SB3's arguments (``seed``, ``verbose``, ...: :class:`~sb3_hrlmg.common.base.HierarchicalAlgorithm`).
+        ``actuator_settings=`` (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings` documents each),
+        and SB3's arguments (``seed``, ``verbose``, ...: :class:`~sb3_hrlmg.hierarchy.algorithm.HierarchicalAlgorithm`).
     """
 
     bottom: GoalLevel

@@ -21,10 +21,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
-from sb3_hrlmg.common.selectors import first_unreached_goal
-from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
+from sb3_hrlmg.hierarchy.option_env import episode_step_limit
+from sb3_hrlmg.hierarchy.selectors import first_unreached_goal
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
@@ -177,7 +177,7 @@ class TabularPolicy(BasePolicy):
     def state_keys(self, observation: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """The tabular state of a batch of observations: ``(agent cells, target cells)``, int ``(batch,)``.
 
-        The target is :func:`~sb3_hrlmg.common.selectors.first_unreached_goal`: the first goal of
+        The target is :func:`~sb3_hrlmg.hierarchy.selectors.first_unreached_goal`: the first goal of
         ``desired_goals`` not yet reached, the last goal when all are (a terminal observation).
         """
         achieved = np.asarray(observation["achieved_goal"]).reshape(-1, 2)

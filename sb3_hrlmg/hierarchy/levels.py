@@ -1,7 +1,7 @@
 """A level of a goal hierarchy as a reusable component.
 
 :class:`GoalLevel` wraps one goal-conditioned SB3 learner (DDPG or TD3 for continuous actions, DQN
-for discrete ones) with its hindsight buffer (:class:`~sb3_hrlmg.common.buffers.GoalSequenceBuffer`)
+for discrete ones) with its hindsight buffer (:class:`~sb3_hrlmg.hierarchy.buffers.GoalSequenceBuffer`)
 and its exploration. HRL-MG's actuator and the HAC baseline both compose levels of this kind; the
 level does not know where it sits in the hierarchy: its goal space, goal test and action space are
 given to it.
@@ -13,7 +13,6 @@ next to the physics.
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -25,13 +24,14 @@ from stable_baselines3 import DDPG, DQN, TD3
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples, Schedule
-from stable_baselines3.common.utils import get_device, polyak_update
-from threadpoolctl import ThreadpoolController
+from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
-from sb3_hrlmg.common.actor_critic_update import actor_critic_updates, supports_actor_critic_updates
-from sb3_hrlmg.common.buffers import GoalSequenceBuffer
-from sb3_hrlmg.common.dqn_update import (
+from sb3_hrlmg.common.logger import PrefixedLogger
+from sb3_hrlmg.envs.core import GoalTest, goal_reward
+from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
+from sb3_hrlmg.hierarchy.fast.actor_critic import actor_critic_updates, supports_actor_critic_updates
+from sb3_hrlmg.hierarchy.fast.dqn import (
     mlp_dqn_updates,
     numpy_dqn_updates,
     numpy_greedy_values,
@@ -40,11 +40,10 @@ from sb3_hrlmg.common.dqn_update import (
     supports_numpy_greedy_values,
     unique_rows,
 )
-from sb3_hrlmg.common.encoding import CellOneHot, CellOneHotExtractor
-from sb3_hrlmg.common.logger import PrefixedLogger
-from sb3_hrlmg.common.policies import BoundedDQNPolicy, BoundedQNetwork, BoundedTD3Policy
-from sb3_hrlmg.common.wrappers import GoalLevelEnv
-from sb3_hrlmg.envs.core import GoalTest, goal_reward
+from sb3_hrlmg.hierarchy.fast.encoding import CellOneHot, CellOneHotExtractor
+from sb3_hrlmg.hierarchy.fast.numpy_mlp import NumpyMLP, fused_adam_supported, single_thread_blas
+from sb3_hrlmg.hierarchy.option_env import GoalLevelEnv
+from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedQNetwork, BoundedTD3Policy
 
 
 def check_learning_rate(name: str, value: float | Schedule) -> None:
@@ -94,7 +93,7 @@ class LevelConfig:
     :param her_ratio: share of sampled transitions relabelled in hindsight.
     :param goal_selection_strategy: "future" or "final".
     :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (a DQN level: its target network, with
-        pessimistic initial Q-values; see ``sb3_hrlmg.common.policies``).
+        pessimistic initial Q-values; see ``sb3_hrlmg.hierarchy.policies``).
     :param q_bound: the critic bound, usually the level's horizon.
     :param bound_mode: ``"target"`` (clip the TD targets' bootstrap) or ``"sigmoid"`` (HAC's squashed critic).
     :param learning_starts: transitions stored before this level trains.
@@ -147,65 +146,6 @@ class LevelConfig:
 #: how a null subgoal proposal is drawn again (``LevelConfig.redraw_noise``)
 REDRAW_NOISES = ("exploration", "gaussian")
 
-_BLAS_THREADS: ThreadpoolController | None = None
-
-
-def single_thread_blas() -> AbstractContextManager[Any]:
-    """A context in which numpy's BLAS runs on one thread.
-
-    OpenBLAS splits a large matrix product over every core; on a machine whose cores the simulation
-    and the learners already keep busy, those threads wait for each other. The maze's goal-value
-    batch (199 cells through a 3 x 64 network) took 0.8-1.0 ms so and 0.3-0.5 ms on one thread, with
-    one training job beside it on 2 cores (``benchmarks/bench_maze_learner.py --goal-values``).
-    """
-    global _BLAS_THREADS
-    if _BLAS_THREADS is None:
-        _BLAS_THREADS = ThreadpoolController()
-    return _BLAS_THREADS.limit(limits=1, user_api="blas")
-
-
-class _NumpyMLP:
-    """A numpy copy of an SB3 MLP (``Linear``/``ReLU``/``Tanh`` layers) for single-sample inference."""
-
-    def __init__(self, module: nn.Sequential) -> None:
-        self.layers: list[tuple[np.ndarray, np.ndarray]] = []
-        self.activations: list[str] = []
-        for layer in module:
-            if isinstance(layer, nn.Linear):
-                weight = layer.weight.detach().cpu().numpy().astype(np.float64).T.copy()  # (in, out)
-                bias = layer.bias.detach().cpu().numpy().astype(np.float64)
-                self.layers.append((weight, bias))
-                self.activations.append("linear")
-            elif isinstance(layer, nn.ReLU):
-                self.activations[-1] = "relu"
-            elif isinstance(layer, nn.Tanh):
-                self.activations[-1] = "tanh"
-            else:
-                raise TypeError(f"numpy inference supports Linear/ReLU/Tanh layers, got {type(layer).__name__}")
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        return self.after_first_layer(x @ self.layers[0][0] + self.layers[0][1])
-
-    def after_first_layer(self, x: np.ndarray) -> np.ndarray:
-        """The output from the first layer's pre-activation ``x`` ``(batch, hidden)``."""
-        for layer, ((weight, bias), activation) in enumerate(zip(self.layers, self.activations, strict=True)):
-            if layer:
-                x = x @ weight + bias
-            if activation == "relu":
-                x = np.maximum(x, 0.0)
-            elif activation == "tanh":
-                x = np.tanh(x)
-        return x
-
-
-def fused_adam_supported(device: th.device | str) -> bool:
-    """Whether torch's fused Adam runs on ``device`` (CPU from torch 2.4 on, CUDA)."""
-    kind = get_device(device).type
-    if kind == "cuda":
-        return True
-    major, minor = (int(part) for part in th.__version__.split(".")[:2])
-    return kind == "cpu" and (major, minor) >= (2, 4)
-
 
 class GoalLevel:
     """One goal-conditioned level: an SB3 learner, its hindsight buffer and its exploration.
@@ -226,7 +166,7 @@ class GoalLevel:
         for the bottom level.
     :param cell_coordinates: for a grid world, the state entries that are the agent's cell
         coordinates: those and the goal are then one-hot encoded at the networks' input (see
-        ``sb3_hrlmg.common.encoding``); state and goal bounds must be integers there. ``None``: raw inputs.
+        ``sb3_hrlmg.hierarchy.fast.encoding``); state and goal bounds must be integers there. ``None``: raw inputs.
     """
 
     def __init__(
@@ -328,7 +268,7 @@ class GoalLevel:
         """Copy the current policy network into the numpy inference path."""
         policy = self.model.policy
         network = policy.q_net.q_net if self.discrete else policy.actor.mu  # type: ignore[union-attr]
-        self._network = _NumpyMLP(network)  # type: ignore[arg-type]
+        self._network = NumpyMLP(network)  # type: ignore[arg-type]
 
     def _encoded(self, key: str, value: np.ndarray) -> np.ndarray:
         """The network input's part of observation entry ``key`` (``observation`` or ``desired_goal``)."""
@@ -561,7 +501,7 @@ class GoalLevel:
 
     def _train_actor_critic(self, gradient_steps: int, batch_size: int) -> None:
         """SB3's DDPG/TD3 update (``TD3.train``) ``gradient_steps`` times, with the phase's minibatches
-        drawn and encoded once (:func:`~sb3_hrlmg.common.actor_critic_update.actor_critic_updates`);
+        drawn and encoded once (:func:`~sb3_hrlmg.hierarchy.fast.actor_critic.actor_critic_updates`);
         models it does not handle take ``TD3.train``."""
         model = self.model
         assert isinstance(model, TD3)
@@ -583,8 +523,8 @@ class GoalLevel:
         or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
         taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. For SB3's
         ReLU MLP under Adam (the levels' networks) the updates skip autograd's and the optimizer's
-        per-call overhead: on the CPU in numpy (:func:`~sb3_hrlmg.common.dqn_update.numpy_dqn_updates`,
-        equal to float rounding), elsewhere in torch (:func:`~sb3_hrlmg.common.dqn_update.mlp_dqn_updates`,
+        per-call overhead: on the CPU in numpy (:func:`~sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates`,
+        equal to float rounding), elsewhere in torch (:func:`~sb3_hrlmg.hierarchy.fast.dqn.mlp_dqn_updates`,
         the same numbers); ``benchmarks/bench_maze_learner.py --update-ms`` times the paths. Other
         networks or optimizers take autograd's path.
         """

@@ -1,7 +1,7 @@
 """The actuator settings HRL-MG and HAC share: one typed, frozen object, checked and resolved once.
 
-Both algorithms compose the same goal levels (:class:`~sb3_hrlmg.common.levels.GoalLevel`) into a
-:class:`~sb3_hrlmg.common.hierarchy.GoalHierarchy`; :class:`ActuatorSettings` is everything that
+Both algorithms compose the same goal levels (:class:`~sb3_hrlmg.hierarchy.levels.GoalLevel`) into a
+:class:`~sb3_hrlmg.hierarchy.actuator.GoalHierarchy`; :class:`ActuatorSettings` is everything that
 configures them. Its constructor checks every value (an error names the field and what it accepts);
 :meth:`ActuatorSettings.resolve` turns the ``None`` defaults that depend on the environment into
 concrete values; :meth:`ActuatorSettings.level_config` and :meth:`ActuatorSettings.hierarchy` build
@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.type_aliases import Schedule
 
-from sb3_hrlmg.common.buffers import GoalSelectionStrategy
-from sb3_hrlmg.common.hierarchy import GoalHierarchy
-from sb3_hrlmg.common.levels import REDRAW_NOISES, GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 from sb3_hrlmg.envs.core import GoalSpec
+from sb3_hrlmg.hierarchy.actuator import GoalHierarchy
+from sb3_hrlmg.hierarchy.buffers import GoalSelectionStrategy
+from sb3_hrlmg.hierarchy.levels import REDRAW_NOISES, GoalLevel, LevelConfig, check_learning_rate, check_net_arch
 
 #: settings that only apply to a grid world (an environment listing ``goal_spec.subgoal_cells``):
 #: ``None`` turns them on exactly there
@@ -113,12 +113,12 @@ class ActuatorSettings:
     :param critic_bound: the bound; ``None``: ``horizon`` (HAC's choice).
     :param critic_bound_mode: ``"target"``: clip the target critic, so TD targets stay in the bound
         while the online critic is linear (default); ``"sigmoid"``: HAC's squashed critic output, whose
-        saturated optimistic end can trap an actor (see ``sb3_hrlmg.common.policies``).
+        saturated optimistic end can trap an actor (see ``sb3_hrlmg.hierarchy.policies``).
     :param discrete_subgoals: levels above the bottom pick subgoals among the environment's
         ``goal_spec.subgoal_cells`` with a DQN (a grid world: the maze's free cells) instead of a
         DDPG over the subgoal box; ``None``: whenever the environment lists such cells.
     :param one_hot_cells: on a grid world, feed the levels' networks one-hot cell coordinates of the
-        state and goal instead of the raw numbers (``sb3_hrlmg.common.encoding``); ``None``: whenever
+        state and goal instead of the raw numbers (``sb3_hrlmg.hierarchy.fast.encoding``); ``None``: whenever
         the environment lists subgoal cells.
     :param reachable_subgoals: with ``discrete_subgoals``, a level over subgoal cells proposes
         greedily only cells the level below values as reachable within its H actions (its Q-value at
@@ -195,7 +195,7 @@ class ActuatorSettings:
     :param hindsight_across_subgoals: the levels below the top draw their "future" hindsight goals
         from their next H transitions across the subgoals of one option, not from the transitions
         of one subgoal only (beyond the paper; see
-        :class:`~sb3_hrlmg.common.hierarchy.GoalHierarchy`).
+        :class:`~sb3_hrlmg.hierarchy.actuator.GoalHierarchy`).
     :param torch_num_threads: torch intra-op threads used while learning (small networks are
         fastest on one thread, which leaves the other core to the simulation); ``None`` leaves it.
     """
@@ -335,7 +335,7 @@ class ActuatorSettings:
         if unknown:
             raise TypeError(
                 f"{owner}() got unexpected keyword argument(s) {unknown}: besides its own arguments it takes the "
-                f"actuator settings {known} (sb3_hrlmg.common.settings.ActuatorSettings)"
+                f"actuator settings {known} (sb3_hrlmg.hierarchy.settings.ActuatorSettings)"
             )
         return replace(base if base is not None else cls(), **keywords)
 

@@ -28,7 +28,7 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from torch import nn
 from torch.nn import functional as F
 
-from sb3_hrlmg.common.policies import BoundedContinuousCritic
+from sb3_hrlmg.hierarchy.policies import BoundedContinuousCritic
 
 
 def supports_actor_critic_updates(model: TD3) -> bool:

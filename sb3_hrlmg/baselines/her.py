@@ -17,8 +17,8 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, HerReplayBuffer
 from stable_baselines3.common.noise import NormalActionNoise
 
-from sb3_hrlmg.common.selectors import first_unreached_goal
 from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS, GoalTest, check_multi_goal_space
+from sb3_hrlmg.hierarchy.selectors import first_unreached_goal
 
 
 class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray], Any]):
@@ -42,7 +42,7 @@ class FlatGoalEnv(gym.Wrapper[dict[str, np.ndarray], Any, dict[str, np.ndarray],
       marked in the mask and skipped later;
     * the target switches to the next unreached goal on the very step that reaches it: the
       observation returned by that step already shows the new target;
-    * the target is always :func:`~sb3_hrlmg.common.selectors.first_unreached_goal` of the reached
+    * the target is always :func:`~sb3_hrlmg.hierarchy.selectors.first_unreached_goal` of the reached
       mask; once every goal is reached (the episode terminates) that is the last listed goal, the
       goal just reached unless it was passed on the way earlier;
     * termination (all goals reached), truncation (the step limit) and ``info`` (``is_success``,

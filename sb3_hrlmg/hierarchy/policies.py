@@ -146,7 +146,7 @@ def random_unreached(reached: np.ndarray, rng: np.random.Generator) -> np.ndarra
     """A uniformly random unreached goal index per row of ``reached`` ``(batch, n_goals)``.
 
     Rows with every goal reached get the last goal, the package's one answer there
-    (``sb3_hrlmg.common.selectors.first_unreached_goal``; the episode is over for them).
+    (``sb3_hrlmg.hierarchy.selectors.first_unreached_goal``; the episode is over for them).
     """
     unreached = reached < 0.5  # (batch, n_goals)
     weights = rng.random(reached.shape) * unreached  # 0 where reached

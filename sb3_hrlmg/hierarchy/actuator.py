@@ -1,6 +1,6 @@
 """A stack of goal-conditioned levels that pursues a goal: HRL-MG's actuator and the HAC hierarchy.
 
-:class:`GoalHierarchy` holds ``n_levels`` :class:`~sb3_hrlmg.common.levels.GoalLevel` components,
+:class:`GoalHierarchy` holds ``n_levels`` :class:`~sb3_hrlmg.hierarchy.levels.GoalLevel` components,
 ``levels[0]`` at the bottom (primitive actions) and ``levels[-1]`` at the top (conditioned on an end
 goal). It runs step-wise and batched over environments, for training and prediction alike:
 :class:`HierarchyRows` holds every level's state with one row per environment, :meth:`~GoalHierarchy.begin`
@@ -24,7 +24,7 @@ Rules (HAC's, Levy et al. ICLR 2019), for level i pursuing goal g_i:
 * with ``reachable_subgoals``, a level over discrete subgoal cells greedily proposes only cells that
   the level below values as reachable within its limit (see :meth:`GoalHierarchy.reachable_cells`).
 
-Transitions are stored in each level's :class:`~sb3_hrlmg.common.buffers.GoalSequenceBuffer`, one
+Transitions are stored in each level's :class:`~sb3_hrlmg.hierarchy.buffers.GoalSequenceBuffer`, one
 sequence per attempt, relabelled in hindsight when sampled.
 """
 
@@ -38,8 +38,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
+from sb3_hrlmg.hierarchy.levels import GoalLevel
 
 
 class PursuitEnd(NamedTuple):

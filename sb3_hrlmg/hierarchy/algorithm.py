@@ -1,7 +1,7 @@
 """The machinery the package's goal hierarchies (HRL-MG, HAC) share, as an SB3 ``BaseAlgorithm``.
 
 A subclass adds its own constructor arguments to the shared constructor (the goal levels'
-:class:`~sb3_hrlmg.common.settings.ActuatorSettings` and SB3's arguments), builds its learners in
+:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings` and SB3's arguments), builds its learners in
 ``_setup_model`` (between :meth:`HierarchicalAlgorithm._prepare_setup` and
 :meth:`HierarchicalAlgorithm._build_actuator`: goal levels, a :class:`GoalHierarchy` named ``actuator``,
 possibly a selector) and provides the hooks ``_train_learners``, ``_goal_levels``,
@@ -37,15 +37,15 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_v
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sb3_hrlmg.common.conventions import env_and_policy
-from sb3_hrlmg.common.hierarchy import GoalHierarchy, HierarchyRows, PursuitEnd
-from sb3_hrlmg.common.levels import GoalLevel
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
-from sb3_hrlmg.common.policies import HierarchyPolicy
-from sb3_hrlmg.common.settings import LEGACY_SETTING_VALUES, ActuatorSettings
-from sb3_hrlmg.common.wrappers import episode_step_limit
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
+from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
+from sb3_hrlmg.hierarchy.levels import GoalLevel
+from sb3_hrlmg.hierarchy.option_env import episode_step_limit
+from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
+from sb3_hrlmg.hierarchy.settings import LEGACY_SETTING_VALUES, ActuatorSettings
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
