@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> None:
 
     model = HRLMG.load(args.model, **json.loads(args.load_kwargs))
     env = gym.make(args.env, n_goals=args.n_goals)
-    bottom_goal = model.actuator._subgoal_slice(0)  # the bottom level's subgoal in the prediction state
+    bottom_goal = model.actuator.subgoal_slice(0)  # the bottom level's subgoal in the prediction state
     before_falls: list[np.ndarray] = []
     every_step: list[np.ndarray] = []
     falls = 0

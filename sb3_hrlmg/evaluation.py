@@ -225,9 +225,9 @@ class EpisodeRecorder:
 def _hierarchy_slices(model: Any) -> list[slice]:
     """The state columns of each level's current subgoal (bottom first); empty without a hierarchy."""
     actuator = getattr(model, "actuator", None)
-    if actuator is None or not hasattr(actuator, "_subgoal_slice"):
+    if actuator is None or not hasattr(actuator, "subgoal_slice"):
         return []
-    return [actuator._subgoal_slice(i) for i in range(actuator.n_levels - 1)]
+    return [actuator.subgoal_slice(i) for i in range(actuator.n_levels - 1)]
 
 
 def _show_subgoals(unwrapped: Any, subgoals: list[np.ndarray]) -> None:

@@ -254,7 +254,7 @@ def first_proposal(model: HRLMG, obs: dict[str, np.ndarray], reachable: list[int
     model.bottom.goal_values = goal_values  # type: ignore[method-assign]
     _, state = model.predict(obs, episode_start=np.ones(1, dtype=bool), deterministic=True)
     assert state is not None
-    return int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
+    return int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator.subgoal_slice(0)])[0])
 
 
 @pytest.mark.parametrize("reachable", [True, False])
@@ -461,7 +461,7 @@ def proposals_when_every_subgoal_is_reached(model: HRLMG, steps: int) -> list[in
     for _ in range(steps):
         _, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
         start = np.zeros(1, dtype=bool)
-        index = int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator._subgoal_slice(0)])[0])
+        index = int(model.upper.subgoal_action(np.asarray(state)[0, model.actuator.subgoal_slice(0)])[0])
         proposals.append(index)
         x, y = cells[index].astype(np.int64)
         obs = {**obs, "observation": table[y, x].copy(), "achieved_goal": cells[index].copy()}

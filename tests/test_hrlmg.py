@@ -236,7 +236,7 @@ def test_prediction_follows_the_attempt_rules(dynamic_goal_test: bool) -> None:
     # H = 4 actions per subgoal, 3 subgoals per option, then a new option on goal 0 (the first unreached)
     expected = [(0, bottom, upper) for upper in (1, 2, 3) for bottom in (1, 2, 3, 4)] + [(0, 1, 1), (0, 2, 1)]
     assert calls == expected
-    np.testing.assert_array_equal(state[0, model.actuator._subgoal_slice(0)], [5.0, 5.0])
+    np.testing.assert_array_equal(state[0, model.actuator.subgoal_slice(0)], [5.0, 5.0])
     # goal 1 reached on the way: the dynamic goal test ends the option (a new one on goal 0), else it goes on
     assert predict([0, 1, 0]) == ((0, 1, 1) if dynamic_goal_test else (0, 3, 1))
     # the option's goal reached: a new option on the next unreached goal

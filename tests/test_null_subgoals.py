@@ -118,7 +118,7 @@ def bottom_subgoals_of_a_still_robot(redraw_without_progress: bool, steps: int) 
     for _ in range(steps):
         batch = {key: np.asarray(value)[None] for key, value in obs.items()}
         action, state = model.predict(batch, state=state, episode_start=start, deterministic=True)
-        subgoals.append(state[0, model.actuator._subgoal_slice(0)].copy())
+        subgoals.append(state[0, model.actuator.subgoal_slice(0)].copy())
         obs, *_ = env.step(action[0])
         start = np.array([False])
     return subgoals

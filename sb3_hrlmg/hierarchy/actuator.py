@@ -661,7 +661,7 @@ class GoalHierarchy:
         state[:, self._anchor_slice()] = np.nan
         return state
 
-    def _subgoal_slice(self, level: int) -> slice:
+    def subgoal_slice(self, level: int) -> slice:
         """The prediction state's columns of the goal of level ``level`` (below the top)."""
         return self._state_columns[level]
 
@@ -715,7 +715,7 @@ class GoalHierarchy:
         state[:, 0] = rows.end_goal_index
         state[:, 1 : 1 + n_levels] = rows.taken.T
         for level in range(n_levels - 1):
-            state[:, self._subgoal_slice(level)] = rows.goals[level]
+            state[:, self.subgoal_slice(level)] = rows.goals[level]
         state[:, self._anchor_slice()] = np.concatenate(rows.anchors, axis=1)
         kept = [proposed for proposed in rows.proposed_cells if proposed is not None]
         if kept:
@@ -736,7 +736,7 @@ class GoalHierarchy:
         rows.subgoals_needed = pursuing.size < n_envs
         rows.taken = state[:, 1 : 1 + self.n_levels].T.astype(np.int64)
         for level in range(top):
-            rows.goals[level] = state[:, self._subgoal_slice(level)].copy()
+            rows.goals[level] = state[:, self.subgoal_slice(level)].copy()
         anchors = state[:, self._anchor_slice()]  # (n_envs, top * subgoal_dim)
         rows.anchors = [a.copy() for a in np.split(anchors, top, axis=1)]
         if any(self._proposed_widths):
