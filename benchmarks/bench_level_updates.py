@@ -5,10 +5,11 @@ updates, not the physics, were most of a run's time. This times one training pha
 ways, in the same process on the same warm buffers, ``--repeats`` times in alternation (so a change of
 the machine's load hits both alike), and prints one JSON object with the medians:
 
-* ``sb3``: ``TD3.train`` (DDPG's update) with Adam's per-parameter loop, as the levels ran before;
+* ``sb3``: ``TD3.train`` (DDPG's update), the reference the batched update equals bit for bit;
 * ``batched``: ``GoalLevel._train_actor_critic`` (``sb3_hrlmg.hierarchy.fast.actor_critic``: the
-  phase's minibatches drawn and encoded once, the actor's gradient alone, ``_foreach`` Polyak updates)
-  with torch's fused Adam, the levels' optimizer now.
+  phase's minibatches drawn and encoded once, the actor's gradient alone, ``_foreach`` Polyak updates).
+
+Both step the level's own optimizers (torch's fused Adam where the torch version has it).
 
 The buffers are filled by ``--warm-steps`` steps of ``learn`` without updates. CPU time of the process
 is the measure (``time.process_time``): on a loaded machine it is steadier than wall-clock, and the
@@ -31,22 +32,12 @@ import torch as th
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
+from sb3_hrlmg.experiments.protocol import git_commit
 from sb3_hrlmg.hierarchy.levels import GoalLevel
-from sb3_hrlmg.protocol import git_commit
-
-
-def set_fused(level: GoalLevel, fused: bool) -> None:
-    """Switch the level's two Adam optimizers between the fused kernel and the per-parameter loop."""
-    policy = level.model.policy
-    for optimizer in (policy.actor.optimizer, policy.critic.optimizer):
-        for group in optimizer.param_groups:
-            group["fused"] = fused
-            group["foreach"] = None if fused else False
 
 
 def time_phase(level: GoalLevel, way: str, gradient_steps: int, batch_size: int) -> float:
     """CPU ms per update of one training phase of ``level``, ``way`` "sb3" or "batched"."""
-    set_fused(level, way == "batched")
     start = time.process_time()
     if way == "sb3":
         level.model.train(gradient_steps=gradient_steps, batch_size=batch_size)

@@ -11,11 +11,7 @@ machine's load hits all alike); the rate is the median over the repeats:
   smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``) in numpy
   (``sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates``), goal values on one BLAS thread, on
   ``--n-envs`` environments of a ``DummyVecEnv`` stepped together, with ``--hyperparams`` over the
-  defaults (e.g. another ``batch_size``);
-* ``after_torch``: ``after`` with the hand-written updates in torch (``mlp_dqn_updates``, the CPU's
-  path as of commit 82fd29c);
-* ``after_autograd``: ``after`` with the level's updates through autograd and ``Adam.step``
-  (``GoalLevel._autograd_dqn_updates``, the update as of commit 2fb4715).
+  defaults (e.g. another ``batch_size``).
 
 All train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
 object with the load average beside the numbers: steps per second of wall-clock and of the
@@ -25,10 +21,9 @@ configuration once under cProfile and prints where its time goes; ``--update-ms`
 level update alone, each way::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
-    python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3 --configurations after_autograd after
     python benchmarks/bench_maze_learner.py --m 5 --steps 12000 --profile before
     python benchmarks/bench_maze_learner.py --m 5 --goal-values 200   # one goal-value batch, BLAS free / on 1 thread
-    python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update: numpy / torch / autograd
+    python benchmarks/bench_maze_learner.py --m 5 --update-ms 10  # ms per update: numpy / autograd
     python benchmarks/bench_maze_learner.py --m 5 --configurations after --hyperparams '{"batch_size": 64}'
 
 ``--from-checkpoint DIR`` instead times ``learn`` from a run's checkpoint (``DIR/model.zip`` and
@@ -42,7 +37,7 @@ planned budget) and stops after ``--steps`` steps::
         --env-kwargs '{"m": 5, "layout": "room"}' --caps inf 0.1 --steps 20000 --repeats 3
 
 The other half of the issue's measure, wall-clock to 90% success at m = 5, comes from the learning
-curves (``benchmarks/learning_curve.py``; ``summarize_curves.py`` prints the first batch at a threshold).
+curves (``python -m sb3_hrlmg.learning_curve``, or a cell of ``python -m sb3_hrlmg.reproduce``).
 """
 
 from __future__ import annotations
@@ -68,13 +63,14 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
+from sb3_hrlmg.experiments.protocol import git_commit
 from sb3_hrlmg.hierarchy import levels
-from sb3_hrlmg.protocol import git_commit
+from sb3_hrlmg.hierarchy.fast import numpy_mlp
 
 #: the learner's update settings before the maze had its own defaults
 BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
 
-CONFIGURATIONS = ("before", "after_autograd", "after_torch", "after")
+CONFIGURATIONS = ("before", "after")
 
 
 def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> None:
@@ -82,26 +78,20 @@ def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: in
 
 
 def blas_unrestricted() -> contextlib.AbstractContextManager[Any]:
-    """The goal values with numpy's BLAS on all its threads, as before ``levels.single_thread_blas``."""
-    return mock.patch.object(levels, "single_thread_blas", contextlib.nullcontext)
+    """The goal values with numpy's BLAS on all its threads, as before ``numpy_mlp.single_thread_blas``."""
+    return mock.patch.object(numpy_mlp, "single_thread_blas", contextlib.nullcontext)
 
 
-def torch_updates() -> contextlib.AbstractContextManager[Any]:
-    """The levels' hand-written updates in torch (``mlp_dqn_updates``) instead of numpy's."""
+def autograd_updates() -> contextlib.AbstractContextManager[Any]:
+    """The levels' updates through autograd and the optimizer (``autograd_dqn_updates``, the path of
+    the networks numpy's does not take) instead of numpy's."""
     return mock.patch.object(levels, "supports_numpy_dqn_updates", lambda network, optimizer: False)
-
-
-@contextlib.contextmanager
-def autograd_updates() -> Iterator[None]:
-    """The levels' updates through autograd and ``Adam.step`` (``GoalLevel._autograd_dqn_updates``)."""
-    with torch_updates(), mock.patch.object(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False):
-        yield
 
 
 @contextlib.contextmanager
 def learner_as_before() -> Iterator[None]:
     """The learner's code paths as before: goal values with numpy's BLAS on all its threads (no
-    ``levels.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._train_dqn``."""
+    ``numpy_mlp.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._train_dqn``."""
     with blas_unrestricted(), mock.patch.object(levels.GoalLevel, "_train_dqn", _sb3_dqn_update):
         yield
 
@@ -114,10 +104,7 @@ def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"learning_starts": args.learning_starts, "seed": args.seed}
     kwargs.update(BEFORE_UPDATES if before else json.loads(args.hyperparams))
     model = HRLMG(env, **kwargs)
-    code_paths = {"before": learner_as_before, "after_autograd": autograd_updates, "after_torch": torch_updates}.get(
-        configuration
-    )
-    with contextlib.nullcontext() if code_paths is None else code_paths():
+    with learner_as_before() if before else contextlib.nullcontext():
         start, start_cpu = time.perf_counter(), time.process_time()
         model.learn(args.steps)
         elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - start_cpu
@@ -208,10 +195,10 @@ def time_from_checkpoint(args: argparse.Namespace) -> dict[str, Any]:
 
 def time_updates(args: argparse.Namespace) -> dict[str, Any]:
     """CPU milliseconds per update of each level's ``_train_dqn`` (the maze's defaults: ``gradient_steps``
-    updates of ``batch_size``, with ``--hyperparams`` over them) in numpy (``numpy_dqn_updates``), by hand in
-    torch (``mlp_dqn_updates``) and through autograd, in alternating rounds of ``args.update_ms`` training
-    phases; torch on one thread, as in ``learn``. A phase includes its shared work (drawing the
-    minibatches, the TD targets), as in ``learn``."""
+    updates of ``batch_size``, with ``--hyperparams`` over them) on its two paths, numpy's
+    (``numpy_dqn_updates``, the CPU's) and autograd's (``autograd_dqn_updates``, the other networks'),
+    in alternating rounds of ``args.update_ms`` training phases; torch on one thread, as in ``learn``. A
+    phase includes its shared work (drawing the minibatches, the TD targets), as in ``learn``."""
     env = make_vec_env("Maze2DMultiGoal-v0", n_envs=args.n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
     model = HRLMG(env, **{**json.loads(args.hyperparams), "seed": args.seed, "learning_starts": 10**9})
     model.learn(args.learning_starts)  # fills the buffers, no updates
@@ -223,12 +210,10 @@ def time_updates(args: argparse.Namespace) -> dict[str, Any]:
     timings: dict[str, dict[str, list[float]]] = {}
     try:
         for name, level in model._goal_levels().items():
-            timings[name] = {"numpy": [], "torch": [], "autograd": []}
+            timings[name] = {"numpy": [], "autograd": []}
             for _ in range(3):
                 for path, paths in timings[name].items():
-                    with {"numpy": contextlib.nullcontext, "torch": torch_updates, "autograd": autograd_updates}[
-                        path
-                    ]():
+                    with autograd_updates() if path == "autograd" else contextlib.nullcontext():
                         start = time.process_time()
                         for _ in range(args.update_ms):
                             level._train_dqn(gradient_steps, batch_size)
@@ -295,7 +280,7 @@ def main() -> None:
         "--goal-values", type=int, default=0, help="instead: time this many goal-value batches (one per free cell)"
     )
     parser.add_argument(
-        "--update-ms", type=int, default=0, help="instead: time this many training phases of each level, both ways"
+        "--update-ms", type=int, default=0, help="instead: time this many training phases of each level, both paths"
     )
     parser.add_argument("--profile", choices=CONFIGURATIONS, default=None, help="profile one configuration")
     parser.add_argument(

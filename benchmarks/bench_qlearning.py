@@ -25,7 +25,7 @@ from typing import Any
 import gymnasium as gym
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.protocol import git_commit
+from sb3_hrlmg.experiments.protocol import git_commit
 from sb3_hrlmg.qlearning import QLearning
 
 ENV_ID = "Maze2DMultiGoal-v0"

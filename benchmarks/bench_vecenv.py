@@ -32,7 +32,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.registry import algorithm_names, get_algorithm
 
 VEC_ENVS = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv}
 
@@ -55,7 +55,7 @@ def rate(vec_env: str, n_envs: int, args: argparse.Namespace) -> dict[str, Any]:
         buffer_size=100_000,
         seed=args.seed,
     )
-    model = (HRLMG if args.algorithm == "hrlmg" else HAC)(env, **kwargs)
+    model = get_algorithm(args.algorithm).cls(env, **kwargs)
     start = time.perf_counter()
     model.learn(args.steps)
     elapsed = time.perf_counter() - start
@@ -65,7 +65,7 @@ def rate(vec_env: str, n_envs: int, args: argparse.Namespace) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--algorithm", choices=("hrlmg", "hac"), default="hrlmg")
+    parser.add_argument("--algorithm", choices=algorithm_names(hierarchical=True), default="hrlmg")
     parser.add_argument("--env", default="AntMultiGoal-v0")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 2, 4])
     parser.add_argument("--vec-env", choices=sorted(VEC_ENVS), nargs="+", default=["dummy", "subproc"])

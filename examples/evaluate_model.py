@@ -1,12 +1,12 @@
 """Evaluate a saved HRL-MG or HAC model: a report, top-down path plots and, optionally, a video.
 
 The model is loaded from its ``.zip`` (the algorithm is read from the file unless ``--algo`` is
-given), ``--episodes`` deterministic episodes are played with :func:`sb3_hrlmg.evaluation.run_episodes`
+given), ``--episodes`` deterministic episodes are played with :func:`sb3_hrlmg.analysis.evaluation.run_episodes`
 and written to ``--out``:
 
 * ``report.json``: the command's settings, the success rate, the mean and std of the goals reached,
   the episode length and return, the files written, and every episode's record (path, goal order,
-  subgoals), in the layout of :func:`sb3_hrlmg.evaluation.evaluation_report` (the one
+  subgoals), in the layout of :func:`sb3_hrlmg.analysis.evaluation.evaluation_report` (the one
   ``python -m sb3_hrlmg.enjoy --report --json`` writes);
 * ``episode_<k>.png``: the first ``--plots`` episodes from above (walls, goals numbered in the order
   reached, the path in red, the subgoals proposed in green);
@@ -30,37 +30,24 @@ import argparse
 import json
 import sys
 import time
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.evaluation import EpisodeRecord, evaluation_report, format_summary, run_episodes, summarize
-from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
-from sb3_hrlmg.plotting import plot_episode
-
-ALGOS: dict[str, type[HierarchicalAlgorithm]] = {"hrlmg": HRLMG, "hac": HAC}
-
-
-def detect_algo(model_path: Path) -> str:
-    """``"hrlmg"`` or ``"hac"``, from the hyperparameters stored in a saved model's ``data``."""
-    with zipfile.ZipFile(model_path) as archive:
-        data = json.loads(archive.read("data"))
-    if "dynamic_goal_test" in data or "selector_gamma" in data:
-        return "hrlmg"
-    if "n_levels" in data:
-        return "hac"
-    raise ValueError(f"{model_path}: cannot tell whether this is an HRLMG or a HAC model; pass --algo")
+import sb3_hrlmg  # registers the environments
+from sb3_hrlmg.analysis.evaluation import EpisodeRecord, evaluation_report, format_summary, run_episodes, summarize
+from sb3_hrlmg.analysis.plotting import plot_episode
+from sb3_hrlmg.registry import algorithm_names, entry_of, get_algorithm
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--model", type=Path, required=True, help="the saved model (.zip)")
-    parser.add_argument("--algo", choices=sorted(ALGOS), default=None, help="default: read from the zip")
+    parser.add_argument(
+        "--algo", choices=algorithm_names(hierarchical=True), default=None, help="default: read from the zip"
+    )
     parser.add_argument("--env", default="PointMultiGoal-v0", help="environment id (default: PointMultiGoal-v0)")
     parser.add_argument("--n-goals", type=int, default=None, help="goals per episode (default: the model's)")
     parser.add_argument("--env-kwargs", default="{}", help="JSON dict of extra environment kwargs")
@@ -126,8 +113,12 @@ def episode_line(index: int, record: EpisodeRecord) -> str:
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = parse_args(argv)
-    algo = args.algo or detect_algo(args.model)
-    model = ALGOS[algo].load(args.model, device="cpu")
+    if args.algo is None:
+        model = sb3_hrlmg.load(args.model, device="cpu")  # the class that saved the zip
+    else:
+        model = get_algorithm(args.algo).cls.load(args.model, device="cpu")
+    entry = entry_of(model)
+    algo = entry.name if entry is not None else type(model).__name__.lower()
     space: Any = model.observation_space
     n_goals = args.n_goals or int(space["reached"].n)
     env = make_env(args, n_goals, render=False)

@@ -4,7 +4,7 @@ For every environment id (or the one given with ``--env``) one episode is played
 random actions for at most ``--steps`` steps. Two files are written per environment into ``--out``:
 
 * ``<id>_topdown.png``: the arena walls, the desired goals (reached ones in yellow, numbered in the
-  order reached), the start and the achieved (x, y) path (``sb3_hrlmg.plotting.plot_episode``);
+  order reached), the start and the achieved (x, y) path (``sb3_hrlmg.analysis.plotting.plot_episode``);
 * ``<id>_frame.png``: one ``render_mode="rgb_array"`` frame at the end of the rollout, where
   rendering works on this machine (MuJoCo renders offscreen with ``MUJOCO_GL=egl``, the default
   here when the variable is unset).
@@ -34,8 +34,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import sb3_hrlmg
-from sb3_hrlmg.evaluation import EpisodeRecord, EpisodeRecorder
-from sb3_hrlmg.plotting import plot_episode
+from sb3_hrlmg.analysis.evaluation import EpisodeRecord, EpisodeRecorder
+from sb3_hrlmg.analysis.plotting import plot_episode
 
 
 def make_env(env_id: str, n_goals: int | None, render: bool) -> gym.Env:

@@ -21,7 +21,7 @@ from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.evaluation import run_episodes
+from sb3_hrlmg.analysis.evaluation import run_episodes
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ DEFAULT_TRAINING_EPISODES = 2_000
 
 #: values of the environment-dependent arguments where the environment has no entry below
 GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
-    # null_subgoal_redraws: beyond the paper for HRL-MG (the stalls of results/null_subgoal); the HAC
+    # null_subgoal_redraws: beyond the paper for HRL-MG (the stalls of ablation A1 on the results page); the HAC
     # baseline keeps every proposal, as published
     # 40 updates of batch 1024 per level after every episode: HAC's values
     "HRLMG": {"learning_starts": 5_000, "null_subgoal_redraws": 10, "gradient_steps": 40, "batch_size": 1024},
@@ -32,11 +32,11 @@ GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
 ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
     "HRLMG": {
         # HAC's "no updates in the first 25 episodes" (the README's Ant runs). Beyond the paper, measured
-        # on the final models of three runs (results/README.md, "The Ant's falls and stalls"): the
+        # on the final models of three runs (the results page, ablations A2 and A3): the
         # deterministic policy's torques at 0.8 (test falls 15-27% -> 3-9%) and redraws where the
         # bottom level stood still under a subgoal (stalls 3-17% -> 0). 80 updates per episode: a
         # 2-goal episode is twice HAC's 1-goal one, so 80 keeps HAC's updates per primitive step
-        # (one seed: batch 10 0.98 against 0.76 with 40, results/ant2_steady_grad80, ant2_steady)
+        # (one seed: batch 10 0.98 against 0.76 with 40, ablation A4 on the results page)
         "AntMultiGoal-v0": {
             "learning_starts": 25_000,
             "gradient_steps": 80,
@@ -45,13 +45,13 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         },
         # HAC's four-rooms learning start (40,000 steps) with the reacher's three kept factors: not
         # ablated on four rooms for HRL-MG; on HAC's four rooms, 80 updates and torques at 0.8 gave
-        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's defaults (results/hac_fourrooms1_g80).
+        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's defaults (the results page, ablation R3).
         # Training episodes end on a fall: without it HRL-MG's 2-goal four-rooms tests fell over in
-        # 20-50% of episodes (results/reproduce/table3/ant_fourrooms_n2_s1); HAC on the reacher trained
-        # so fell in 0-2% (results/hac_reacher1_fallstop). Deterministic torques at 0.6, not the
+        # 20-50% of episodes (the results page, ablation R1); HAC on the reacher trained
+        # so fell in 0-2% (ablation R1). Deterministic torques at 0.6, not the
         # reacher's 0.8: on the final model of the 2-goal four-rooms run with these defaults 0.61 ->
         # 0.78 (test falls 0.25 -> 0.03, 100 episodes); falls at 2-4% on every four-rooms model measured
-        # (results/README.md, session 17); a test-time setting, training is unchanged
+        # (the results page, ablation R2); a test-time setting, training is unchanged
         "AntFourRoomsMultiGoal-v0": {
             "learning_starts": 40_000,
             "gradient_steps": 80,
@@ -61,10 +61,10 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         },
         # HAC's 40 updates per episode, of a quarter of its batch: on the 2-goal m = 5 maze as much
         # success per step as 40 x 1024 at a fraction of the cost; fewer updates (10 or 20) learned
-        # far slower (results/README.md, "The maze learner"). At most 0.1 updates per level per
+        # far slower (the results page, ablation M3). At most 0.1 updates per level per
         # primitive step: the 40 of a long episode (up to 400 steps) unchanged, fewer once episodes
         # are short, where a converged policy's 20-step episodes made learn 3.4x slower per step
-        # (results/README.md, session 19); every Fig. 4 room cell of HRL-MG ran with it
+        # (the results page, ablation M4); every Fig. 4 room cell of HRL-MG ran with it
         "Maze2DMultiGoal-v0": {"batch_size": 256, "max_updates_per_step": 0.1},
     },
     "HAC": {

@@ -9,9 +9,9 @@ package's algorithms registered and ``-f logs`` (where the trainer writes) as th
 ``--report`` (implied by ``--json``) runs an evaluation of our own instead: the model of the chosen
 run (last, ``--load-best`` or a checkpoint), the environment rebuilt as in training (the saved
 config's wrappers and ``env_kwargs``, then ``--env-kwargs``), ``--n-eval-episodes`` whole episodes
-played with :func:`sb3_hrlmg.evaluation.run_episodes`, deterministic unless ``--stochastic``; it
+played with :func:`sb3_hrlmg.analysis.evaluation.run_episodes`, deterministic unless ``--stochastic``; it
 prints the success rate (all goals reached), the goals reached, the episode length and return, and
-writes them as JSON with ``--json``, in the layout of :func:`sb3_hrlmg.evaluation.evaluation_report`
+writes them as JSON with ``--json``, in the layout of :func:`sb3_hrlmg.analysis.evaluation.evaluation_report`
 (the one ``examples/evaluate_model.py`` writes, each episode with its path, goals and subgoals).
 ``-n`` and ``--no-render`` are accepted and ignored there (episodes, never steps, are counted;
 nothing renders). A run with a VecEnv wrapper (``normalize``, ``frame_stack``) is refused there: use
@@ -32,7 +32,7 @@ import yaml
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
-from sb3_hrlmg.evaluation import evaluation_report, format_report, run_episodes
+from sb3_hrlmg.analysis.evaluation import evaluation_report, format_report, run_episodes
 from sb3_hrlmg.zoo import ALGORITHMS, AlgorithmNotAvailableError, get_algorithm, register_with_zoo
 
 #: the trainer's default log folder (the zoo's enjoy would default to its hub download folder)

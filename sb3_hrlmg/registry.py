@@ -38,9 +38,9 @@ class AlgorithmEntry:
         (:class:`~sb3_hrlmg.baselines.her.FlatGoalEnv`), not on the multi-goal observation.
     :param saved_marker: a key of the saved zip's ``data`` that only this class writes (how
         :func:`saved_entry` tells the package's zips apart); ``None``: not one of the package's classes.
-    :param zoo_family: the RL Zoo hyperparameter sampler and converter it uses: ``"hierarchy"``
-        (the package's own, over the constructor's arguments), ``"ddpg"`` (the zoo's DDPG ones) or
-        ``"none"`` (no tuning).
+    :param zoo_family: the RL Zoo hyperparameter sampler and converter it uses (``sb3_hrlmg.zoo.ZOO_FAMILIES``):
+        ``"hierarchy"`` (the package's own, over the constructor's arguments), ``"ddpg"`` (the zoo's
+        DDPG ones), ``"qlearning"`` (the tabular learner's), or any other name for no tuning.
     :param zoo_requires: modules to import in a zoo run before the algorithm (they register what
         its configs name).
     """
@@ -106,7 +106,7 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
             "tabular Q-learning on the discrete maze (the paper's baseline for Fig. 4)",
             multi_env=True,
             saved_marker="goal_segments",
-            zoo_family="none",
+            zoo_family="qlearning",
         ),
     )
 }

@@ -30,6 +30,9 @@ import optuna
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.utils import ConstantSchedule
 
+from sb3_hrlmg.registry import ALGORITHMS as REGISTRY
+from sb3_hrlmg.registry import AlgorithmEntry
+
 #: the package data holding the zoo configs in an installed wheel (``zoo_configs/`` of the repository)
 CONFIG_PACKAGE = "sb3_hrlmg.zoo_configs"
 #: the folder of the zoo configs in a source checkout (the repository's top level)
@@ -173,41 +176,31 @@ def _zoo_ddpg_converter() -> Converter:
 
 
 # ------------------------------------------------------------------------------------- registry
-ALGORITHMS: dict[str, ZooAlgorithm] = {
-    entry.name: entry
-    for entry in (
-        ZooAlgorithm(
-            "hrlmg",
-            "sb3_hrlmg.hrlmg:HRLMG",
-            sampler=_hierarchy_sampler,
-            converter=_identity_converter,
-            description="HRL-MG: goal selector over a two-level actuator with the dynamic goal test",
-        ),
-        ZooAlgorithm(
-            "hac",
-            "sb3_hrlmg.hac:HAC",
-            sampler=_hierarchy_sampler,
-            converter=_identity_converter,
-            description="Hierarchical Actor-Critic, goals pursued in listed order",
-        ),
-        ZooAlgorithm(
-            "ddpg_her",
-            "stable_baselines3:DDPG",
-            requires=("sb3_hrlmg.baselines.her",),
-            adapt=False,
-            sampler=_zoo_ddpg_sampler,
-            converter=_zoo_ddpg_converter,
-            description="stock DDPG + HerReplayBuffer on the flat goal-env view (FlatGoalEnv)",
-        ),
-        ZooAlgorithm(
-            "qlearning",
-            "sb3_hrlmg.qlearning:QLearning",
-            sampler=_qlearning_sampler,
-            converter=_identity_converter,
-            description="tabular Q-learning (maze)",
-        ),
-    )
+#: a registry entry's ``zoo_family`` -> its Optuna sampler and trial-parameter converter
+ZOO_FAMILIES: dict[str, tuple[Callable[[type[BaseAlgorithm]], Sampler], Callable[[], Converter]]] = {
+    "hierarchy": (_hierarchy_sampler, _identity_converter),
+    "ddpg": (_zoo_ddpg_sampler, _zoo_ddpg_converter),
+    "qlearning": (_qlearning_sampler, _identity_converter),
 }
+
+
+def zoo_algorithm(entry: AlgorithmEntry) -> ZooAlgorithm:
+    """The zoo's view of one entry of the package's registry (:data:`sb3_hrlmg.registry.ALGORITHMS`)."""
+    sampler, converter = ZOO_FAMILIES.get(entry.zoo_family, (None, None))
+    return ZooAlgorithm(
+        entry.name,
+        entry.target,
+        requires=entry.zoo_requires,
+        # our own classes take a plain learning rate; stock SB3 ones take the zoo's schedules as they are
+        adapt=entry.target.startswith("sb3_hrlmg."),
+        sampler=sampler,
+        converter=converter,
+        description=entry.description,
+    )
+
+
+#: every algorithm of the registry, as the zoo sees it
+ALGORITHMS: dict[str, ZooAlgorithm] = {name: zoo_algorithm(entry) for name, entry in REGISTRY.items()}
 
 #: why an algorithm of :data:`ALGORITHMS` could not be registered, filled by :func:`register_with_zoo`
 UNAVAILABLE: dict[str, str] = {}

@@ -14,11 +14,11 @@ from samples import concatenate_samples
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.analysis.evaluation import run_episodes, summarize
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
-from sb3_hrlmg.evaluation import run_episodes, summarize
 from sb3_hrlmg.hierarchy import levels
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy
-from sb3_hrlmg.hierarchy.fast.dqn import supports_mlp_dqn_updates, supports_numpy_dqn_updates
+from sb3_hrlmg.hierarchy.fast.dqn import supports_numpy_dqn_updates
 from sb3_hrlmg.hierarchy.levels import GoalLevel, LevelConfig
 from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedQNetwork
 
@@ -303,24 +303,31 @@ def test_reachable_subgoals_need_a_discrete_level_below() -> None:
     GoalHierarchy([continuous_bottom, upper], spec, limits=[4, 4], reachable_subgoals=False)
 
 
-@pytest.mark.parametrize("path", ["numpy", "mlp", "autograd"])
+@pytest.mark.parametrize("path", ["numpy", "autograd", "learned_extractor"])
 @pytest.mark.parametrize("level_name", ["bottom", "upper"])
 def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # the same minibatches through SB3's DQN.train and through the level's batched update, in two
     # phases (Adam's lazy initialisation, then its saved moments): the same parameters and optimizer
-    # state, bit for bit on torch's hand-written path (mlp_dqn_updates, for networks off the CPU) and
-    # on autograd's, to float32 rounding on numpy's (numpy_dqn_updates, the CPU's path)
+    # state, to float32 rounding on numpy's path (numpy_dqn_updates, the CPU's) and bit for bit on
+    # autograd's (the other networks' and devices'), a learned features extractor included
     env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2, max_episode_steps=60)
     model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
     model.learn(400)
     level = getattr(model, level_name)
     policy = level.model.policy
     assert supports_numpy_dqn_updates(policy.q_net.q_net, policy.optimizer)
-    assert supports_mlp_dqn_updates(policy.q_net.q_net, policy.optimizer)
-    if path != "numpy":
-        monkeypatch.setattr(levels, "supports_numpy_dqn_updates", lambda network, optimizer: False)
     if path == "autograd":
-        monkeypatch.setattr(levels, "supports_mlp_dqn_updates", lambda network, optimizer: False)
+        monkeypatch.setattr(levels, "supports_numpy_dqn_updates", lambda network, optimizer: False)
+    if path == "learned_extractor":
+        # a trainable scale on the online network's features, in its optimizer: numpy's path cannot take it
+        extractor = policy.q_net.features_extractor
+        scale = th.nn.Parameter(th.full((1,), 0.9))
+        extractor.register_parameter("scale", scale)
+        monkeypatch.setattr(
+            extractor, "forward", lambda observations, encode=extractor.forward: encode(observations) * scale
+        )
+        policy.optimizer.add_param_group({"params": [scale]})
+        assert not supports_numpy_dqn_updates(policy.q_net.q_net, policy.optimizer)
     # numpy's products and reductions round in another order than torch's
     rtol, atol = (1e-5, 1e-6) if path == "numpy" else (0.0, 0.0)
     steps, batch_size = 3, 32
@@ -348,6 +355,8 @@ def test_the_maze_levels_update_is_sb3s_dqn_update(level_name: str, path: str, m
         assert moments.keys() == expected[1]["state"][index].keys()
         for key, value in moments.items():
             th.testing.assert_close(value, expected[1]["state"][index][key], rtol=rtol, atol=atol, msg=f"{index}.{key}")
+    if path == "learned_extractor":
+        assert float(scale.detach()) != 0.9  # the extractor's gradient reached it, as in DQN.train
 
 
 def test_the_maze_levels_optimizer_state_survives_save_load_and_resumes(tmp_path: Path) -> None:
@@ -369,7 +378,7 @@ def test_the_maze_levels_optimizer_state_survives_save_load_and_resumes(tmp_path
             assert set(moments) == {"step", "exp_avg", "exp_avg_sq"}
             for key, value in moments.items():
                 assert th.equal(value, restored[index][key]), f"{name}: {index}.{key}"
-        assert supports_mlp_dqn_updates(getattr(loaded, name).model.policy.q_net.q_net, theirs)
+        assert supports_numpy_dqn_updates(getattr(loaded, name).model.policy.q_net.q_net, theirs)
     steps = float(next(iter(loaded.bottom.model.policy.optimizer.state.values()))["step"])
     loaded.learn(200, reset_num_timesteps=False)
     new_updates = loaded.bottom.model._n_updates - model.bottom.model._n_updates

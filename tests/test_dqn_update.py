@@ -1,4 +1,4 @@
-"""numpy's DQN updates against torch's hand-written ones (which equal SB3's DQN.train bit for bit)."""
+"""numpy's DQN updates against autograd's (``DQN.train``'s operations), and the phase's numpy inputs against torch's."""
 
 from __future__ import annotations
 
@@ -12,12 +12,13 @@ from torch import nn
 
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.hierarchy.fast.dqn import (
-    mlp_dqn_updates,
+    autograd_dqn_updates,
     numpy_dqn_updates,
     numpy_greedy_values,
-    supports_mlp_dqn_updates,
+    numpy_phase_inputs,
     supports_numpy_dqn_updates,
     supports_numpy_greedy_values,
+    supports_numpy_phase_inputs,
     unique_rows,
 )
 
@@ -30,7 +31,7 @@ def _network(n_actions: int = 5) -> nn.Sequential:
 # taken actions' rows
 @pytest.mark.parametrize("n_actions", [5, 40])
 @pytest.mark.parametrize("weight_decay", [0.0, 0.01])
-def test_numpys_updates_follow_torchs_over_phases_to_rounding(weight_decay: float, n_actions: int) -> None:
+def test_numpys_updates_follow_autograds_over_phases_to_rounding(weight_decay: float, n_actions: int) -> None:
     th.manual_seed(0)
     torch_net = _network(n_actions)
     numpy_net = copy.deepcopy(torch_net)
@@ -40,12 +41,13 @@ def test_numpys_updates_follow_torchs_over_phases_to_rounding(weight_decay: floa
         # (40 * 32, 12) features, large targets so that the Huber loss and the clipping (0.5) both bite
         features, actions = th.randn(40 * 32, 12), th.randint(0, n_actions, (40 * 32, 1))
         targets = 3 * th.randn(40 * 32, 1)
-        torch_losses = mlp_dqn_updates(torch_net, torch_adam, features, actions, targets, 32, 0.5)
+        parameters = list(torch_net.parameters())
+        torch_losses = autograd_dqn_updates(torch_net, torch_adam, parameters, features, actions, targets, 32, 0.5)
         numpy_losses = numpy_dqn_updates(numpy_net, numpy_adam, features, actions, targets, 32, 0.5)
         th.testing.assert_close(numpy_losses, torch_losses, rtol=1e-5, atol=1e-6)
     for mine, theirs in zip(numpy_net.parameters(), torch_net.parameters(), strict=True):
         th.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-6)
-        assert mine.grad is None
+        assert mine.grad is None  # numpy's updates never write .grad
         for key in ("step", "exp_avg", "exp_avg_sq"):
             reference = torch_adam.state[theirs][key]
             # to rounding on the moments' own scale: an entry whose gradient sums terms of both signs
@@ -62,7 +64,11 @@ def test_numpys_path_takes_only_what_it_computes() -> None:
     assert supports_numpy_dqn_updates(network, th.optim.Adam(network.parameters(), lr=1e-3))
     assert not supports_numpy_dqn_updates(network, th.optim.Adam(network.parameters(), lr=1e-3, maximize=True))
     assert not supports_numpy_dqn_updates(network, th.optim.Adam(network.parameters(), lr=th.tensor(1e-3)))
-    assert supports_mlp_dqn_updates(network, th.optim.Adam(network.parameters(), lr=1e-3, maximize=True))
+    assert not supports_numpy_dqn_updates(network, th.optim.Adam(network.parameters(), lr=1e-3, amsgrad=True))
+    assert not supports_numpy_dqn_updates(network, th.optim.SGD(network.parameters(), lr=1e-3))
+    assert not supports_numpy_dqn_updates(network, th.optim.Adam(list(network.parameters())[:2], lr=1e-3))
+    tanh = nn.Sequential(nn.Linear(12, 16), nn.Tanh(), nn.Linear(16, 5))
+    assert not supports_numpy_dqn_updates(tanh, th.optim.Adam(tanh.parameters(), lr=1e-3))
     assert not supports_numpy_dqn_updates(network.half(), th.optim.Adam(network.parameters(), lr=1e-3))
 
 
@@ -98,14 +104,14 @@ def test_numpys_phase_inputs_are_torchs_features_and_targets() -> None:
     model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000)
     model.learn(400)  # fills the buffers, no updates
     for level in model.actuator.levels:
-        assert level._numpy_phase_inputs_supported()
         dqn = level.model
         q_net, target = dqn.policy.q_net, dqn.policy.q_net_target
+        assert supports_numpy_phase_inputs(q_net, target)
         with th.no_grad():
             for parameter in target.parameters():  # Q-values on both sides of the bound
                 parameter.normal_(0.0, 1.0)
         data = level.buffer.sample(512)
-        features, targets = level._numpy_phase_inputs(data)
+        features, targets = numpy_phase_inputs(q_net, target, data, dqn.gamma)
         with th.no_grad():
             expected_features = q_net.extract_features(data.observations, q_net.features_extractor)
             next_values = target.greedy_values(data.next_observations).reshape(-1, 1)

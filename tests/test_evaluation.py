@@ -1,4 +1,4 @@
-"""Evaluation episodes, summaries, figures and the evaluation / comparison scripts (untrained tiny models)."""
+"""Evaluation episodes, summaries, curve files, figures and the evaluation script (untrained tiny models)."""
 
 from __future__ import annotations
 
@@ -14,23 +14,22 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from benchmark_scripts import load_benchmark
 from stable_baselines3 import DDPG
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.evaluation import (
+from sb3_hrlmg.analysis.curves import curve_format, read_curves, read_learning_curves, read_zoo_curves
+from sb3_hrlmg.analysis.evaluation import (
     EPISODE_KEYS,
     REPORT_KEYS,
     EpisodeRecord,
     EpisodeRecorder,
     evaluation_report,
     format_summary,
-    read_learning_curves,
     run_episodes,
     summarize,
     summarize_over_seeds,
 )
-from sb3_hrlmg.plotting import aggregate_curves, plot_episode, plot_learning_curves
+from sb3_hrlmg.analysis.plotting import aggregate_curves, plot_episode, plot_learning_curves
 
 ROOT = Path(__file__).resolve().parents[1]
 NO_LEARNING = dict(learning_starts=10**9, buffer_size=1_000, net_arch=(16, 16))
@@ -242,23 +241,6 @@ def test_evaluation_report_one_layout_for_records_and_plain_episodes(point_hrlmg
         evaluation_report([], **common)
 
 
-def test_compare_script(tmp_path: Path) -> None:
-    compare = load_benchmark("compare")
-    write_curves(tmp_path / "fast", {0: [0.2, 0.95, 1.0], 1: [0.1, 0.6, 0.91]})
-    write_curves(tmp_path / "slow", {0: [0.0, 0.1, 0.3], 1: [0.0, 0.2, 0.4]})
-    out = tmp_path / "cmp"
-    stats = compare.main(["--runs", f"FAST={tmp_path / 'fast'}", f"SLOW={tmp_path / 'slow'}", "--out", str(out)])
-    assert stats["FAST"]["first_batch_above_mean_curve"] == 3  # mean curve 0.15, 0.775, 0.955
-    assert stats["FAST"]["seeds"]["seed0"]["first_batch_above"] == 2
-    assert stats["FAST"]["final_success_mean"] == pytest.approx(0.955)
-    assert stats["SLOW"]["first_batch_above_mean_curve"] is None
-    assert stats["SLOW"]["best_success_mean_curve"] == pytest.approx(0.35)
-    table = (out / "results.md").read_text()
-    assert "| FAST | 2 | 3 | 0.9" in table and "| SLOW | 2 | 3 |" in table and "never" in table
-    assert (out / "compare.png").read_bytes()[:4] == PNG_MAGIC
-    assert json.loads((out / "results.json").read_text())["sources"]["SLOW"] == str(tmp_path / "slow")
-
-
 # ------------------------------------------------------------------- zoo and TensorBoard logs
 def write_zoo_run(folder: Path, successes: list[list[float]], eval_every: int = 100, episode_length: int = 25) -> Path:
     """A synthetic zoo run folder: ``evaluations.npz`` (as EvalCallback writes it) and a monitor file."""
@@ -290,8 +272,6 @@ def write_tensorboard_run(folder: Path, values: list[float], tag: str = "eval/su
 
 
 def test_read_zoo_curves_from_evaluations_and_monitor(tmp_path: Path) -> None:
-    from sb3_hrlmg.evaluation import curve_format, read_curves, read_zoo_curves
-
     logs = tmp_path / "logs" / "hrlmg"
     write_zoo_run(logs / "PointMultiGoal-v0_1", [[0, 0], [1, 0], [1, 1]])
     write_zoo_run(logs / "PointMultiGoal-v0_2", [[0, 1], [1, 1], [1, 1]])
@@ -311,8 +291,6 @@ def test_read_zoo_curves_from_evaluations_and_monitor(tmp_path: Path) -> None:
 
 
 def test_read_tensorboard_curves(tmp_path: Path) -> None:
-    from sb3_hrlmg.evaluation import curve_format, read_curves
-
     runs = tmp_path / "tb"
     write_tensorboard_run(runs / "HRLMG_1", [0.0, 0.5, 1.0])
     write_tensorboard_run(runs / "HRLMG_2", [0.25, 0.75], tag="rollout/success_rate")
@@ -327,21 +305,5 @@ def test_read_tensorboard_curves(tmp_path: Path) -> None:
     assert curve_format(event_file) == "tensorboard" and len(read_curves(event_file)["HRLMG_1"]) == 3
     with pytest.raises(ValueError, match=r"no scalar eval/nope .*--tb-tag"):
         read_curves(runs, "tensorboard", tag="eval/nope")
-    with pytest.raises(ValueError, match=r"not a learning_curve\.py output"):
+    with pytest.raises(ValueError, match=r"not a learning-curve output"):
         read_curves(tmp_path / "absent")
-
-
-def test_compare_script_reads_zoo_and_tensorboard_logs(tmp_path: Path) -> None:
-    compare = load_benchmark("compare")
-    write_zoo_run(tmp_path / "logs" / "hrlmg" / "PointMultiGoal-v0_1", [[0, 0], [1, 1], [1, 1]])
-    write_tensorboard_run(tmp_path / "tb" / "HAC_1", [0.0, 0.5])
-    write_curves(tmp_path / "own", {0: [0.2, 0.95]})
-    out = tmp_path / "cmp"
-    runs = [f"ZOO={tmp_path / 'logs' / 'hrlmg'}", f"TB={tmp_path / 'tb'}", f"OWN={tmp_path / 'own'}"]
-    stats = compare.main(["--runs", *runs, "--out", str(out), "--threshold", "0.9"])
-    assert stats["ZOO"]["seeds"]["PointMultiGoal-v0_1"]["first_batch_above"] == 2
-    assert stats["ZOO"]["seeds"]["PointMultiGoal-v0_1"]["timesteps"] == 300
-    assert stats["TB"]["final_success_mean"] == 0.5 and stats["TB"]["seeds"]["HAC_1"]["train_episodes"] == 8
-    assert stats["OWN"]["first_batch_above_mean_curve"] == 2
-    assert (out / "compare.png").read_bytes()[:4] == PNG_MAGIC
-    assert "| ZOO | PointMultiGoal-v0_1 | 3 | 12 | 300 |" in (out / "results.md").read_text()

@@ -137,15 +137,24 @@ def test_an_unfailed_episode_stores_no_failure_penalty() -> None:
     assert bottom.relabel_allowed[: bottom.size()].all()
 
 
+class RecordActions(gym.Wrapper):
+    """Keeps every action the environment is stepped with."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.taken: list[np.ndarray] = []
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        self.taken.append(np.array(action))
+        return self.env.step(action)
+
+
 def test_primitive_action_scale_shrinks_the_bottom_levels_actions(tmp_path) -> None:
-    env = gym.make("PointMultiGoal-v0", n_goals=2)
+    env = RecordActions(gym.make("PointMultiGoal-v0", n_goals=2))
     high = env.action_space.high
     model = HRLMG(env, seed=0, horizon=4, primitive_action_scale=0.5, **dict(TINY, learning_starts=0))
-    taken: list[np.ndarray] = []
-    step = model._step_one
-    model._step_one = lambda env, action: (taken.append(np.array(action)), step(env, action))[1]  # type: ignore[method-assign]
     model.learn(200)  # exploring: 30% uniform actions, which now stay in the smaller box too
-    taken_actions = np.stack(taken)
+    taken_actions = np.stack(env.taken)
     assert np.abs(taken_actions).max() <= 0.5 * high.max() + 1e-9
     assert np.abs(taken_actions).max() > 0.4 * high.max()  # the uniform draws fill it
     model.save(tmp_path / "model")

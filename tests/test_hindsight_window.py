@@ -3,6 +3,7 @@ their hindsight goals from their next H transitions (the buffer's ``future_windo
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import gymnasium as gym
@@ -13,6 +14,7 @@ from gymnasium import spaces
 from envs.core import GoalTest
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
+from sb3_hrlmg.hierarchy.levels import GoalLevel, LevelConfig
 
 
 def _line_buffer(length: int, future_window: int | None) -> GoalSequenceBuffer:
@@ -95,3 +97,37 @@ def test_the_window_is_the_models_after_a_save_and_load(tmp_path: Path) -> None:
     plain.save_replay_buffer(tmp_path / "plain.pkl")
     loaded.load_replay_buffer(tmp_path / "plain.pkl")
     assert loaded.actuator.levels[0].buffer.future_window == 4
+
+
+def test_a_levels_attempts_are_relabelled_and_closed_through_the_level() -> None:
+    # the protocol GoalHierarchy.observe and load_replay_buffer use: store, relabel_attempt, close_attempt
+    space = spaces.Box(-10.0, 10.0, shape=(1,))
+    level = GoalLevel(
+        "bottom", space, space, GoalTest(np.array([0.1])), space, LevelConfig(buffer_size=50, net_arch=(8,)), seed=0
+    )
+    assert level.buffer_action_dim == 1
+    for row in (0, 1):
+        for t in range(3):  # row r's t-th transition achieves r + t, towards the goal 5
+            achieved = np.array([float(row + t)])
+            level.store(achieved, np.array([5.0]), np.zeros(1), achieved, achieved, reached=False, row=row)
+    # the dynamic goal test: row 1's attempt becomes one at the goal its last transition achieved
+    assert level.relabel_attempt(np.array([3.0]), row=1) == 3
+    level.close_attempt(1)
+    assert level.buffer.size() == 3 and level.buffer.open_size() == 3
+    goals = level.buffer.observations["desired_goal"][:3, 0, 0]
+    np.testing.assert_array_equal(goals, [3.0, 3.0, 3.0])
+    np.testing.assert_array_equal(level.buffer.rewards[:3, 0], [-1.0, -1.0, 0.0])  # reached on its last one
+    np.testing.assert_array_equal(level.buffer.dones[:3, 0], [0.0, 0.0, 1.0])
+    level.close_all_attempts()
+    assert level.buffer.size() == 6 and level.buffer.open_size() == 0
+    np.testing.assert_array_equal(level.buffer.observations["desired_goal"][3:6, 0, 0], [5.0, 5.0, 5.0])
+    level.set_hindsight_window(2)
+    assert level.buffer.future_window == 2
+    # a loaded buffer takes the level's window, and the attempts its run left open are closed
+    loaded = copy.deepcopy(level.buffer)
+    loaded.future_window = None
+    achieved = np.array([1.0])
+    loaded.add_transition(achieved, np.array([5.0]), np.zeros(1), achieved, achieved, -1.0, False, row=0)
+    level.adopt_buffer(loaded)
+    assert level.buffer is loaded and level.model.replay_buffer is loaded
+    assert loaded.future_window == 2 and loaded.size() == 7 and loaded.open_size() == 0

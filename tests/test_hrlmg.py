@@ -15,7 +15,6 @@ from stable_baselines3.common.monitor import Monitor
 
 import sb3_hrlmg
 from sb3_hrlmg import HRLMG
-from sb3_hrlmg.hierarchy.algorithm import _Collection
 
 #: a small, fast configuration for tests that only need the machinery to run
 TINY = dict(
@@ -158,12 +157,7 @@ def _run_one_pinned_option(dynamic_goal_test: bool) -> tuple[HRLMG, np.ndarray, 
         np.tile([1.0, 0.0], (len(states), 1)),
         np.tile([1.0, 0.0], (len(states), 1)),
     )
-    collection = _Collection(
-        model.actuator.new_rows(1, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
-        [{}],
-        np.zeros(1, dtype=np.int64),
-        np.zeros(1, dtype=np.int64),
-    )
+    collection = model._new_rollout_state()
     while True:
         finished, keep_training = model._collect_step(collection, callback)
         assert keep_training

@@ -1,4 +1,4 @@
-"""The batch protocol of sb3_hrlmg.protocol: the planned budget (schedules that decay over the run) and
+"""The batch protocol of sb3_hrlmg.experiments.protocol: the planned budget (schedules that decay over the run) and
 the test metrics beyond success."""
 
 from __future__ import annotations
@@ -10,17 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_hrlmg.evaluation import EpisodeRecord, episode_metrics, follows_nearest_order, nearest_first_order
-from sb3_hrlmg.hrlmg import HRLMG
-from sb3_hrlmg.protocol import (
-    BatchProtocol,
+from sb3_hrlmg.analysis.evaluation import EpisodeRecord, episode_metrics, follows_nearest_order, nearest_first_order
+from sb3_hrlmg.experiments.checkpoints import (
     checkpoint_dir,
     curve_finished,
     final_model_path,
     find_checkpoint_model,
     is_finished,
-    train_cell,
 )
+from sb3_hrlmg.experiments.protocol import train_cell
+from sb3_hrlmg.experiments.spec import BatchProtocol
+from sb3_hrlmg.hrlmg import HRLMG
 
 POINT = {"max_episode_steps": 30}
 HYPER = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 5000}
@@ -160,7 +160,7 @@ def test_bad_protocol_fields_are_named() -> None:
 def test_a_converged_run_stops_at_its_streak_and_counts_as_finished(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from sb3_hrlmg import protocol as protocol_module
+    from sb3_hrlmg.experiments import protocol as protocol_module
 
     # test success per batch: the streak of 2 at >= 0.9 is met at batch 5 (0.9, 1.0)
     rates = iter([0.5, 0.95, 0.8, 0.9, 1.0, 1.0, 1.0])

@@ -261,7 +261,7 @@ def test_agents_learn_small_maze(tmp_path: Path) -> None:
 
 
 def test_agents_stop_on_callback_and_plain_rewards() -> None:
-    from sb3_hrlmg.protocol import StopAfterEpisodes
+    from sb3_hrlmg.experiments.protocol import StopAfterEpisodes
 
     stop = StopAfterEpisodes(50)
     model = QLearning(gym.make(ENV_ID, max_episode_steps=20), n_agents=8, goal_segments=False, seed=1)

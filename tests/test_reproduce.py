@@ -1,7 +1,6 @@
 """python -m sb3_hrlmg.reproduce: the experiment grids, their ordering and checks, --dry-run, n_envs, the
 smoke experiment end to end (a stopped cell resumed, the table written) on Ray's local instance and on
-the process-pool backend, and the scripts that front the runner (benchmarks/maze_sweep.py,
-benchmarks/compare.py --train) on tiny budgets."""
+the process-pool backend, adopted runs, the Fig. 4 figure from the tables, and --help."""
 
 from __future__ import annotations
 
@@ -19,17 +18,22 @@ from typing import Any
 
 import gymnasium as gym
 import pytest
-from benchmark_scripts import load_benchmark
 
 import sb3_hrlmg
-from sb3_hrlmg import reproduce
-from sb3_hrlmg.protocol import ALGORITHMS, STATE_FILE, BatchProtocol, checkpoint_dir, train_cell
-from sb3_hrlmg.reproduce import load_experiment, main, maze_step_budget, parse_experiment
+from sb3_hrlmg.analysis.plotting import success_against_m
+from sb3_hrlmg.experiments import adoption, backends, estimate, protocol, spec, tables
+from sb3_hrlmg.experiments.checkpoints import STATE_FILE, checkpoint_dir
+from sb3_hrlmg.experiments.protocol import train_cell
+from sb3_hrlmg.experiments.spec import BatchProtocol, load_experiment, maze_step_budget, parse_experiment
+from sb3_hrlmg.registry import ALGORITHMS
+from sb3_hrlmg.reproduce import main
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -> None:
-    names = reproduce.experiment_names()
-    assert {"table3", "fig5", "fig4", "smoke"} <= set(names)
+    names = spec.experiment_names()
+    assert {"table3", "fig5", "fig4", "fig4_room", "smoke"} <= set(names)
     for name in names:
         experiment = load_experiment(name)
         assert experiment.groups and experiment.cells()
@@ -40,7 +44,6 @@ def test_every_shipped_grid_parses_with_registered_envs_and_known_algorithms() -
 
 def test_the_paper_grids_hold_the_papers_cells() -> None:
     table3 = load_experiment("table3")
-    fig5_adopt = load_experiment("fig5").group("hrlmg").adopt
     goals = {
         (g.env_id, g.env_kwargs["n_goals"])
         for g in table3.groups
@@ -54,9 +57,10 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
         if "selector" in g.hyperparams and g.env_id == "AntMultiGoal-v0"
     }
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
-    assert table3.group("ant_reacher_n2").adopt == fig5_adopt == "results/ant2_steady_grad80"
-    # four rooms: the runs of the four-rooms defaults, whose seeds every four-rooms group shares (transfer)
-    assert table3.group("ant_fourrooms_n2").adopt == "results/hrlmg_fourrooms2_defaults"
+    # the adopted runs are the cells' own data (test_the_adopted_runs_are_the_cells_own_data): no shipped
+    # grid names a folder to adopt from
+    assert all(g.adopt is None for name in spec.experiment_names() for g in load_experiment(name).groups)
+    # four rooms: the seeds of the four-rooms defaults' runs, which every four-rooms group shares (transfer)
     fourrooms_seeds = {tuple(g.seeds) for g in table3.groups if g.env_id == "AntFourRoomsMultiGoal-v0"}
     assert fourrooms_seeds == {(0, 1)}
     assert {g.protocol.max_batches for g in table3.groups if g.name.endswith("_as_built")} == {0}
@@ -139,13 +143,13 @@ def test_n_envs_reaches_train_cell_and_the_estimate(monkeypatch: pytest.MonkeyPa
     cells = {cell.name: cell for cell in experiment.cells()}
     assert (cells["vec_s0"].n_envs, cells["one_s0"].n_envs) == (3, 1)
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
-    reproduce.run_cell(cells["vec_s0"], str(tmp_path))
+    monkeypatch.setattr(protocol, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
+    protocol.run_cell(cells["vec_s0"], str(tmp_path))
     assert calls[0]["n_envs"] == 3 and calls[0]["run_args"]["n_envs"] == 3
     # the dry run's bound: a batch's last step may end up to n_envs episodes at once
-    cost = reproduce.estimate(cells["vec_s0"], tmp_path)
+    cost = estimate.estimate(cells["vec_s0"], tmp_path)
     assert cost.train_steps == cells["vec_s0"].protocol.step_bound(cost.step_limit, 3)
-    assert cost.train_steps > reproduce.estimate(cells["one_s0"], tmp_path).train_steps
+    assert cost.train_steps > estimate.estimate(cells["one_s0"], tmp_path).train_steps
 
 
 def test_train_env_kwargs_reach_the_training_envs_only(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -159,24 +163,28 @@ def test_train_env_kwargs_reach_the_training_envs_only(monkeypatch: pytest.Monke
     assert dict(cells["plain_s0"].train_env_kwargs) == {"max_episode_steps": 50}
     assert dict(cells["falls_s0"].train_env_kwargs) == {"max_episode_steps": 50, "n_goals": 1}
     calls: list[dict[str, Any]] = []
-    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
-    reproduce.run_cell(cells["falls_s0"], str(tmp_path))
+    monkeypatch.setattr(protocol, "train_cell", lambda *args, **kwargs: calls.append(kwargs))
+    protocol.run_cell(cells["falls_s0"], str(tmp_path))
     assert calls[0]["train_env_kwargs"] == {"max_episode_steps": 50, "n_goals": 1}
-    assert "training:" in reproduce.dry_run_text(parse_experiment("train", grid), list(cells.values()), tmp_path, 2)
+    assert "training:" in estimate.dry_run_text(parse_experiment("train", grid), list(cells.values()), tmp_path, 2)
     with pytest.raises(ValueError, match="train_env_kwargs must be a mapping"):
         parse_experiment("bad", {**GRID, "groups": {"g": {"train_env_kwargs": [1]}}})
 
 
 def test_qlearning_agents_are_estimated_at_their_measured_speed() -> None:
     maze = "Maze2DMultiGoal-v0"
-    one = reproduce.steps_per_second("qlearning", maze, 1)
-    agents, rate = reproduce.AGENT_STEPS_PER_SECOND[("qlearning", maze)]
-    assert one == reproduce.STEPS_PER_SECOND[("qlearning", maze)]
-    assert reproduce.steps_per_second("qlearning", maze, agents) == rate > one
-    assert reproduce.steps_per_second("qlearning", maze, agents - 1) == one  # fewer agents: the slow side
+    speeds = estimate.measured_speeds()  # speeds.yml
+    one = estimate.steps_per_second("qlearning", maze, 1)
+    agents, rate = speeds.agent_steps_per_second[("qlearning", maze)]
+    assert one == speeds.steps_per_second[("qlearning", maze)]
+    assert estimate.steps_per_second("qlearning", maze, agents) == rate > one
+    assert estimate.steps_per_second("qlearning", maze, agents - 1) == one  # fewer agents: the slow side
     # environments in a DummyVecEnv keep the one-environment speed
-    assert reproduce.steps_per_second("hrlmg", maze, 8) == reproduce.STEPS_PER_SECOND[("hrlmg", maze)]
-    assert reproduce.steps_per_second("hrlmg", "NoSuchEnv-v0") == reproduce.DEFAULT_STEPS_PER_SECOND
+    assert estimate.steps_per_second("hrlmg", maze, 8) == speeds.steps_per_second[("hrlmg", maze)]
+    assert estimate.steps_per_second("hrlmg", "NoSuchEnv-v0") == speeds.default
+    # every measured pair is one of the registry's algorithms on a registered environment
+    assert {algo for algo, _ in speeds.steps_per_second} <= set(ALGORITHMS)
+    assert {env_id for _, env_id in speeds.steps_per_second} <= set(sb3_hrlmg.ENV_ENTRY_POINTS)
 
 
 def test_an_unknown_experiment_lists_the_known_ones() -> None:
@@ -203,13 +211,16 @@ def test_dry_run_lists_the_cells_and_their_cost(tmp_path: Path, capsys: pytest.C
     assert main(["table3", "--dry-run", "--out", str(tmp_path), "--only", "ant_reacher_n10_from_n2"]) == 0
     text = capsys.readouterr().out
     assert "| ant_reacher_n2_s1 |" in text.split("ant_reacher_n10_from_n2_s1")[0]
-    assert "| adopt from results/ant2_steady_grad80 |" in text  # the 2-goal source: adopted, not trained
+    # in the repository's results the 2-goal source is an adopted run, a finished cell: nothing to run
+    assert main(["table3", "--dry-run", "--out", str(ROOT / "results" / "reproduce"), "--only", "ant_reacher_n2"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ant_reacher_n2_s")]
+    assert len(rows) == 2 and all(row.endswith("| finished |") for row in rows)
 
 
 def test_a_stopped_cells_estimate_is_its_remaining_steps_at_its_last_batches_speed(tmp_path: Path) -> None:
     experiment = load_experiment("fig4_room")
     cell = next(c for c in experiment.cells() if c.name == "hrlmg_m0_s0")
-    folder = reproduce.cell_folder(tmp_path, cell)
+    folder = spec.cell_folder(tmp_path, cell)
     folder.mkdir(parents=True)
     # 1,000 steps/s for the first batch, then 100 steps/s: episodes got short, updates per step grew
     rows = [{"batch": 1, "timesteps": 10_000, "wall_time_s": 10.0}]
@@ -218,17 +229,17 @@ def test_a_stopped_cells_estimate_is_its_remaining_steps_at_its_last_batches_spe
     ]
     (folder / "curve_seed0.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
     # the curve without its checkpoint (a fresh clone: checkpoints are gitignored) starts again
-    cost = reproduce.estimate(cell, tmp_path)
+    cost = estimate.estimate(cell, tmp_path)
     assert cost.status == "restarts (curve to batch 5, no checkpoint), at 100 steps/s"
     assert cost.seconds == pytest.approx(cost.train_steps / 100.0)
     checkpoint = checkpoint_dir(folder, 0)
     checkpoint.mkdir()
     (checkpoint / STATE_FILE).write_text(json.dumps({"batch": 5, "num_timesteps": 14_000, "rows": rows}))
-    cost = reproduce.estimate(cell, tmp_path)
+    cost = estimate.estimate(cell, tmp_path)
     assert cost.status == "stopped at batch 5, at 100 steps/s"
     assert cost.seconds == pytest.approx((cost.train_steps - 14_000) / 100.0)
-    assert reproduce.measured_steps_per_second(rows[:1]) == pytest.approx(1_000.0)  # one batch: from step 0
-    assert reproduce.measured_steps_per_second([]) is None
+    assert estimate.measured_steps_per_second(rows[:1]) == pytest.approx(1_000.0)  # one batch: from step 0
+    assert estimate.measured_steps_per_second([]) is None
 
 
 def run_smoke(out: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -341,91 +352,6 @@ def test_smoke_experiment_end_to_end_on_ray(
     run_smoke(tmp_path, "ray", capsys)
 
 
-# ------------------------------------------------------------------- the scripts that front the runner
-def curve(folder: Path, seed: int = 0) -> list[dict[str, Any]]:
-    return [json.loads(line) for line in (folder / f"curve_seed{seed}.jsonl").read_text().splitlines()]
-
-
-def test_maze_sweep_builds_fig4s_cells() -> None:
-    sweep = load_benchmark("maze_sweep")
-    argv = ["--m", "0", "5", "19", "--steps", "hrlmg=500000", "qlearning=5000000", "--seeds", "0", "1"]
-    argv += ["--out", "x/fig"]
-    fig4_options = [
-        "--n-envs", "8", "--qlearning-n-envs", "1024", "--qlearning-batch-episodes", "200000",
-        "--converged-success", "0.95", "--hyperparams", '{"max_updates_per_step": 0.1}',
-    ]  # fmt: skip
-    experiment = sweep.sweep_experiment(sweep.parse_args([*argv, *fig4_options]))
-    assert experiment.name == "fig"
-    assert [g.name for g in experiment.groups] == [f"{a}_m{m}" for m in (0, 5, 19) for a in ("hrlmg", "qlearning")]
-    fig4 = load_experiment("fig4")
-    for group in experiment.groups:  # fig4's hrlmg_m<m> and qlearning_10x_m<m>: the same budget rule and cells
-        twin = fig4.group(group.name.replace("qlearning", "qlearning_10x"))
-        assert (group.protocol, group.n_envs, group.hyperparams) == (twin.protocol, twin.n_envs, twin.hyperparams)
-        assert (group.env_kwargs, group.seeds) == (twin.env_kwargs, (0, 1)), group.name
-    # another layout: its keywords reach every cell, and the budget follows its free cells
-    layout = {"layout": "obstacles", "obstacle_density": 0.2}
-    open_grid = sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", json.dumps(layout)]))
-    for group, maze_group in zip(open_grid.groups, experiment.groups, strict=True):
-        assert dict(group.env_kwargs) == {**maze_group.env_kwargs, **layout}
-        budget = {"hrlmg": 500_000, "qlearning": 5_000_000}[group.algo]
-        assert group.protocol.max_steps == maze_step_budget(budget, group.env_kwargs) > maze_group.protocol.max_steps
-    with pytest.raises(SystemExit, match="without m and n_goals"):
-        sweep.sweep_experiment(sweep.parse_args([*argv, "--env-kwargs", '{"m": 3}']))
-
-
-def test_maze_sweep_runs_through_the_runner(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    sweep = load_benchmark("maze_sweep")
-    out = tmp_path / "sweep"
-    hyperparams = {"learning_starts": 20, "batch_size": 16, "gradient_steps": 1, "buffer_size": 1000}
-    argv = [
-        "--m", "0", "--seeds", "0", "--steps", "hrlmg=60", "qlearning=60", "--eval-episodes", "1",
-        "--hyperparams", json.dumps(hyperparams), "--backend", "inline", "--out", str(out),
-    ]  # fmt: skip
-    assert sweep.main(argv) == 0
-    for cell in ("hrlmg_m0_s0", "qlearning_m0_s0"):  # the runner's layout, a cell's budget its last row
-        rows = curve(out / cell)
-        assert rows[-1]["timesteps"] == 60 and rows[-1]["run_args"]["cell"] == cell, cell
-        assert (out / cell / "checkpoint_seed0" / "state.json").is_file()
-    assert curve(out / "hrlmg_m0_s0")[-1]["hyperparams"]["batch_size"] == 16  # --hyperparams: HRL-MG's
-    table = json.loads((out / "table.json").read_text())
-    assert table["experiment"] == "sweep" and [g["group"] for g in table["groups"]] == ["hrlmg_m0", "qlearning_m0"]
-    assert all(g["finished"] == 1 and "success_rate" in g["metrics"] for g in table["groups"])
-    assert "| qlearning_m0 | Q-learning | Maze2DMultiGoal-v0 | 2 |" in capsys.readouterr().out
-    first = curve(out / "hrlmg_m0_s0")
-    assert sweep.main(argv) == 0  # finished: nothing runs
-    assert "sweep: 2 cells, 2 finished, 0 to run" in capsys.readouterr().out
-    assert curve(out / "hrlmg_m0_s0") == first
-
-
-def test_compare_train_runs_through_the_runner(tmp_path: Path) -> None:
-    compare = load_benchmark("compare")
-    out = tmp_path / "cmp"
-    tiny = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 10000}
-    argv = [
-        "--train", "--algo", "hrlmg", "hac", "--env", "PointMultiGoal-v0", "--env-kwargs", '{"max_episode_steps": 30}',
-        "--seeds", "0", "--batch-episodes", "2", "--test-episodes", "1", "--max-batches", "2", "--n-envs", "2",
-        "--hyperparams", json.dumps({"hrlmg": tiny, "hac": tiny}), "--backend", "inline", "--out", str(out),
-    ]  # fmt: skip
-    stats = compare.main(argv)
-    assert set(stats) == {"HRL-MG", "HAC"} and all(run["batches"] == 2 for run in stats.values())
-    for cell in ("hrlmg_s0", "hac_s0"):  # the runner's layout, n_envs in every row
-        assert [(row["batch"], row["n_envs"]) for row in curve(out / cell)] == [(1, 2), (2, 2)], cell
-    table = json.loads((out / "table.json").read_text())
-    groups = [(g["group"], g["label"], g["n_envs"]) for g in table["groups"]]
-    assert groups == [("hrlmg", "HRL-MG", 2), ("hac", "HAC", 2)]
-    # the plot read the runner's curve files
-    sources = json.loads((out / "results.json").read_text())["sources"]
-    assert sources == {"HRL-MG": [str(out / "hrlmg_s0")], "HAC": [str(out / "hac_s0")]}
-    assert (out / "compare.png").is_file() and "| HAC | 1 | 2 |" in (out / "results.md").read_text()
-    with pytest.raises(SystemExit, match="field n_envs is 2, but algo 'ddpg_her'"):
-        compare.main([*argv[:2], "ddpg_her", *argv[4:]])
-    # a cell that fails (an unknown constructor argument) stops the comparison, naming it
-    bad = [*argv[:3], *argv[4:-1], str(tmp_path / "bad")]
-    bad[bad.index("--hyperparams") + 1] = '{"no_such_argument": 1}'
-    with pytest.raises(SystemExit, match=r"--train: 1 cell\(s\) failed: hrlmg_s0"):
-        compare.main(bad)
-
-
 TINY = {
     "algo": "hrlmg",
     "env": "PointMultiGoal-v0",
@@ -437,7 +363,7 @@ TINY = {
 
 
 def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # a run made outside the runner: benchmarks/learning_curve.py's record of its arguments
+    # a run made outside the runner: python -m sb3_hrlmg.learning_curve's record of its arguments
     made = tmp_path / "made_elsewhere"
     run_args = {
         "algo": "hrlmg", "env": "PointMultiGoal-v0", "n_goals": 2, "env_kwargs": '{"max_episode_steps": 30}',
@@ -448,7 +374,7 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
         "hrlmg", "PointMultiGoal-v0", TINY["env_kwargs"], TINY["hyperparams"], 0,
         BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1), made, run_args=run_args,
     )  # fmt: skip
-    monkeypatch.setattr(reproduce, "train_cell", lambda *args, **kwargs: pytest.fail("an adopted cell trained"))
+    monkeypatch.setattr(protocol, "train_cell", lambda *args, **kwargs: pytest.fail("an adopted cell trained"))
     groups = {
         "same": {"adopt": str(made)},
         "other_updates": {"adopt": str(made), "hyperparams": {**TINY["hyperparams"], "gradient_steps": 2}},
@@ -457,7 +383,7 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
     }
     experiment = parse_experiment("adopt", {"defaults": TINY, "groups": groups})
     root = tmp_path / "out" / "adopt"
-    results, failed = reproduce.run_experiment(experiment, experiment.cells(), root, backend="inline", verbose=False)
+    results, failed = backends.run_experiment(experiment, experiment.cells(), root, backend="inline", verbose=False)
     assert [result.name for result in results] == ["same_s0"] and results[0].finished
     assert (root / "same_s0" / "curve_seed0.jsonl").read_text() == (made / "curve_seed0.jsonl").read_text()
     assert (root / "same_s0" / "final_model_seed0.zip").is_file()
@@ -466,11 +392,11 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
     assert "hyperparameter gradient_steps is 1, the cell's 2" in failed["other_updates_s0"]
     assert "does not reach the protocol's end (2 batches)" in failed["longer_s0"]
     assert "protocol is" in failed["other_tests_s0"] and "'test_episodes': 3" in failed["other_tests_s0"]
-    table = reproduce.write_table(experiment, experiment.cells(), root)[0].read_text()
+    table = tables.write_table(experiment, experiment.cells(), root)[0].read_text()
     assert f"adopted: the runs of `{made}`" in table
     # --dry-run costs an adopted cell nothing; --no-adopt trains it
-    assert f"| adopt from {made} |" in reproduce.dry_run_text(experiment, experiment.cells(), tmp_path / "x", 1)
-    assert all(cell.adopt is None for cell in reproduce.without_adoption(experiment.cells()))
+    assert f"| adopt from {made} |" in estimate.dry_run_text(experiment, experiment.cells(), tmp_path / "x", 1)
+    assert all(cell.adopt is None for cell in spec.without_adoption(experiment.cells()))
 
 
 def test_adopt_is_a_folder_and_excludes_actuator_transfer() -> None:
@@ -483,7 +409,7 @@ def test_adopt_is_a_folder_and_excludes_actuator_transfer() -> None:
 def test_recorded_settings_read_the_runners_rows_too() -> None:
     cell = parse_experiment("one", {"defaults": TINY, "groups": {"g": {}}}).cells()[0]
     row = {"run_args": json.loads(json.dumps({"cell": cell.name, **dataclasses.asdict(cell)}, default=str))}
-    assert reproduce.recorded_settings(row) == {
+    assert adoption.recorded_settings(row) == {
         "algo": "hrlmg",
         "env": "PointMultiGoal-v0",
         "env_kwargs": {"n_goals": 2, "max_episode_steps": 30},
@@ -494,7 +420,7 @@ def test_recorded_settings_read_the_runners_rows_too() -> None:
         | {"converged_success": None, "converged_batches": 5},
     }
     with pytest.raises(ValueError, match="no run_args"):
-        reproduce.recorded_settings({})
+        adoption.recorded_settings({})
 
 
 def test_a_groups_numbers_average_its_finished_seeds_only(tmp_path: Path) -> None:
@@ -507,7 +433,7 @@ def test_a_groups_numbers_average_its_finished_seeds_only(tmp_path: Path) -> Non
     cells = experiment.cells()
 
     def write(seed: int, successes: list[float]) -> None:
-        folder = reproduce.cell_folder(tmp_path, next(c for c in cells if c.seed == seed))
+        folder = spec.cell_folder(tmp_path, next(c for c in cells if c.seed == seed))
         folder.mkdir(parents=True, exist_ok=True)
         rows = [
             {"batch": b + 1, "timesteps": 100 * (b + 1), "wall_time_s": 1.0, "success_rate": rate}
@@ -516,15 +442,15 @@ def test_a_groups_numbers_average_its_finished_seeds_only(tmp_path: Path) -> Non
         (folder / f"curve_seed{seed}.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
 
     write(1, [0.0])  # stopped at batch 1 of 2: nothing finished yet, its latest batch is shown
-    (partial,) = reproduce.summarize_groups(experiment, cells, tmp_path)
+    (partial,) = tables.summarize_groups(experiment, cells, tmp_path)
     assert partial.partial and partial.metrics["success_rate"]["mean"] == 0.0
-    assert "partial: no seed finished" in reproduce.markdown_table(experiment, [partial])
+    assert "partial: no seed finished" in tables.markdown_table(experiment, [partial])
     write(0, [0.5, 1.0])  # seed 0 finished: the mean is its number alone
-    (summary,) = reproduce.summarize_groups(experiment, cells, tmp_path)
+    (summary,) = tables.summarize_groups(experiment, cells, tmp_path)
     assert not summary.partial and summary.counted == ["point_s0"]
     assert summary.metrics["success_rate"] == {"mean": 1.0, "std": 0.0, "per_seed": [1.0]}
     assert summary.timesteps_per_cell == 200.0
-    table = reproduce.markdown_table(experiment, [summary])
+    table = tables.markdown_table(experiment, [summary])
     assert "| 2 (1) |" in table and "1 unfinished seed(s) not in the mean" in table
 
 
@@ -544,18 +470,83 @@ def test_untrained_rows_on_one_source_are_compared_paired_by_seed(tmp_path: Path
     cells = experiment.cells()
     results = {("rule", 0): (1.0, 300), ("rule", 1): (0.8, 500), ("learned", 0): (0.9, 400), ("learned", 1): (0.8, 700)}
     for (group, seed), (success, length) in results.items() | {("other_count", 0): (0.0, 9)}.items():
-        folder = reproduce.cell_folder(tmp_path, next(c for c in cells if c.group == group and c.seed == seed))
+        folder = spec.cell_folder(tmp_path, next(c for c in cells if c.group == group and c.seed == seed))
         folder.mkdir(parents=True)
         row = {"batch": 0, "timesteps": 0, "wall_time_s": 1.0, "success_rate": success, "ep_len": length}
         (folder / f"curve_seed{seed}.jsonl").write_text(json.dumps(row) + "\n")
-    summaries = reproduce.summarize_groups(experiment, cells, tmp_path)
-    comparisons = reproduce.paired_comparisons(summaries)
+    summaries = tables.summarize_groups(experiment, cells, tmp_path)
+    comparisons = tables.paired_comparisons(summaries)
     # the 4-goal row has no partner on its test environment; the learned selector is the reference
     assert {key: [s.group.name for s in members] for key, members in comparisons.items()} == {
         "big, 3 goals": ["learned", "rule"]
     }
-    lines = reproduce.paired_comparison_lines(summaries)
+    lines = tables.paired_comparison_lines(summaries)
     assert "| big, 3 goals | 0, 1 | learned | 0.85 | - | 550 | - |" in lines
     # per-seed differences: success +0.1 and 0.0, episode length -100 and -200
     assert "| big, 3 goals | 0, 1 | rule | 0.90 | +0.05 ± 0.05 | 400 | -150 ± 50 |" in lines
-    assert "paired by seed" in reproduce.markdown_table(experiment, summaries)
+    assert "paired by seed" in tables.markdown_table(experiment, summaries)
+
+
+#: the groups of the shipped grids whose cells are runs made outside the runner, adopted
+ADOPTED = {"fig5": ("hrlmg",), "table3": ("ant_reacher_n2", "ant_fourrooms_n2")}
+
+
+def test_the_adopted_runs_are_the_cells_own_data() -> None:
+    # each adopted cell's folder in the repository's results holds the run and its record (the source and
+    # the commits it ran at): the grids need no other folder, and the table still says so
+    for name, groups in ADOPTED.items():
+        experiment = load_experiment(name)
+        root = ROOT / "results" / "reproduce" / name
+        cells = [cell for group in groups for cell in experiment.group(group).cells()]
+        for cell in cells:
+            folder = spec.cell_folder(root, cell)
+            record = json.loads((folder / f"adopted_seed{cell.seed}.json").read_text())
+            result = protocol.cell_result(root, cell)
+            assert result.finished and result.adopted_from == record["source"], cell.name
+            assert record["source_commits"] and isinstance(record["final_model"], bool), cell.name
+        table = tables.markdown_table(experiment, tables.summarize_groups(experiment, cells, root))
+        assert table.count("adopted: the runs of `results/") == len(groups), name
+
+
+def test_help_names_every_shipped_experiment(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    shipped = {path.stem for path in (ROOT / "sb3_hrlmg" / "experiments" / "configs").glob("*.yml")}
+    assert "fig4_room" in shipped and set(spec.experiment_names()) == shipped
+    for name in shipped:
+        assert name in text.split("The experiments shipped with the package:")[1], name
+    assert "--figure-m" in text and "--no-adopt" in text
+
+
+def _m_group(label: str, m: int, rates: list[float] | None, paper: float | None = None) -> dict[str, Any]:
+    metrics = (
+        {} if rates is None else {"success_rate": {"mean": sum(rates) / len(rates), "std": 0.0, "per_seed": rates}}
+    )
+    paper_entry = None if paper is None else {"success_rate": paper, "text": ""}
+    return {"label": label, "env_kwargs": {"m": m, "n_goals": 2}, "metrics": metrics, "paper": paper_entry}
+
+
+def test_fig4_is_drawn_from_the_tables(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    table = {
+        "experiment": "fig4_room",
+        "groups": [
+            _m_group("HRL-MG", 5, [1.0, 0.9], paper=1.0),
+            _m_group("HRL-MG", 0, [1.0], paper=1.0),
+            _m_group("HRL-MG", 19, None, paper=0.8),  # not run yet: its paper value only
+            _m_group("Q-learning", 5, [0.0, 0.0]),
+            {"label": "point", "env_kwargs": {"n_goals": 2}, "metrics": {}},  # no m: left out
+        ],
+    }
+    lines = success_against_m(table)
+    assert set(lines) == {"HRL-MG", "Q-learning"}
+    assert [point["m"] for point in lines["HRL-MG"]] == [0, 5, 19]
+    assert lines["HRL-MG"][1]["mean"] == pytest.approx(0.95) and lines["HRL-MG"][2]["mean"] is None
+    assert lines["HRL-MG"][2]["paper"] == 0.8 and lines["Q-learning"][0]["seeds"] == 2
+    # the command: both grids' tables (nothing trained yet: their paper values), one panel each
+    figure = tmp_path / "fig4.png"
+    argv = ["fig4_room", "fig4", "--table-only", "--quiet", "--out", str(tmp_path), "--figure-m", str(figure)]
+    assert main(argv) == 0
+    assert figure.stat().st_size > 0 and f"figure: {figure}" in capsys.readouterr().out
+    assert {path.parent.name for path in tmp_path.glob("*/table.json")} == {"fig4_room", "fig4"}

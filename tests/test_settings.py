@@ -16,8 +16,8 @@ import pytest
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.envs.core import GoalSpec
+from sb3_hrlmg.experiments.protocol import resolved_hyperparameters
 from sb3_hrlmg.hierarchy.settings import GRID_OPTIONS, RESOLVED_FIELDS, ActuatorSettings
-from sb3_hrlmg.protocol import resolved_hyperparameters
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a zip saved before ActuatorSettings existed (flat attributes `horizon`, `gamma`, ...)
@@ -199,13 +199,13 @@ def test_keywords_and_the_settings_object_combine() -> None:
 
 
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
-def test_an_unknown_keyword_is_refused_naming_it_and_the_known_ones(algorithm: type) -> None:
-    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['horizn'\].*'horizon', 'learning_rate'"):
+def test_an_unknown_keyword_is_refused_naming_it(algorithm: type) -> None:
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'horizn'"):
         algorithm("PointMultiGoal-v0", horizn=10)
 
 
 def test_hac_refuses_hrlmg_only_arguments() -> None:
-    with pytest.raises(TypeError, match=r"\['selector_gamma'\]"):
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'selector_gamma'"):
         HAC("PointMultiGoal-v0", selector_gamma=0.5)
 
 

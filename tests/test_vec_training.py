@@ -20,7 +20,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvW
 
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.hierarchy.actuator import PursuitEnd
-from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, _Collection
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
 
 TINY = dict(buffer_size=20_000, batch_size=64, gradient_steps=2, net_arch=(32, 32))
@@ -100,8 +100,11 @@ def test_vec_env_with_different_episode_lengths(algorithm: type[HierarchicalAlgo
         kwargs.update(SELECTOR, option_attempts=4)
     model = algorithm(_two_point_envs(), seed=1, **kwargs)  # type: ignore[arg-type]
     phases: list[int] = []
-    train = model._train_learners
-    model._train_learners = lambda: (phases.append(model.num_timesteps), train())[1]  # type: ignore[method-assign]
+    train = model.train
+    model.train = lambda gradient_steps, batch_size: (  # type: ignore[method-assign]
+        phases.append(model.num_timesteps),
+        train(gradient_steps, batch_size),
+    )[1]
     model.learn(660)
     assert model.num_timesteps == 660  # 330 steps of each environment
     # 330 steps: 5 episodes of 60 steps and 3 of 110; the cut counts as no extra episode
@@ -169,12 +172,7 @@ def _pinned_two_rows(dynamic_goal_test: bool) -> tuple[HRLMG, list[PursuitEnd]]:
         original(option_obs, final_obs, end, terminated)
 
     model._on_option_end = record  # type: ignore[method-assign]
-    collection = _Collection(
-        model.actuator.new_rows(2, model._last_obs["observation"].shape[1], 2),  # type: ignore[index]
-        [{}, {}],
-        np.zeros(2, dtype=np.int64),
-        np.zeros(2, dtype=np.int64),
-    )
+    collection = model._new_rollout_state()
     while {end.row for end in ends} != {0, 1}:
         model._collect_step(collection, callback)
     return model, ends

@@ -233,7 +233,7 @@ def test_plot_train_draws_the_success_rate(trained: Path, monkeypatch: pytest.Mo
 
 
 def test_compare_reads_the_zoo_and_tensorboard_logs(trained: Path) -> None:
-    from sb3_hrlmg.evaluation import read_curves
+    from sb3_hrlmg.analysis.curves import read_curves
 
     (rows,) = read_curves(trained / "logs" / "hrlmg").values()  # evaluations.npz's successes
     assert [row["timesteps"] for row in rows] == [200, 400] and [row["train_episodes"] for row in rows] == [4, 8]
@@ -265,7 +265,7 @@ def test_enjoy_report_prints_and_writes_json(trained: Path) -> None:
 
 
 def test_enjoy_and_evaluate_model_write_the_same_report_layout(trained: Path) -> None:
-    from sb3_hrlmg.evaluation import EPISODE_KEYS, REPORT_KEYS
+    from sb3_hrlmg.analysis.evaluation import EPISODE_KEYS, REPORT_KEYS
 
     args = ["--algo", "hrlmg", "--env", ENV_ID, "-f", "logs", "--exp-id", "1", "--n-eval-episodes", "1"]
     run_module("sb3_hrlmg.enjoy", [*args, "--json", "enjoy.json", "--verbose", "0"], trained)

@@ -51,8 +51,8 @@ Maze2DMultiGoal-v0:
   policy: MultiInputPolicy
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {m: 5, n_goals: 2}
-  # 8 mazes stepped together, and the maze's own updates (sb3_hrlmg.defaults): results/README.md,
-  # "The maze learner"
+  # 8 mazes stepped together, and the maze's own updates (sb3_hrlmg.defaults): the results page,
+  # ablations M3 and M4
   n_envs: 8
   learning_starts: 5000
   batch_size: 256

@@ -4,13 +4,32 @@ Saved models and replay buffers pickle classes by their module path (an SB3 zip'
 a buffer pickle's buffer class). The modules of :mod:`sb3_hrlmg.hierarchy` lived in
 ``sb3_hrlmg.common`` until December 2026, so files saved before then name those paths:
 :func:`install_module_aliases` makes each old path an alias of its new module, and such files load
-unchanged. Nothing new is saved under the old paths.
+unchanged. Nothing new is saved under the old paths. A model saved before one of today's settings
+existed loads with the value it was trained with (:data:`LEGACY_SETTING_VALUES`).
 """
 
 from __future__ import annotations
 
 import importlib
+import math
 import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+#: settings added after models were first saved, with the value that reproduces a model saved
+#: before the setting existed (it was trained and evaluated so)
+LEGACY_SETTING_VALUES: Mapping[str, Any] = {
+    "null_subgoal_redraws": 0,
+    "null_subgoal_redraw_noise": "exploration",
+    "redraw_without_progress": False,
+    "deterministic_action_scale": 1.0,
+    "terminate_on_fall": False,
+    "max_updates_per_step": math.inf,
+    "propose_reachable_goal": False,
+    "avoid_repeated_subgoals": False,
+}
+
 
 #: former module path -> current module path
 MOVED_MODULES: dict[str, str] = {
@@ -34,3 +53,21 @@ def install_module_aliases() -> None:
     for old, new in MOVED_MODULES.items():
         if old not in sys.modules:
             sys.modules[old] = importlib.import_module(new)
+
+
+# ------------------------------------------------------------------- old result and checkpoint formats
+#: the ``learn`` budget of every batch of a run whose curve rows predate the planned budget (rows
+#: without ``planned_timesteps``): resumed, such a run goes on as it started, its schedules at their start
+LEGACY_BATCH_BUDGET = 10**12
+
+
+def predates_planned_budget(rows: Sequence[Mapping[str, Any]]) -> bool:
+    """Whether a run's curve rows were written before runs planned their budget (no ``planned_timesteps``)."""
+    return bool(rows) and "planned_timesteps" not in rows[0]
+
+
+def old_checkpoint_zip(out: str | Path, seed: int) -> Path:
+    """The model of a checkpoint of the layout before checkpoint folders: ``OUT/checkpoint_seed<seed>.zip``,
+    written apart from ``OUT/buffers_seed<seed>.pkl`` (so the two cannot be checked against each other:
+    a resume refuses it, an evaluation still reads the model)."""
+    return Path(out) / f"checkpoint_seed{seed}.zip"

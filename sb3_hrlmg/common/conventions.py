@@ -12,8 +12,6 @@ from typing import Any
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
-
 
 def names_policy(value: object, policy_aliases: Mapping[str, type]) -> bool:
     """Whether a constructor argument names a policy rather than an environment.
@@ -24,7 +22,10 @@ def names_policy(value: object, policy_aliases: Mapping[str, type]) -> bool:
     """
     if isinstance(value, str):
         return value in policy_aliases or (value.endswith("Policy") and "-v" not in value)
-    return isinstance(value, type) and issubclass(value, BasePolicy | HierarchyPolicy)
+    # a policy class: an SB3 one, or one of the algorithm's own (a hierarchy's policy container)
+    return isinstance(value, type) and (
+        issubclass(value, BasePolicy) or any(issubclass(value, alias) for alias in policy_aliases.values())
+    )
 
 
 def env_and_policy(env: Any, policy: Any, policy_aliases: Mapping[str, type]) -> tuple[GymEnv | str | None, Any]:

@@ -31,7 +31,6 @@ sequence per attempt, relabelled in hindsight when sampled.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -222,7 +221,7 @@ class GoalHierarchy:
             )
         self.avoid_repeated_subgoals = avoid_repeated_subgoals
         for level, limit in zip(self.levels[:-1], self.limits[:-1], strict=True):
-            level.buffer.future_window = limit if hindsight_across_subgoals else None
+            level.set_hindsight_window(limit if hindsight_across_subgoals else None)
         if reachable_subgoals:
             for child, level in zip(self.levels[:-1], self.levels[1:], strict=True):
                 if level.subgoal_cells is not None and not child.discrete:
@@ -291,7 +290,7 @@ class GoalHierarchy:
             taken=np.zeros((self.n_levels, n_envs), dtype=np.int64),
             testing=np.zeros((self.n_levels, n_envs), dtype=bool),
             proposal_state=np.zeros((self.n_levels, n_envs, state_dim)),
-            proposal_action=[np.zeros((n_envs, math.prod(level.buffer.actions.shape[2:]))) for level in self.levels],
+            proposal_action=[np.zeros((n_envs, level.buffer_action_dim)) for level in self.levels],
             end_goal_index=np.full(n_envs, -1, dtype=np.int64),
             newly_reached=np.zeros((n_envs, n_goals), dtype=bool),
             first_reached=np.full(n_envs, -1, dtype=np.int64),
@@ -488,68 +487,69 @@ class GoalHierarchy:
         :param failed: ``(n_envs,)`` bool: the episode terminated without success on the step (an
             Ant made with ``terminate_on_fall`` fell over); ``None``: none did.
 
-        The attempts end by :meth:`end_attempts`. The bottom level stores its transition on every
-        row; where a level's attempt ended its sequence is closed (below the top, with
-        ``hindsight_across_subgoals``, only where the top level's attempt ended), and the level above stores its
-        transition with the hindsight action, and the penalty transition when the attempt was a
-        missed subgoal test. On a ``failed`` row every level's transition of the step is a penalty
-        transition instead (reward ``subgoal_penalty``, the critics' lower bound, no bootstrap, never
-        relabelled): without it the failure would look like an ordinary step from a state whose
-        value hindsight goals make look good.
+        The attempts end by :meth:`end_attempts`; then, level by level from the bottom up, the level
+        stores its transitions and closes the attempts that ended (:meth:`GoalLevel.close_attempt`;
+        below the top, with ``hindsight_across_subgoals``, only where the top level's attempt ended).
+        The bottom level stores its transition on every row; a level above stores, where its child's
+        attempt ended, its transition with the hindsight action, and the penalty transition when the
+        attempt was a missed subgoal test. An ended top-level attempt that reached another end goal is
+        first relabelled to it (:meth:`GoalLevel.relabel_attempt`, with ``relabel_on_new_goal``). On a
+        ``failed`` row every level's transition of the step is a penalty transition instead (reward
+        ``subgoal_penalty``, the critics' lower bound, no bootstrap, never relabelled): without it the
+        failure would look like an ordinary step from a state whose value hindsight goals make look
+        good. The ended pursuits are reported from the rows once every level has stored.
         """
         top = self.n_levels - 1
         n_envs = len(next_states)
         stop = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
         achieved, reached, ended = self.end_attempts(rows, next_states, newly_reached, stop, stop_on_new_goal)
         failed = np.zeros(n_envs, dtype=bool) if failed is None else np.asarray(failed, dtype=bool)
-        bottom = self.levels[0]
-        for row in range(n_envs):
-            bottom.store(
-                rows.proposal_state[0, row],
-                rows.goals[0][row],
-                rows.proposal_action[0][row],
-                next_states[row],
-                achieved[0][row],
-                bool(reached[0][row]),
-                penalty=self.subgoal_penalty if failed[row] else None,
-                row=row,
-            )
-        ends: list[PursuitEnd] = []
         # (n_envs,) bool: rows whose top-level attempt ended (``ended`` stops at the highest level that ended)
         top_ended = ended[top] if len(ended) == self.n_levels else np.zeros(n_envs, dtype=bool)
+        relabelled = np.zeros(n_envs, dtype=np.int64)  # (n_envs,): top-level transitions the dynamic goal test rewrote
+        # level by level from the bottom up (``ended`` lists the bottom level at least): the level stores
+        # the step's transitions, then closes the attempts that ended
         for index, level_ended in enumerate(ended):
-            level = self.levels[index]
-            if index > 0:
+            if index == 0:
+                self._store_primitive_step(rows, next_states, reached, achieved, failed)
+            else:
                 # a level acts, and so stores, only when its child's attempt ended
                 self._store_after_child(
                     index, rows, np.flatnonzero(ended[index - 1]), next_states, reached, achieved, failed
                 )
+            level = self.levels[index]
             for row in map(int, np.flatnonzero(level_ended)):
-                if index < top:
-                    if not self.hindsight_across_subgoals or top_ended[row]:
-                        level.buffer.end_sequence(row=row)
-                    continue
-                goal_index = int(rows.end_goal_index[row])
-                first_reached = int(rows.first_reached[row])
-                relabelled = 0
-                if relabel_on_new_goal and not rows.newly_reached[row, goal_index] and first_reached >= 0:
-                    # the dynamic goal test: this pursuit's top-level transitions become transitions
-                    # towards the goal actually reached, with rewards recomputed by the goal test
-                    relabelled = level.buffer.relabel_open_sequence(desired_goals[row, first_reached], row=row)
-                level.buffer.end_sequence(row=row)
-                ends.append(
-                    PursuitEnd(
-                        int(row),
-                        goal_index,
-                        rows.newly_reached[row].copy(),
-                        first_reached,
-                        relabelled,
-                        tuple(int(n) for n in rows.child_attempts[:, row]),
-                        tuple(int(n) for n in rows.child_hits[:, row]),
-                        int(rows.pursuit_steps[row]),
-                    )
-                )
-        return ends
+                if index == top:
+                    goal = self._goal_reached_instead(rows, row, desired_goals) if relabel_on_new_goal else None
+                    if goal is not None:
+                        # the dynamic goal test: this pursuit's top-level transitions become transitions
+                        # towards the goal actually reached
+                        relabelled[row] = level.relabel_attempt(goal, row)
+                    level.close_attempt(row)
+                elif not self.hindsight_across_subgoals or top_ended[row]:
+                    level.close_attempt(row)
+        return [
+            PursuitEnd(
+                row,
+                int(rows.end_goal_index[row]),
+                rows.newly_reached[row].copy(),
+                int(rows.first_reached[row]),
+                int(relabelled[row]),
+                tuple(int(n) for n in rows.child_attempts[:, row]),
+                tuple(int(n) for n in rows.child_hits[:, row]),
+                int(rows.pursuit_steps[row]),
+            )
+            for row in map(int, np.flatnonzero(top_ended))
+        ]
+
+    @staticmethod
+    def _goal_reached_instead(rows: HierarchyRows, row: int, desired_goals: np.ndarray) -> np.ndarray | None:
+        """The end goal ``row``'s pursuit reached first when it did not reach its own, else ``None``;
+        ``desired_goals`` ``(n_envs, n_goals, goal_dim)``."""
+        first_reached = int(rows.first_reached[row])
+        if rows.newly_reached[row, rows.end_goal_index[row]] or first_reached < 0:
+            return None
+        return desired_goals[row, first_reached]
 
     def _goal_tests(self, rows: HierarchyRows, states: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Every level's achieved goals in ``states`` ``(n_envs, state_dim)`` and its goal test on them.
@@ -592,6 +592,29 @@ class GoalHierarchy:
         if limit is None:
             return released[index]
         return released[index] | (rows.taken[index] >= limit)
+
+    def _store_primitive_step(
+        self,
+        rows: HierarchyRows,
+        next_states: np.ndarray,
+        reached: list[np.ndarray],
+        achieved: list[np.ndarray],
+        failed: np.ndarray,
+    ) -> None:
+        """The bottom level stores the step's primitive transition on every row (a penalty transition on
+        the rows that ``failed``, see :meth:`observe`); the arguments are :meth:`_store_after_child`'s."""
+        bottom = self.levels[0]
+        for row in range(len(next_states)):
+            bottom.store(
+                rows.proposal_state[0, row],
+                rows.goals[0][row],
+                rows.proposal_action[0][row],
+                next_states[row],
+                achieved[0][row],
+                bool(reached[0][row]),
+                penalty=self.subgoal_penalty if failed[row] else None,
+                row=row,
+            )
 
     def _store_after_child(
         self,

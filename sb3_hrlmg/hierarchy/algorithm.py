@@ -1,51 +1,52 @@
 """The machinery the package's goal hierarchies (HRL-MG, HAC) share, as an SB3 ``BaseAlgorithm``.
 
-A subclass adds its own constructor arguments to the shared constructor (the goal levels'
-:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings` and SB3's arguments), builds its learners in
-``_setup_model`` (between :meth:`HierarchicalAlgorithm._prepare_setup` and
-:meth:`HierarchicalAlgorithm._build_actuator`: goal levels, a :class:`GoalHierarchy` named ``actuator``,
-possibly a selector) and provides the hooks ``_train_learners``, ``_goal_levels``,
-``_choose_end_goal``, ``_actuator_depth`` and, optionally, ``_other_learners``, ``_check_arguments``,
-``_record_logs``, ``_stop_on_new_goal`` and ``_on_option_end``. Everything else lives here once:
-reading the environment's ``goal_spec`` and resolving the settings against it, the step-wise
-training loop over a VecEnv with SB3 callbacks, logging, stateful prediction on the same step-wise
-rules, saving and loading (weights, optimisers, counters, replay buffers).
+Training has SB3's off-policy shape: :meth:`HierarchicalAlgorithm.learn` alternates
+:meth:`~HierarchicalAlgorithm.collect_rollouts` (every environment advances one primitive action per
+step until an episode ends; SB3's callbacks ``on_rollout_start``, ``on_step`` and ``on_rollout_end``
+fire) and :meth:`~HierarchicalAlgorithm.train` (``gradient_steps`` updates of every learner, once per
+finished episode). Acting lives in the policy (:class:`~sb3_hrlmg.hierarchy.policies.HierarchyPolicy`),
+to which :meth:`~HierarchicalAlgorithm.predict` delegates.
+
+A subclass's constructor takes its own arguments and the :class:`ActuatorSettings` fields, builds its
+learners in ``_setup_model`` (between :meth:`HierarchicalAlgorithm._prepare_setup` and
+:meth:`HierarchicalAlgorithm._build_actuator`: goal levels, a :class:`GoalHierarchy` named
+``actuator``, possibly a selector) and provides the hooks ``_goal_levels``, ``_end_goal_chooser`` and
+``_actuator_depth`` and, optionally, ``_other_learners``, ``_levels_in_training_order``, ``train``,
+``_check_arguments``, ``_record_logs``, ``_stop_on_new_goal`` and ``_on_option_end``. Everything else
+lives here once: reading the environment's ``goal_spec`` and resolving the settings against it, the
+training loop over a VecEnv, logging, saving and loading (weights, optimisers, counters, replay buffers).
 """
 
 from __future__ import annotations
 
-import inspect
-import io
 import math
-import pathlib
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, RolloutReturn
 from stable_baselines3.common.utils import safe_mean
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, unwrap_vec_wrapper
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
 
+from sb3_hrlmg.common.compat import LEGACY_SETTING_VALUES
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs, record_finished_episodes
-from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
+from sb3_hrlmg.common.persistence import check_env_set
+from sb3_hrlmg.common.vec_env import step_vec_env
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
-from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
-from sb3_hrlmg.hierarchy.settings import LEGACY_SETTING_VALUES, ActuatorSettings
+from sb3_hrlmg.hierarchy.policies import EndGoalChooser, HierarchyPolicy
+from sb3_hrlmg.hierarchy.saving import SavedHierarchy
+from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
@@ -83,14 +84,9 @@ class VecStep(NamedTuple):
         return {key: value[row] for key, value in self.obs.items()}
 
 
-def _stack(arrays: list[np.ndarray]) -> np.ndarray:
-    """``np.stack`` of one array per environment; a view for one environment (the common case)."""
-    return np.asarray(arrays[0])[None] if len(arrays) == 1 else np.stack(arrays)
-
-
 @dataclass
-class _Collection:
-    """The training loop's state between steps of one ``learn`` call.
+class RolloutState:
+    """The state :meth:`HierarchicalAlgorithm.collect_rollouts` carries between its calls in one ``learn``.
 
     :param rows: the hierarchy's per-environment state.
     :param option_obs: per row, the observation the current pursuit (option) began from.
@@ -109,6 +105,12 @@ class _Collection:
 
 def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
     """Whether two environments declare the same goal and subgoal spaces, projections and tests."""
+    cells_a, cells_b = a.subgoal_cells, b.subgoal_cells
+    same_cells = (
+        cells_a is None and cells_b is None
+        if cells_a is None or cells_b is None
+        else bool(np.array_equal(cells_a, cells_b))
+    )
     return (
         a.goal_space == b.goal_space
         and a.subgoal_space == b.subgoal_space
@@ -116,84 +118,25 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
         and a.subgoal_test == b.subgoal_test
         and a.goal_projection == b.goal_projection
         and a.subgoal_projection == b.subgoal_projection
-        and (a.subgoal_cells is None) == (b.subgoal_cells is None)
-        and (a.subgoal_cells is None or np.array_equal(a.subgoal_cells, b.subgoal_cells))
+        and same_cells
     )
 
 
-class _SettingAttribute:
-    """``model.<field>``: a read-only view of one field of the model's resolved :class:`ActuatorSettings`.
-
-    A data descriptor, so it wins over an instance entry of the same name: SB3's ``load`` writes a
-    saved model's fields (and its keyword overrides) into the instance ``__dict__``, where
-    :meth:`HierarchicalAlgorithm._absorb_saved_settings` collects them into the settings.
-    """
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self.__doc__ = f"The model's ``actuator_settings.{name}`` (resolved against the environment)."
-
-    def __get__(self, model: HierarchicalAlgorithm | None, owner: type | None = None) -> Any:
-        if model is None:
-            return self
-        return getattr(model.actuator_settings, self.name)
-
-    def __set__(self, model: HierarchicalAlgorithm, value: Any) -> None:
-        if value is getattr(model.actuator_settings, self.name):
-            return  # SB3's BaseAlgorithm.__init__ stores the learning rate it is passed: the settings' own
-        raise AttributeError(
-            f"{self.name} is one of the model's frozen actuator settings: pass {self.name}=... to the constructor "
-            f"or to load(), or build a model with actuator_settings=dataclasses.replace(model.actuator_settings, "
-            f"{self.name}=...)"
-        )
-
-
-def _with_setting_attributes(cls: type[SelfHierarchicalAlgorithm]) -> type[SelfHierarchicalAlgorithm]:
-    """Give ``cls`` one :class:`_SettingAttribute` per :class:`ActuatorSettings` field."""
-    for item in fields(ActuatorSettings):
-        setattr(cls, item.name, _SettingAttribute(item.name))
-    return cls
-
-
-def _full_signature(init: Callable[..., None]) -> inspect.Signature:
-    """A subclass constructor's signature as its callers see it: its own parameters, then the shared
-    constructor's (:class:`HierarchicalAlgorithm`) and the :class:`ActuatorSettings` fields, keyword-only.
-
-    What ``help()``, the RL Zoo's samplers and ``sb3_hrlmg.protocol`` read; the subclass's own
-    ``**kwargs`` forwards exactly these.
-    """
-    keyword = inspect.Parameter.KEYWORD_ONLY
-    own = [p for p in list(inspect.signature(init).parameters.values())[1:] if p.kind is not p.VAR_KEYWORD]
-    present = {p.name for p in own}
-    shared = [
-        p.replace(kind=keyword)
-        for p in list(inspect.signature(HierarchicalAlgorithm.__init__).parameters.values())[1:]
-        if p.name not in present and p.kind is not p.VAR_KEYWORD
-    ]
-    settings = [
-        inspect.Parameter(item.name, keyword, default=item.default, annotation=item.type)
-        for item in fields(ActuatorSettings)
-    ]
-    return inspect.Signature([*own, *shared, *settings])
-
-
-@_with_setting_attributes
-class HierarchicalAlgorithm(CheckedLoad):
+class HierarchicalAlgorithm(SavedHierarchy):
     """Base class of the package's goal hierarchies, and their shared constructor; see the module
     docstring for the hooks.
 
-    A subclass's constructor sets its own arguments as attributes (what ``_actuator_depth`` and its
-    ``_setup_model`` read) and passes every other argument on to this one, which reads the
-    environment, resolves the settings and builds the model. The subclass's ``inspect.signature``
-    lists its own arguments, then these, then the :class:`ActuatorSettings` fields (keyword-only), and
-    each field reads as a read-only attribute (``model.horizon``: the resolved value).
+    A subclass's constructor takes its own arguments and the :class:`ActuatorSettings` fields (each by
+    name, as the settings document them), sets its own as attributes (what ``_actuator_depth`` and its
+    ``_setup_model`` read) and passes the settings and SB3's arguments on to this one, which reads the
+    environment, resolves the settings and builds the model. Each settings field reads as a
+    read-only attribute: ``model.horizon`` is ``model.actuator_settings.horizon`` (the resolved value).
 
     :param env: the multi-goal environment (an id or an instance with the package's observation
         layout and a ``goal_spec``). ``None`` only when loading.
-    :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies; kept for SB3/RL Zoo
-        construction). SB3's positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
-    :param actuator_settings: the goal levels' settings as one object; keyword arguments named after
-        its fields replace those fields (``None``: the defaults of :class:`ActuatorSettings`).
+    :param policy: "MultiInputPolicy" (the hierarchy's policy; kept for SB3/RL Zoo construction). SB3's
+        positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
+    :param actuator_settings: the goal levels' settings (``None``: the defaults of :class:`ActuatorSettings`).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
@@ -201,16 +144,12 @@ class HierarchicalAlgorithm(CheckedLoad):
     :param seed: seed of everything (networks, exploration, environment).
     :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
     :param _init_setup_model: build the networks at construction (False only for loading).
-    :param actuator_kwargs: :class:`ActuatorSettings` fields by name (``horizon=10``); any other name
-        is a ``TypeError`` that lists the fields.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": HierarchyPolicy}  # type: ignore[dict-item]
     policy: HierarchyPolicy  # type: ignore[assignment]
     actuator: GoalHierarchy
     actuator_settings: ActuatorSettings
-    #: what ``inspect.signature`` reports for a subclass (set in ``__init_subclass__``)
-    __signature__: ClassVar[inspect.Signature]
     goal_spec: GoalSpec | None
     _rng: np.random.Generator
 
@@ -226,15 +165,14 @@ class HierarchicalAlgorithm(CheckedLoad):
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
-        **actuator_kwargs: Any,
     ) -> None:
         name = type(self).__name__
         if policy_kwargs:
             raise ValueError(
                 f"{name} takes no policy_kwargs: set net_arch and the other arguments of its docstring instead"
             )
-        # set before SB3's constructor, which stores the learning rate through the settings' attribute
-        self.actuator_settings = ActuatorSettings.from_keywords(actuator_kwargs, actuator_settings, owner=name)
+        # set before SB3's constructor, which stores the learning rate it is passed (the settings' own)
+        self.actuator_settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
         env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
@@ -250,32 +188,39 @@ class HierarchicalAlgorithm(CheckedLoad):
             supported_action_spaces=(spaces.Box, spaces.Discrete),
         )
         self.goal_spec = None
+        self._rollout: RolloutState | None = None
         self._init_statistics(stats_window_size)
         if self.env is not None:
             self._read_environment()
         if _init_setup_model:
             self._setup_model()
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if "__init__" in cls.__dict__:  # a subclass without its own constructor inherits the signature
-            cls.__signature__ = _full_signature(cls.__init__)
+    def __getattr__(self, name: str) -> Any:
+        # reached only when the usual lookup fails: ``model.horizon`` reads the resolved setting
+        settings = self.__dict__.get("actuator_settings")
+        if settings is not None and name in SETTING_NAMES:
+            return getattr(settings, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        settings = self.__dict__.get("actuator_settings")
+        if settings is not None and name in SETTING_NAMES:
+            if value is getattr(settings, name):
+                return  # SB3's BaseAlgorithm.__init__ stores the learning rate it is passed: the settings' own
+            raise AttributeError(
+                f"{name} is one of the model's frozen actuator settings: pass {name}=... to the constructor "
+                f"or to load(), or build a model with actuator_settings=dataclasses.replace(model.actuator_settings, "
+                f"{name}=...)"
+            )
+        super().__setattr__(name, value)
 
     # ------------------------------------------------------------ hooks
-    def _goal_levels(self) -> dict[str, GoalLevel]:
-        """The goal levels by attribute name (bottom first)."""
-        raise NotImplementedError
+    def _levels_in_training_order(self) -> Iterable[GoalLevel]:
+        """The goal levels in the order :meth:`train` updates them (bottom first)."""
+        return self._goal_levels().values()
 
-    def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
-        """SB3 learners that are not goal levels (a selector), by attribute name."""
-        return {}
-
-    def _train_learners(self) -> None:
-        """Update the learners after a training episode."""
-        raise NotImplementedError
-
-    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
-        """The end goal to pursue next, from an unbatched observation (prediction)."""
+    def _end_goal_chooser(self) -> EndGoalChooser:
+        """How the policy chooses the end goal to pursue next (built once the learners exist)."""
         raise NotImplementedError
 
     @property
@@ -452,23 +397,16 @@ class HierarchicalAlgorithm(CheckedLoad):
             levels.append(level)
         self.actuator = self.actuator_settings.hierarchy(levels, self.goal_spec, top_limit)
         level_policies = {name: level.model.policy for name, level in zip(names, levels, strict=True)}
-        self.policy = HierarchyPolicy({**(other_policies or {}), **level_policies}, predict=self.predict)
+        self.policy = HierarchyPolicy(
+            {**(other_policies or {}), **level_policies},
+            self.actuator,
+            self._end_goal_chooser(),
+            self._stop_on_new_goal,
+            self.action_space,
+            self._rng,
+        )
         if self._level_counters:
             self._restore_level_counters()
-
-    def _train_levels(self, levels: Iterable[GoalLevel]) -> bool:
-        """Train ``levels`` in the given order once ``learning_starts`` steps are collected; return whether they did."""
-        settings = self.actuator_settings
-        # resolved against the environment (ActuatorSettings.resolve)
-        assert settings.learning_starts is not None and settings.gradient_steps is not None
-        assert settings.batch_size is not None
-        updates = self._phase_gradient_steps()
-        if self.num_timesteps < settings.learning_starts:
-            return False
-        self._phase_update_share = updates / settings.gradient_steps if settings.gradient_steps else 0.0
-        for level in levels:
-            level.train(updates, settings.batch_size, self._current_progress_remaining)
-        return True
 
     def _phase_gradient_steps(self) -> int:
         """This training phase's updates per goal level: ``gradient_steps``, or fewer where
@@ -561,9 +499,10 @@ class HierarchicalAlgorithm(CheckedLoad):
     ) -> SelfHierarchicalAlgorithm:
         """Train for ``total_timesteps`` primitive environment steps.
 
-        All environments of the VecEnv advance together, one primitive action per step. Update
-        schedule: after every finished episode (of any environment) each learner runs its
-        ``gradient_steps`` updates, so ``n`` episodes finishing on one step give ``n`` training
+        SB3's off-policy loop with a training frequency of one episode: :meth:`collect_rollouts`
+        advances all environments of the VecEnv together, one primitive action per step, until an
+        episode ends; then each finished episode (of any environment) gets one :meth:`train` phase of
+        ``gradient_steps`` updates per learner, so ``n`` episodes finishing on one step give ``n``
         phases, as ``n`` episodes of one environment would. When the budget or a callback stops
         training, every environment's pursuit ends there (its transitions stored) and the learners
         train once more (counted as an episode, as for one environment); the episodes go on at the
@@ -572,7 +511,8 @@ class HierarchicalAlgorithm(CheckedLoad):
         :param total_timesteps: primitive steps to train for; ``None``: the paper's protocol of 2,000
             training episodes counted at the episode step limit
             (``sb3_hrlmg.defaults.default_total_timesteps``: 2M steps on ``AntMultiGoal-v0`` with 2 goals).
-        :param callback: SB3 callback(s), called after every primitive step.
+        :param callback: SB3 callback(s): ``on_step`` after every primitive step, ``on_rollout_start`` /
+            ``on_rollout_end`` around every collection.
         :param log_interval: episodes between log dumps (None or 0: never).
         :param tb_log_name: TensorBoard run name (default: the algorithm's class name).
         :param reset_num_timesteps: restart the step counter (False: continue a loaded run).
@@ -585,55 +525,98 @@ class HierarchicalAlgorithm(CheckedLoad):
         total_timesteps, callback = self._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name or type(self).__name__, progress_bar
         )
+        assert self.env is not None
+        settings = self.actuator_settings
+        # resolved against the environment (ActuatorSettings.resolve)
+        assert settings.learning_starts is not None and settings.batch_size is not None
         previous_threads = th.get_num_threads()
-        if self.actuator_settings.torch_num_threads is not None:
-            th.set_num_threads(self.actuator_settings.torch_num_threads)
+        if settings.torch_num_threads is not None:
+            th.set_num_threads(settings.torch_num_threads)
         callback.on_training_start(locals(), globals())
+        self._rollout = self._new_rollout_state()
         try:
-            self._learn_steps(total_timesteps, callback, log_interval)
+            while self.num_timesteps < total_timesteps:
+                rollout = self.collect_rollouts(self.env, callback)
+                # one training phase per finished episode; a collection cut short counts as one
+                for _ in range(max(rollout.n_episodes, int(not rollout.continue_training))):
+                    self._episode_num += 1
+                    self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
+                    gradient_steps = self._phase_gradient_steps()
+                    if self.num_timesteps >= settings.learning_starts:
+                        self.train(gradient_steps, settings.batch_size)
+                    if log_interval and self._episode_num % log_interval == 0:
+                        self._dump_logs()
+                if not rollout.continue_training:
+                    break
         finally:
+            self._rollout = None
             th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
 
-    def _after_collection(self, log_interval: int | None) -> None:
-        """Train the learners after a collected episode (``_episode_num`` counts it already)."""
-        self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-        self._train_learners()
-        if log_interval and self._episode_num % log_interval == 0:
-            self._dump_logs()
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        """One training phase: ``gradient_steps`` updates of ``batch_size`` for every goal level
+        (:meth:`_levels_in_training_order`); a subclass trains its other learners after them.
 
-    def _learn_steps(self, total_timesteps: int, callback: BaseCallback, log_interval: int | None) -> None:
-        """The training loop: all environments advance one primitive action per iteration."""
-        assert self.env is not None and self._last_obs is not None and isinstance(self._last_obs, dict)
+        :param gradient_steps: updates per goal level (``learn`` passes ``gradient_steps``, or fewer
+            where ``max_updates_per_step`` allows fewer).
+        :param batch_size: minibatch size of every update.
+        """
+        full = self.actuator_settings.gradient_steps
+        # the share of a full phase, which learners with their own gradient_steps (a selector) follow
+        self._phase_update_share = gradient_steps / full if full else 0.0
+        for level in self._levels_in_training_order():
+            level.train(gradient_steps, batch_size, self._current_progress_remaining)
+
+    def _new_rollout_state(self) -> RolloutState:
+        """A fresh rollout state for the current environments (every row without a pursuit)."""
+        assert self.env is not None and isinstance(self._last_obs, dict)
         n_envs = self.env.num_envs
         state_dim = int(self._last_obs["observation"].shape[-1])
         n_goals = int(self._last_obs["reached"].shape[-1])
-        collection = _Collection(
+        return RolloutState(
             rows=self.actuator.new_rows(n_envs, state_dim, n_goals),
             option_obs=[{} for _ in range(n_envs)],
             attempts=np.zeros(n_envs, dtype=np.int64),
             hits=np.zeros(n_envs, dtype=np.int64),
         )
-        while self.num_timesteps < total_timesteps:
-            finished, keep_training = self._collect_step(collection, callback)
-            self._steps_since_phase += n_envs
-            # one training phase per finished episode; a collection cut short counts as one
-            for _ in range(max(finished, int(not keep_training))):
-                self._episode_num += 1
-                self._after_collection(log_interval)
-            if not keep_training:
-                break
 
-    def _collect_step(self, collection: _Collection, callback: BaseCallback) -> tuple[int, bool]:
+    def collect_rollouts(self, env: VecEnv, callback: BaseCallback) -> RolloutReturn:  # type: ignore[override]
+        """Collect experience until an episode ends (of any environment), or the budget or a callback
+        stops training, storing every level's transitions and every finished option as they come.
+
+        SB3's ``OffPolicyAlgorithm.collect_rollouts`` with ``train_freq=(1, "episode")``: the callback's
+        ``on_rollout_start``, then ``on_step`` after each step, then ``on_rollout_end`` (not when a
+        callback stopped training, as in SB3). The rows' pursuits carry over to the next call within
+        one ``learn``.
+
+        :param env: the training environments (``self.env``).
+        :param callback: the callback of ``learn``.
+        :return: the primitive steps taken (over all environments), the episodes finished on the
+            last step, and whether training goes on.
+        """
+        assert env is self.env, "collect_rollouts steps the model's own environments"
+        if self._rollout is None:
+            self._rollout = self._new_rollout_state()
+        callback.on_rollout_start()
+        steps, finished, keep_training = 0, 0, True
+        while not finished and keep_training:
+            finished, keep_training = self._collect_step(self._rollout, callback)
+            steps += env.num_envs
+            self._steps_since_phase += env.num_envs
+        if keep_training or self.num_timesteps >= self._total_timesteps:  # not when a callback stopped training
+            callback.on_rollout_end()
+        return RolloutReturn(steps, finished, keep_training)
+
+    def _collect_step(self, rollout: RolloutState, callback: BaseCallback) -> tuple[int, bool]:
         """Advance every environment by one primitive action; return the finished episodes and whether to go on."""
         assert isinstance(self._last_obs, dict)
         obs = self._last_obs
-        rows = collection.rows
-        for row in rows.idle_rows() if collection.pursuits_ended else ():
+        rows = rollout.rows
+        for row in rows.idle_rows() if rollout.pursuits_ended else ():
             row_obs = {key: np.array(value[row]) for key, value in obs.items()}
-            goal_index = self._choose_end_goal(row_obs, deterministic=False)
-            collection.option_obs[row] = row_obs
+            goal_index = self.policy.choose_end_goal(row_obs, False)
+            rollout.option_obs[row] = row_obs
             self.actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index].copy(), goal_index)
         actions = self.actuator.actions(rows, obs["observation"], self._rng)
         step = self._vec_step(actions, callback)
@@ -649,18 +632,18 @@ class HierarchicalAlgorithm(CheckedLoad):
             relabel_on_new_goal=stop_on_new_goal,
             failed=step.failed,
         )
-        collection.pursuits_ended = bool(ends)
+        rollout.pursuits_ended = bool(ends)
         for end in ends:
-            collection.attempts[end.row] += end.child_attempts[0]
-            collection.hits[end.row] += end.child_hits[0]
+            rollout.attempts[end.row] += end.child_attempts[0]
+            rollout.hits[end.row] += end.child_hits[0]
             final_obs = step.final_obs(end.row)
-            self._on_option_end(collection.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
+            self._on_option_end(rollout.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
         # episode statistics of the rows whose episode ended (or all, when the collection is cut)
         finished = step.finished
         for row in np.flatnonzero(step.dones | (not step.keep_training)) if finished or not step.keep_training else ():
-            if collection.attempts[row]:
-                self._recent_subgoal_hits.append(collection.hits[row] / collection.attempts[row])
-            collection.attempts[row] = collection.hits[row] = 0
+            if rollout.attempts[row]:
+                self._recent_subgoal_hits.append(rollout.hits[row] / rollout.attempts[row])
+            rollout.attempts[row] = rollout.hits[row] = 0
         self._last_obs = step.obs
         return finished, step.keep_training
 
@@ -676,35 +659,12 @@ class HierarchicalAlgorithm(CheckedLoad):
         """
 
     def _vec_step(self, actions: np.ndarray, callback: BaseCallback) -> VecStep:
-        """Step every environment with ``actions`` ``(n_envs, ...)``, with SB3's auto-reset and callbacks.
-
-        A ``DummyVecEnv``'s environments are stepped directly, with its auto-reset and the
-        ``Monitor``'s episode statistics alike (its per-step deep copy of the infos would cost more
-        than the point's physics); other VecEnvs (``SubprocVecEnv``) through ``step``.
-        """
+        """Step every environment with ``actions`` ``(n_envs, ...)`` (:func:`step_vec_env`: SB3's
+        auto-reset), count the steps, record finished episodes and call the callback's ``on_step``."""
         assert self.env is not None
         n_envs = self.env.num_envs
-        if isinstance(self.env, DummyVecEnv) and n_envs == 1:
-            # the common case without the per-key lists below: a view of each entry with a batch axis
-            obs, reward, done, info = self._step_one(self.env.envs[0], actions[0])
-            new_obs = {key: value[None] for key, value in obs.items()}
-            rewards = np.array([reward], dtype=np.float32)
-            dones = np.array([done])
-            infos = [info]
-            newly_reached = np.asarray(info["newly_reached"], dtype=bool)[None]
-        elif isinstance(self.env, DummyVecEnv):
-            results = [self._step_one(env, action) for env, action in zip(self.env.envs, actions, strict=True)]
-            new_obs = {key: _stack([result[0][key] for result in results]) for key in results[0][0]}
-            rewards = np.array([result[1] for result in results], dtype=np.float32)
-            dones = np.array([result[2] for result in results], dtype=bool)
-            infos = [result[3] for result in results]
-            newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)
-        else:
-            vec_return: VecEnvStepReturn = self.env.step(actions)
-            new_obs, rewards, dones, infos = vec_return  # type: ignore[assignment]
-            dones = np.asarray(dones, dtype=bool)
-            newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)
-        assert isinstance(new_obs, dict)
+        new_obs, rewards, dones, infos = step_vec_env(self.env, actions)
+        newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)  # (n_envs, n_goals)
         self.num_timesteps += n_envs
         next_states = new_obs["observation"]
         terminated = dones
@@ -728,18 +688,9 @@ class HierarchicalAlgorithm(CheckedLoad):
             new_obs, next_states, newly_reached, dones, finished, terminated, terminal_obs, keep_training, failed
         )
 
-    @staticmethod
-    def _step_one(env: gym.Env, action: Any) -> tuple[dict[str, np.ndarray], float, bool, dict[str, Any]]:
-        """One environment's step with a VecEnv's auto-reset: ``(obs, reward, done, info)``."""
-        obs, reward, terminated, truncated, info = env.step(action)
-        done = bool(terminated or truncated)
-        if done:
-            info["terminal_observation"] = obs
-            info["TimeLimit.truncated"] = bool(truncated and not terminated)
-            obs, _ = env.reset()
-        return obs, float(reward), done, info
-
     def _dump_logs(self) -> None:
+        """Record the episode statistics and every learner's scalars, then dump the logger."""
+
         def record_extra() -> None:
             if self._recent_subgoal_hits:
                 self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
@@ -750,7 +701,7 @@ class HierarchicalAlgorithm(CheckedLoad):
     # -------------------------------------------------------- prediction
     def initial_state(self, n_envs: int) -> np.ndarray:
         """A fresh hierarchy state for ``n_envs`` environments (no goal chosen yet)."""
-        return self.actuator.initial_state(n_envs, int(self.observation_space["reached"].n))  # type: ignore[index]
+        return self.policy.initial_state(n_envs, int(self.observation_space["reached"].n))  # type: ignore[index]
 
     def predict(  # type: ignore[override]
         self,
@@ -759,150 +710,12 @@ class HierarchicalAlgorithm(CheckedLoad):
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Act with the whole hierarchy, carrying its state between calls.
-
-        The rules are training's, on the same step-wise path: the attempts the last action ended
-        end (:meth:`GoalHierarchy.end_attempts`), rows without a pursuit get an end goal, the
-        levels without a goal get a subgoal, the bottom level acts (:meth:`GoalHierarchy.actions`);
-        nothing is stored, no subgoal is tested, and every level explores unless ``deterministic``.
-        The state is SB3's: one row per environment (:meth:`GoalHierarchy.pack_state`: the end
-        goal, each level's actions taken and subgoal, the goals reached), passed back with
-        ``episode_start`` (as ``evaluate_policy`` does), which starts a row afresh.
+        """Act with the whole hierarchy, carrying its state between calls: the policy's
+        :meth:`~sb3_hrlmg.hierarchy.policies.HierarchyPolicy.predict`, as in SB3.
 
         :return: the primitive actions ``(n_envs, ...)`` (unbatched for an unbatched observation)
             and the next state.
         """
-        batched = {key: np.asarray(value) for key, value in observation.items()}
-        single = batched["reached"].ndim == 1
-        if single:
-            batched = {key: value[None] for key, value in batched.items()}
-        n_envs, n_goals = batched["reached"].shape
-        actuator = self.actuator
-        # sized by the observation: a rule-based end goal choice (HAC's) acts on any number of goals
-        state = actuator.initial_state(n_envs, n_goals) if state is None else np.array(state, dtype=np.float64)
-        if episode_start is not None:
-            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
-            state[starts] = actuator.initial_state(int(starts.sum()), n_goals)
-        states = batched["observation"]
-        rows, newly_reached = actuator.unpack_state(state, batched)
-        # the observation is the one the last action reached: the attempts it ended end, as in training
-        actuator.end_attempts(rows, states, newly_reached, np.zeros(n_envs, dtype=bool), self._stop_on_new_goal)
-        for row in rows.idle_rows():
-            row_obs = {key: value[row] for key, value in batched.items()}
-            goal_index = self._choose_end_goal(row_obs, deterministic)
-            actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index], goal_index)
-        rows.testing[:] = deterministic  # no exploration anywhere, or everywhere
-        actions = np.asarray(actuator.actions(rows, states, self._rng, training=False), dtype=self.action_space.dtype)
-        state = actuator.pack_state(rows, batched["reached"])
-        if single:
-            return actions[0], state
-        return actions, state
-
-    # ------------------------------------------------------- persistence
-    def _excluded_save_params(self) -> list[str]:
-        learners = [*self._goal_levels(), *self._other_learners()]
-        return [*super()._excluded_save_params(), *learners, "actuator", "actuator_settings"]
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        optimizers = [f"{name}.policy.optimizer" for name in self._other_learners()]
-        for name, level in self._goal_levels().items():
-            if level.discrete:
-                optimizers.append(f"{name}.model.policy.optimizer")
-            else:
-                optimizers += [f"{name}.model.actor.optimizer", f"{name}.model.critic.optimizer"]
-        return ["policy", *optimizers], []
-
-    def _collect_level_counters(self) -> None:
-        counters: dict[str, dict[str, Any]] = {name: level.counters() for name, level in self._goal_levels().items()}
-        for name, learner in self._other_learners().items():
-            counters[name] = {
-                "n_updates": learner._n_updates,
-                "n_calls": getattr(learner, "_n_calls", 0),
-                "num_timesteps": learner.num_timesteps,
-                "exploration_rate": getattr(learner, "exploration_rate", 0.0),
-            }
-        self._level_counters = counters
-
-    def _restore_level_counters(self) -> None:
-        for name, level in self._goal_levels().items():
-            level.restore_counters(self._level_counters[name])
-        for name, learner in self._other_learners().items():
-            counters = self._level_counters[name]
-            learner._n_updates = int(counters["n_updates"])
-            learner.num_timesteps = int(counters["num_timesteps"])
-            if hasattr(learner, "_n_calls"):
-                learner._n_calls = int(counters["n_calls"])
-            if hasattr(learner, "exploration_rate"):
-                learner.exploration_rate = float(counters["exploration_rate"])
-
-    def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
-        self._collect_level_counters()
-        # the settings go into the zip's `data` one JSON entry per field, the layout of the models saved
-        # before ActuatorSettings existed; `_absorb_saved_settings` reads them back at load
-        saved = self.actuator_settings.as_dict()
-        self.__dict__.update(saved)
-        try:
-            super().save(path, exclude=exclude, include=include)
-        finally:
-            for name in saved:
-                del self.__dict__[name]
-
-    def set_parameters(
-        self, load_path_or_dict: Any, exact_match: bool = True, device: th.device | str = "auto"
-    ) -> None:
-        try:
-            super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
-        except RuntimeError as error:
-            if "size mismatch" not in str(error):
-                raise
-            # the likely cause on a grid world: a model saved before `one_hot_cells` existed. A
-            # RuntimeError, as torch's: SB3's `load` treats a ValueError here as an old DQN format
-            raise RuntimeError(
-                f"the saved networks do not fit this model's ({error}). A model saved before "
-                "one_hot_cells existed has raw inputs: load it with one_hot_cells=False"
-            ) from error
-        # acting runs on numpy copies of the networks: refresh them from the loaded weights
-        for level in self._goal_levels().values():
-            level.refresh_inference()
-
-    def _named_buffers(self) -> dict[str, Any]:
-        buffers: dict[str, Any] = {name: level.buffer for name, level in self._goal_levels().items()}
-        buffers.update({name: learner.replay_buffer for name, learner in self._other_learners().items()})
-        return buffers
-
-    def save_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase) -> None:
-        """Save the replay buffers of every learner to one pickle file."""
-        save_to_pkl(path, self._named_buffers(), self.verbose)
-
-    def load_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase, truncate_last_traj: bool = True) -> None:
-        """Load the replay buffers saved by :meth:`save_replay_buffer` into every learner.
-
-        :param truncate_last_traj: close the open sequences (the saved run stopped mid-attempt).
-        """
-        buffers = load_from_pkl(path, self.verbose)
-        expected = set(self._named_buffers())
-        if not isinstance(buffers, dict) or set(buffers) != expected:
-            raise ValueError(
-                f"{path} does not hold the replay buffers of this {type(self).__name__} "
-                f"(a dict with keys {sorted(expected)})"
-            )
-        for name, current in self._named_buffers().items():
-            for attribute in ("observation_space", "action_space"):
-                saved, expected_space = getattr(buffers[name], attribute, None), getattr(current, attribute)
-                if saved != expected_space:
-                    raise ValueError(
-                        f"{path} holds replay buffers of another environment: the {name} buffer's {attribute} is "
-                        f"{saved}, this {type(self).__name__}'s is {expected_space}. Load the buffers saved with "
-                        "this model (same environment and arguments)"
-                    )
-        for name, level in self._goal_levels().items():
-            # the hindsight window is the hierarchy's setting, not the saved buffer's
-            buffers[name].future_window = level.buffer.future_window
-            level.buffer = buffers[name]
-            level.model.replay_buffer = buffers[name]
-            if truncate_last_traj:
-                level.buffer.end_sequence()
-        for name, learner in self._other_learners().items():
-            learner.replay_buffer = buffers[name]
-        for buffer in buffers.values():
-            buffer.device = self.device
+        # the policy explores with the model's generator (saved with the model, and replaceable)
+        self.policy.rng = self._rng
+        return self.policy.predict(observation, state, episode_start, deterministic)

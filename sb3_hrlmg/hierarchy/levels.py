@@ -6,13 +6,18 @@ and its exploration. HRL-MG's actuator and the HAC baseline both compose levels 
 level does not know where it sits in the hierarchy: its goal space, goal test and action space are
 given to it.
 
+The level owns its buffer's protocol: the hierarchy stores transitions in a row's open attempt
+(:meth:`~GoalLevel.store`), rewrites it with :meth:`~GoalLevel.relabel_attempt` (the dynamic goal test) and ends it
+with :meth:`~GoalLevel.close_attempt`, after which hindsight relabelling may draw from it.
+
 Acting runs on a numpy copy of the policy network, refreshed after every training phase: one
 primitive step then costs a few microseconds instead of a torch call, which keeps learning cheap
-next to the physics.
+next to the physics. Training dispatches to the kernels of :mod:`sb3_hrlmg.hierarchy.fast`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -23,27 +28,24 @@ from gymnasium import spaces
 from stable_baselines3 import DDPG, DQN, TD3
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples, Schedule
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import polyak_update
-from torch import nn
 
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.envs.core import GoalTest, goal_reward
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
 from sb3_hrlmg.hierarchy.fast.actor_critic import actor_critic_updates, supports_actor_critic_updates
 from sb3_hrlmg.hierarchy.fast.dqn import (
-    mlp_dqn_updates,
+    autograd_dqn_updates,
     numpy_dqn_updates,
-    numpy_greedy_values,
-    supports_mlp_dqn_updates,
+    phase_inputs,
     supports_numpy_dqn_updates,
-    supports_numpy_greedy_values,
-    unique_rows,
+    td_targets,
 )
 from sb3_hrlmg.hierarchy.fast.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.hierarchy.fast.numpy_mlp import NumpyMLP, fused_adam_supported, single_thread_blas
 from sb3_hrlmg.hierarchy.option_env import GoalLevelEnv
-from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedQNetwork, BoundedTD3Policy
+from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedTD3Policy
 
 
 def check_learning_rate(name: str, value: float | Schedule) -> None:
@@ -285,28 +287,24 @@ class GoalLevel:
     def goal_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """The greedy value ``max_a Q(state, goal, a)`` of pursuing each of ``goals`` ``(n, goal_dim)``
         from each of ``states`` ``(..., state_dim)``, shape ``(..., n)``; a discrete level only (its
-        numpy Q-network). All pairs go through the network as one ``(m * n, hidden)`` batch after its
-        first layer, which sees the ``m`` states and the ``n`` goals once each."""
+        numpy Q-network, :meth:`~sb3_hrlmg.hierarchy.fast.numpy_mlp.NumpyMLP.max_over_pairs`: the first
+        layer sees the ``m`` states and the ``n`` goals once each)."""
         if not self.discrete:
             raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")
         goals = np.asarray(goals, dtype=np.float64)
         states = np.asarray(states, dtype=np.float64)
         rows = states.reshape(-1, states.shape[-1])  # (m, state_dim)
         n_goals = goals.shape[0]
-        # the first layer is linear in the concatenated input, so its pre-activation of a pair is the sum
-        # of the state's and the goal's parts: m + n encodings and products instead of m * n
-        weight, bias = self._network.layers[0]  # (input_dim, hidden), (hidden,)
         parts = {
             "observation": self._encoded("observation", rows),
             "desired_goal": self._encoded("desired_goal", goals),
         }
+        # the network input's entries of each part, in the features extractor's key order
         offsets = np.cumsum([0, *(parts[key].shape[-1] for key in self._key_order)])
-        blocks = {key: weight[offsets[i] : offsets[i + 1]] for i, key in enumerate(self._key_order)}
-        with single_thread_blas():
-            from_states = parts["observation"] @ blocks["observation"]  # (m, hidden)
-            from_goals = parts["desired_goal"] @ blocks["desired_goal"] + bias  # (n, hidden)
-            first = (from_states[:, None, :] + from_goals[None, :, :]).reshape(-1, weight.shape[1])  # (m * n, hidden)
-            values = self._network.after_first_layer(first).max(axis=1)  # (m * n, n_actions) -> (m * n,)
+        entries = {key: slice(offsets[i], offsets[i + 1]) for i, key in enumerate(self._key_order)}
+        values = self._network.max_over_pairs(
+            parts["observation"], entries["observation"], parts["desired_goal"], entries["desired_goal"]
+        )  # (m, n)
         return values.reshape((*states.shape[:-1], n_goals))
 
     def value_of_reaching_in(self, steps: int) -> float:
@@ -485,6 +483,55 @@ class GoalLevel:
                 state, goal, buffer_action, next_state, next_achieved, float(goal_reward(reached)), reached, row=row
             )
 
+    def relabel_attempt(self, goal: np.ndarray, row: int) -> int:
+        """Rewrite the open attempt of ``row`` as an attempt at ``goal``; return how many transitions it holds.
+
+        The dynamic goal test's hindsight (HRL-MG): an option that reached another end goal than the
+        one it pursued is kept as a pursuit of the goal it did reach, every transition's reward and
+        bootstrap recomputed with the goal test (penalty transitions keep their reward). Call it
+        before :meth:`close_attempt`.
+        """
+        return self.buffer.relabel_open_sequence(goal, row=row)
+
+    def close_attempt(self, row: int) -> None:
+        """Close the open attempt of ``row``: its transitions join the replay and from now on are drawn
+        with hindsight goals achieved later in the same attempt (HER's "future" or "final").
+
+        An attempt is the level's pursuit of one goal, or, with ``GoalHierarchy(hindsight_across_subgoals=True)``,
+        everything a level below the top did in one attempt of the top level.
+        """
+        self.buffer.end_sequence(row=row)
+
+    def close_all_attempts(self) -> None:
+        """:meth:`close_attempt` on every row with an open attempt, in row order (a run that stopped mid-attempt)."""
+        self.buffer.end_sequence()
+
+    def set_hindsight_window(self, window: int | None) -> None:
+        """Draw "future" hindsight goals from the next ``window`` transitions of an attempt (``None``: from
+        anywhere later in it); see ``GoalSequenceBuffer(future_window=...)``."""
+        self.buffer.future_window = window
+
+    def q_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """A discrete level's Q-values ``(n, n_actions)`` of ``states`` ``(n, state_dim)`` and ``goals``
+        ``(n, goal_dim)``, from the numpy network it acts with (its greedy action is the argmax)."""
+        if not self.discrete:
+            raise ValueError(f"level {self.name!r} is continuous: q_values needs a discrete (DQN) level")
+        return self._network(self._policy_input(states, goals))
+
+    def adopt_buffer(self, buffer: GoalSequenceBuffer, close_attempts: bool = True) -> None:
+        """Replace the level's replay buffer by ``buffer`` (loaded from a file), keeping the level's
+        hindsight window; with ``close_attempts`` the attempts the saved run left open are closed."""
+        buffer.future_window = self.buffer.future_window
+        self.buffer = buffer
+        self.model.replay_buffer = buffer
+        if close_attempts:
+            self.close_all_attempts()
+
+    @property
+    def buffer_action_dim(self) -> int:
+        """Entries of an action as the buffer stores it (:meth:`act_rows`' second result)."""
+        return math.prod(self.buffer.actions.shape[2:])
+
     def train(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> bool:
         """Run ``gradient_steps`` updates if the buffer is warm; return whether it trained."""
         if gradient_steps <= 0 or self.buffer.size() < max(self.config.learning_starts, 1):
@@ -516,117 +563,53 @@ class GoalLevel:
     def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
         """SB3's DQN update (``DQN.train``) ``gradient_steps`` times, with the phase's shared work done once.
 
-        The target network stays fixed within a training phase (it is copied after it), so every
-        minibatch's TD target is computed before the updates, in one forward pass over all of them:
-        the minibatches are drawn in one call (independent uniform draws and hindsight relabelling,
-        as SB3 draws them one at a time), their features encoded once (the extractor, one-hot cells
-        or a concatenation, has no parameters) and sliced. Each update is SB3's: Huber loss on the
-        taken action's Q-value, gradient-norm clipping, a step of the policy's optimizer. For SB3's
-        ReLU MLP under Adam (the levels' networks) the updates skip autograd's and the optimizer's
-        per-call overhead: on the CPU in numpy (:func:`~sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates`,
-        equal to float rounding), elsewhere in torch (:func:`~sb3_hrlmg.hierarchy.fast.dqn.mlp_dqn_updates`,
-        the same numbers); ``benchmarks/bench_maze_learner.py --update-ms`` times the paths. Other
-        networks or optimizers take autograd's path.
+        The target network stays fixed within a training phase (it is copied after it), so the
+        phase's minibatches are drawn in one call (independent uniform draws and hindsight
+        relabelling, as SB3 draws them one at a time) and their TD targets computed before the
+        updates, in one pass (:mod:`sb3_hrlmg.hierarchy.fast.dqn`); a features extractor without
+        parameters (a concatenation, or one-hot cells) encodes the phase's observations once too. The
+        updates take one of two paths: numpy's (:func:`~sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates`)
+        for SB3's ReLU MLP under Adam on the CPU (the levels' networks); autograd's
+        (:func:`~sb3_hrlmg.hierarchy.fast.dqn.autograd_dqn_updates`) for every other network, optimizer
+        or device, a learned features extractor included.
         """
         model = self.model
         assert isinstance(model, DQN)
         policy = model.policy
         q_net, q_net_target = policy.q_net, policy.q_net_target
-        if any(parameter.requires_grad for parameter in q_net.features_extractor.parameters()):
-            # a learned features extractor must see the gradient: SB3's own update
-            model.train(gradient_steps=gradient_steps, batch_size=batch_size)
-            return
         policy.set_training_mode(True)
         model._update_learning_rate(policy.optimizer)
         data = self.buffer.sample(gradient_steps * batch_size)
-        network, optimizer = q_net.q_net, policy.optimizer
         actions = data.actions.long()  # (k * b, 1)
-        numpy_path = supports_numpy_dqn_updates(network, optimizer)
-        if numpy_path and self._numpy_phase_inputs_supported():
+        # a learned features extractor must see the gradient: features encoded once would not
+        frozen_features = not any(parameter.requires_grad for parameter in q_net.features_extractor.parameters())
+        if frozen_features and supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
+            features, targets = phase_inputs(q_net, q_net_target, data, model.gamma)
             with single_thread_blas():
-                features, targets = self._numpy_phase_inputs(data)
+                losses = numpy_dqn_updates(
+                    q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
+                )
         else:
-            with th.no_grad():
-                if isinstance(q_net_target, BoundedQNetwork):
-                    next_values = q_net_target.greedy_values(data.next_observations).reshape(-1, 1)  # (k * b, 1)
-                else:
-                    next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
-                targets = data.rewards + (1.0 - data.dones) * model.gamma * next_values  # (k * b, 1)
-                features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, features)
-        arguments = (features, actions, targets, batch_size, model.max_grad_norm)
-        if numpy_path:
-            with single_thread_blas():
-                losses = numpy_dqn_updates(network, optimizer, *arguments)  # type: ignore[arg-type]
-        elif supports_mlp_dqn_updates(network, optimizer):
-            losses = mlp_dqn_updates(network, optimizer, *arguments)  # type: ignore[arg-type]
-        else:
-            losses = self._autograd_dqn_updates(features, actions, targets, gradient_steps, batch_size)
+            targets = td_targets(q_net_target, data, model.gamma)
+            network: th.nn.Module = q_net
+            inputs: th.Tensor | dict[str, th.Tensor] = data.observations  # type: ignore[assignment]
+            if frozen_features:
+                # the features once for the phase (as SB3's extractor computes them), then the MLP per update
+                with th.no_grad():
+                    network, inputs = q_net.q_net, q_net.extract_features(data.observations, q_net.features_extractor)
+            losses = autograd_dqn_updates(
+                network,
+                policy.optimizer,
+                list(policy.parameters()),  # DQN.train clips the whole policy's gradient
+                inputs,
+                actions,
+                targets,
+                batch_size,
+                model.max_grad_norm,
+            )
         model._n_updates += gradient_steps
         model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
         model.logger.record("train/loss", float(losses.mean()))
-
-    def _numpy_phase_inputs_supported(self) -> bool:
-        """Whether :meth:`_numpy_phase_inputs` computes this level's features and TD targets: one-hot cell
-        inputs (``CellOneHotExtractor``, which encodes in numpy too) and SB3's ReLU MLP as the target
-        network, on the CPU."""
-        model = self.model
-        assert isinstance(model, DQN)
-        target = model.policy.q_net_target
-        return (
-            isinstance(model.policy.q_net.features_extractor, CellOneHotExtractor)
-            and isinstance(target.features_extractor, CellOneHotExtractor)
-            and supports_numpy_greedy_values(target.q_net)
-        )
-
-    def _numpy_phase_inputs(self, data: DictReplayBufferSamples) -> tuple[th.Tensor, th.Tensor]:
-        """The features ``(k * b, n_features)`` and TD targets ``(k * b, 1)`` of a training phase's rows,
-        computed in numpy (the one-hot encoding, the target network's greedy values): the torch path's
-        numbers, to float rounding, at less of torch's per-call cost on these sizes."""
-        model = self.model
-        assert isinstance(model, DQN)
-        q_net, q_net_target = model.policy.q_net, model.policy.q_net_target
-        assert isinstance(q_net.features_extractor, CellOneHotExtractor)
-        assert isinstance(q_net_target.features_extractor, CellOneHotExtractor)
-        observations = {key: value.numpy() for key, value in data.observations.items()}  # type: ignore[union-attr]
-        next_observations = {key: value.numpy() for key, value in data.next_observations.items()}  # type: ignore[union-attr]
-        features = q_net.features_extractor.numpy_forward(observations)  # (k * b, n_features)
-        # the greedy value of each distinct next observation once (a few hundred cells and goals recur
-        # across the phase's rows), then spread back to the rows
-        rows = len(features)
-        keys = q_net_target.features_extractor.keys
-        raw = np.concatenate([next_observations[key].reshape(rows, -1) for key in keys], axis=1)  # (k * b, d)
-        representatives, inverse = unique_rows(raw)
-        distinct = {key: next_observations[key][representatives] for key in keys}
-        next_features = q_net_target.features_extractor.numpy_forward(distinct)  # (n_distinct, n_features)
-        q_bound = None
-        if isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output:
-            q_bound = q_net_target.q_bound
-        next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)[inverse]  # (k * b,)
-        rewards, dones = data.rewards.numpy().reshape(-1), data.dones.numpy().reshape(-1)  # (k * b,)
-        targets = rewards + (1.0 - dones) * np.float32(model.gamma) * next_values  # (k * b,)
-        return th.from_numpy(features), th.from_numpy(targets.astype(np.float32).reshape(-1, 1))
-
-    def _autograd_dqn_updates(
-        self, features: th.Tensor, actions: th.Tensor, targets: th.Tensor, gradient_steps: int, batch_size: int
-    ) -> th.Tensor:
-        """``DQN.train``'s updates through autograd and the optimizer on the rows of ``features``
-        ``(k * b, n_features)``, ``actions`` and ``targets`` ``(k * b, 1)``; their losses ``(k,)``."""
-        model = self.model
-        assert isinstance(model, DQN)
-        policy = model.policy
-        q_net = policy.q_net
-        losses = th.empty(gradient_steps)
-        parameters = list(policy.parameters())
-        for step in range(gradient_steps):
-            rows = slice(step * batch_size, (step + 1) * batch_size)
-            taken = th.gather(q_net.q_net(features[rows]), dim=1, index=actions[rows])  # (b, 1)
-            loss = nn.functional.smooth_l1_loss(taken, targets[rows])
-            policy.optimizer.zero_grad()
-            loss.backward()
-            th.nn.utils.clip_grad_norm_(parameters, model.max_grad_norm)
-            policy.optimizer.step()
-            losses[step] = loss.detach()
-        return losses
 
     def set_logger(self, logger: Logger) -> None:
         self.model.set_logger(PrefixedLogger(logger, self.name))

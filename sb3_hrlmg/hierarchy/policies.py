@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
 from stable_baselines3.common.type_aliases import PyTorchObs
@@ -36,6 +37,9 @@ from stable_baselines3.dqn.policies import MultiInputPolicy as DQNMultiInputPoli
 from stable_baselines3.dqn.policies import QNetwork
 from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPolicy
 from torch import nn
+
+if TYPE_CHECKING:  # the hierarchy's modules build on these networks
+    from sb3_hrlmg.hierarchy.actuator import GoalHierarchy
 
 #: Q-value given to masked (reached) goals: finite, so that ``0 * masked`` stays 0 in TD targets.
 MASKED_Q_VALUE = -1.0e6
@@ -178,23 +182,49 @@ class MaskedDQN(DQN):
         return self.policy.predict(observation, state, episode_start, deterministic)
 
 
-class HierarchyPolicy(nn.Module):
-    """Container of a hierarchy's SB3 policies, one submodule per learner (e.g. ``selector``, ``upper``).
+#: how a hierarchy chooses the end goal to pursue next: ``(observation, deterministic) -> goal index``,
+#: from one unbatched multi-goal observation (HRL-MG's selector, HAC's first unreached goal)
+EndGoalChooser = Callable[[dict[str, np.ndarray], bool], int]
 
-    It holds no parameters of its own: its ``state_dict()`` is the whole hierarchy's weights, which
-    is what ``save``/``load`` store. Acting needs the whole hierarchy (its option and attempt rules
-    live in the algorithm), so :meth:`predict` is the algorithm's.
+
+class HierarchyPolicy(nn.Module):
+    """The policy of a goal hierarchy: its learners' SB3 policies, and acting with all of them.
+
+    One submodule per learner (e.g. ``selector``, ``upper``, ``bottom``) and no parameters of its
+    own, so its ``state_dict()`` is the whole hierarchy's weights (what ``save``/``load`` store).
+    :meth:`predict` acts with the whole hierarchy on the training loop's step-wise rules, carrying
+    its state between calls as SB3's recurrent policies do; ``model.predict`` delegates to it.
 
     :param policies: the learners' policies by name.
-    :param predict: the algorithm's stateful ``predict`` (``model.predict``), which
-        ``model.policy.predict`` calls, as SB3's policies offer one.
+    :param actuator: the goal hierarchy that acts (its option and attempt rules).
+    :param choose_end_goal: the end goal a row without a pursuit pursues next (:data:`EndGoalChooser`).
+    :param stop_on_new_goal: whether reaching any unreached goal ends the pursuit of the current one
+        (HRL-MG's dynamic goal test).
+    :param action_space: the environment's action space (the dtype of the returned actions).
+    :param rng: the generator of the levels' exploration when not ``deterministic``.
     """
 
-    def __init__(self, policies: dict[str, BasePolicy], predict: Callable[..., Any] | None = None) -> None:
+    def __init__(
+        self,
+        policies: dict[str, BasePolicy],
+        actuator: GoalHierarchy,
+        choose_end_goal: EndGoalChooser,
+        stop_on_new_goal: bool,
+        action_space: spaces.Space,
+        rng: np.random.Generator,
+    ) -> None:
         super().__init__()
         for name, policy in policies.items():
             self.add_module(name, policy)
-        self._predict_with_hierarchy = predict
+        self.actuator = actuator
+        self.choose_end_goal = choose_end_goal
+        self.stop_on_new_goal = stop_on_new_goal
+        self.action_space = action_space
+        self.rng = rng
+
+    def initial_state(self, n_envs: int, n_goals: int) -> np.ndarray:
+        """A fresh hierarchy state for ``n_envs`` environments with ``n_goals`` goals (no goal chosen yet)."""
+        return self.actuator.initial_state(n_envs, n_goals)
 
     def predict(
         self,
@@ -203,13 +233,44 @@ class HierarchyPolicy(nn.Module):
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The hierarchy's actions and next state: the same as ``model.predict`` with these arguments."""
-        if self._predict_with_hierarchy is None:
-            raise RuntimeError(
-                "this HierarchyPolicy was built without its algorithm's predict: use model.predict(...), or build it "
-                "with HierarchyPolicy(policies, predict=model.predict)"
-            )
-        return self._predict_with_hierarchy(observation, state, episode_start, deterministic)
+        """Act with the whole hierarchy, carrying its state between calls.
+
+        The rules are training's, on the same step-wise path: the attempts the last action ended
+        end (:meth:`GoalHierarchy.end_attempts`), rows without a pursuit get an end goal, the
+        levels without a goal get a subgoal, the bottom level acts (:meth:`GoalHierarchy.actions`);
+        nothing is stored, no subgoal is tested, and every level explores unless ``deterministic``.
+        The state is SB3's: one row per environment (:meth:`GoalHierarchy.pack_state`: the end
+        goal, each level's actions taken and subgoal, the goals reached), passed back with
+        ``episode_start`` (as ``evaluate_policy`` does), which starts a row afresh.
+
+        :return: the primitive actions ``(n_envs, ...)`` (unbatched for an unbatched observation)
+            and the next state.
+        """
+        batched = {key: np.asarray(value) for key, value in observation.items()}
+        single = batched["reached"].ndim == 1
+        if single:
+            batched = {key: value[None] for key, value in batched.items()}
+        n_envs, n_goals = batched["reached"].shape
+        actuator = self.actuator
+        # sized by the observation: a rule-based end goal choice (HAC's) acts on any number of goals
+        state = actuator.initial_state(n_envs, n_goals) if state is None else np.array(state, dtype=np.float64)
+        if episode_start is not None:
+            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+            state[starts] = actuator.initial_state(int(starts.sum()), n_goals)
+        states = batched["observation"]
+        rows, newly_reached = actuator.unpack_state(state, batched)
+        # the observation is the one the last action reached: the attempts it ended end, as in training
+        actuator.end_attempts(rows, states, newly_reached, np.zeros(n_envs, dtype=bool), self.stop_on_new_goal)
+        for row in rows.idle_rows():
+            row_obs = {key: value[row] for key, value in batched.items()}
+            goal_index = self.choose_end_goal(row_obs, deterministic)
+            actuator.begin(rows, int(row), row_obs["desired_goals"][goal_index], goal_index)
+        rows.testing[:] = deterministic  # no exploration anywhere, or everywhere
+        actions = np.asarray(actuator.actions(rows, states, self.rng, training=False), dtype=self.action_space.dtype)
+        state = actuator.pack_state(rows, batched["reached"])
+        if single:
+            return actions[0], state
+        return actions, state
 
 
 class BoundedQNetwork(QNetwork):

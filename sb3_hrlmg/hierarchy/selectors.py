@@ -12,6 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: a rule over one unbatched multi-goal observation: the index of the goal to pursue next
+GoalRule = Callable[[dict[str, np.ndarray]], int]
+
 
 def first_unreached_goal(reached: np.ndarray) -> np.ndarray:
     """The first unreached goal in the environment's listed order, over the last axis of ``reached``.
@@ -49,7 +52,25 @@ def nearest_unreached(obs: dict[str, np.ndarray]) -> int:
 
 
 #: the rules by name, as HRLMG's ``selector`` argument takes them
-REFERENCE_SELECTORS: dict[str, Callable[[dict[str, np.ndarray]], int]] = {
+REFERENCE_SELECTORS: dict[str, GoalRule] = {
     "listed": first_unreached,
     "nearest": nearest_unreached,
 }
+
+
+class RuleChoice:
+    """A hierarchy's end goal choice by a fixed rule, as its policy calls it: ``choice(obs, deterministic)``.
+
+    A rule does not explore, so ``deterministic`` changes nothing.
+
+    :param rule: the rule (:func:`first_unreached`, :func:`nearest_unreached`, ...).
+    """
+
+    def __init__(self, rule: GoalRule) -> None:
+        self.rule = rule
+
+    def __call__(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
+        return self.rule(obs)
+
+    def __repr__(self) -> str:
+        return f"RuleChoice({self.rule.__name__})"

@@ -50,19 +50,6 @@ RESOLVED_FIELDS = (
     *GRID_OPTIONS,
 )
 
-#: settings added after models were first saved, with the value that reproduces a model saved
-#: before the setting existed (it was trained and evaluated so)
-LEGACY_SETTING_VALUES: Mapping[str, Any] = {
-    "null_subgoal_redraws": 0,
-    "null_subgoal_redraw_noise": "exploration",
-    "redraw_without_progress": False,
-    "deterministic_action_scale": 1.0,
-    "terminate_on_fall": False,
-    "max_updates_per_step": math.inf,
-    "propose_reachable_goal": False,
-    "avoid_repeated_subgoals": False,
-}
-
 
 def _is_integer(value: object) -> bool:
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
@@ -133,7 +120,7 @@ class ActuatorSettings:
         rank it above hundreds of cells whose values differ by less than its errors; on the m = 10
         room the trained upper level proposed the goal in 31% of its greedy choices where it lay
         within 15 steps, and its failed test episodes ended in a cycle of a few cells
-        (``results/README.md``, session 20). ``None``: whenever ``reachable_subgoals`` is on; a model
+        (the results page, ablation M5). ``None``: whenever ``reachable_subgoals`` is on; a model
         saved before the setting existed loads with False, as it was trained.
     :param avoid_repeated_subgoals: with ``reachable_subgoals``, in prediction a level over subgoal
         cells never proposes a cell it already proposed, or stood on when it proposed, in its current
@@ -141,8 +128,8 @@ class ActuatorSettings:
         is unchanged). Why: far from its goal a trained upper level's values are flat, and its
         deterministic argmax cycles between two or three cells to the step limit; on the perfect
         m = 5 maze that was 3 in 4 of the failed test episodes, and two trained models went from 0.58
-        to 0.86 and from 0.36 to 0.71 on 100 test episodes with the rule (``results/README.md``, session
-        21). ``None``: whenever ``reachable_subgoals`` is on; a model saved before the setting existed
+        to 0.86 and from 0.36 to 0.71 on 100 test episodes with the rule (the results page,
+        ablation M6). ``None``: whenever ``reachable_subgoals`` is on; a model saved before the setting existed
         loads with False.
     :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
         the level below has already achieved where it stands (the subgoal test passes before it
@@ -158,19 +145,20 @@ class ActuatorSettings:
     :param null_subgoal_redraw_noise: how a null proposal is drawn again: ``"exploration"`` (the
         level's exploration: uniform over the subgoal box with ``random_action_prob``, else Gaussian)
         or ``"gaussian"`` (the policy's proposal plus the Gaussian noise only, no uniform subgoals;
-        on the published Ant model it changed neither success nor falls, ``results/README.md``).
+        on the published Ant model it changed neither success nor falls, the results page, ablation A5).
     :param redraw_without_progress: with ``null_subgoal_redraws`` > 0, a level whose child is still
         where it was (within the child's goal test) when the level last proposed draws its next
         proposal again, as a null proposal is (beyond the paper): the second deadlock of a deterministic
         hierarchy, where the bottom level stands still under a subgoal 0.5-1.3 away and the upper level,
-        from the unchanged state, proposes it again (``results/README.md``). False: the proposal is kept.
+        from the unchanged state, proposes it again (the results page, ablation A3). False: the
+        proposal is kept.
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher True;
         False where none is listed); a model saved before the setting existed loads with False.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
-        torques than the motors allow: the deterministic policies of the Ant runs fell over in 17-19%
-        of their test episodes, and 1-2% with their torques scaled by 0.8 at test time
-        (``benchmarks/fall_proxy.py``, ``results/README.md``).
+        torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
+        of their test episodes, and 2-6% with their torques scaled by 0.8 at test time
+        (``python -m sb3_hrlmg.diagnose falls proxy``; the results page, ablations A6 and A2).
     :param deterministic_action_scale: in prediction with ``deterministic=True`` (the protocol's test
         episodes), a continuous bottom level scales its actions about the action box's centre by this
         factor, in (0, 1] (beyond the paper; training is unchanged). Why: in training the bottom level
@@ -178,7 +166,8 @@ class ActuatorSettings:
         ``random_action_prob`` of the steps, so on average about ``1 - random_action_prob`` of it;
         the deterministic policy's full actions are stronger than anything it was trained under. On
         the Ant the final models of three runs fell over in 15-27% of their test episodes at 1.0
-        and 3-9% at 0.8 (``benchmarks/fall_proxy.py``, ``results/README.md``). 1: the policy's actions.
+        and 3-9% at 0.8 (``python -m sb3_hrlmg.diagnose falls proxy``; the results page, ablations A2 and
+        A3). 1: the policy's actions.
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher 0.8, on
         four rooms 0.6; 1.0 where none is listed); a model saved before the setting existed loads with 1.0.
     :param terminate_on_fall: training episodes end, as failures, on the step the robot falls over
@@ -187,7 +176,7 @@ class ActuatorSettings:
         stores the fall as a penalty transition (``GoalHierarchy.observe``) instead of hundreds of steps
         of a fallen ant whose hindsight goals look reachable. Evaluation environments are not touched,
         and False leaves a training environment as it was made. HAC on the Ant reacher trained so: 0.96 /
-        0.80 at 1M steps against 0.82 / 0.80, test falls 0-2% against 4-36% (``results/README.md``).
+        0.80 at 1M steps against 0.82 / 0.80, test falls 0-2% against 4-36% (the results page, ablation R1).
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (False where none is listed); a model
         saved before the setting existed loads with False.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
@@ -339,6 +328,23 @@ class ActuatorSettings:
             )
         return replace(base if base is not None else cls(), **keywords)
 
+    @classmethod
+    def from_arguments(cls, arguments: Mapping[str, Any], base: ActuatorSettings | None = None) -> ActuatorSettings:
+        """The settings an algorithm's constructor was given: its arguments named after the fields.
+
+        Without ``base``, the fields are the arguments. With ``base`` (``actuator_settings=``), an
+        argument replaces its field only where it differs from the field's default, so
+        ``HRLMG(env, actuator_settings=settings, horizon=10)`` is ``settings`` with ``horizon=10``;
+        to set a field of ``base`` back to its default use ``dataclasses.replace``.
+
+        :param arguments: the constructor's arguments by name (other names are ignored).
+        """
+        given = {item.name: arguments[item.name] for item in fields(cls) if item.name in arguments}
+        if base is None:
+            return cls(**given)
+        changed = {name: value for name, value in given.items() if not _same_value(value, _DEFAULTS[name])}
+        return replace(base, **changed) if changed else base
+
     def as_dict(self) -> dict[str, Any]:
         """The fields by name (the values themselves, not copies)."""
         return {item.name: getattr(self, item.name) for item in fields(self)}
@@ -473,3 +479,15 @@ class ActuatorSettings:
             avoid_repeated_subgoals=bool(self.avoid_repeated_subgoals),
             hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
         )
+
+
+#: the names of the settings' fields (each also a read-only attribute of the algorithms)
+SETTING_NAMES = frozenset(item.name for item in fields(ActuatorSettings))
+_DEFAULTS: dict[str, Any] = {item.name: item.default for item in fields(ActuatorSettings)}
+
+
+def _same_value(value: Any, default: Any) -> bool:
+    """Whether a constructor argument equals a field's default (a list and a tuple alike)."""
+    if isinstance(value, list | tuple) and isinstance(default, list | tuple):
+        return tuple(value) == tuple(default)
+    return type(value) is type(default) and value == default

@@ -2,21 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_hrlmg.hierarchy.actuator import PursuitEnd
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
 from sb3_hrlmg.hierarchy.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.hierarchy.option_env import SelectorOptionEnv
-from sb3_hrlmg.hierarchy.policies import MaskedDQN, MaskedDQNPolicy
-from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS
+from sb3_hrlmg.hierarchy.policies import EndGoalChooser, MaskedDQN, MaskedDQNPolicy
+from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS, RuleChoice
+from sb3_hrlmg.hierarchy.settings import ActuatorSettings
+from sb3_hrlmg.hrlmg.policies import SelectorChoice
 
 
 class LevelBuffers(NamedTuple):
@@ -90,11 +94,52 @@ class HRLMG(HierarchicalAlgorithm):
         selector (``selector="dqn"``) over the same number of goals. Why: a model tested as built this way
         meets the same test episodes as the source's actuator under a fixed rule (``selector="nearest"``),
         a paired comparison of the selectors.
+    :param actuator_settings: the actuator's settings as one object
+        (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`, which documents each field in full); the
+        keyword arguments below that differ from their defaults replace its fields.
+    :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
+    :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
+    :param buffer_size: replay capacity of each goal level, in transitions.
+    :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's default.
+    :param gradient_steps: updates per goal level after every training episode; ``None``: the environment's default.
+    :param max_updates_per_step: most updates per level per primitive step collected; ``None``: the default.
+    :param learning_starts: primitive steps collected before any learner trains; ``None``: the environment's default.
+    :param gamma: discount factor of the goal levels.
+    :param tau: soft target-update coefficient of continuous levels (1.0: no target network).
+    :param level_algorithm: "ddpg" or "td3" for continuous levels.
+    :param net_arch: hidden layers of every goal level's networks.
+    :param random_action_prob: share of uniformly random actions of the exploring levels.
+    :param action_noise_std: Gaussian exploration noise, as a fraction of each action half-range.
+    :param subgoal_testing: enable HAC's subgoal testing.
+    :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
+    :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
+    :param hindsight_action: store the achieved subgoal as the action when the level below missed.
+    :param bounded_critic: bound the critics to ``[-critic_bound, 0]``.
+    :param critic_bound: the bound; ``None``: ``horizon``.
+    :param critic_bound_mode: ``"target"`` (clip the target critic) or ``"sigmoid"`` (HAC's squashed output).
+    :param discrete_subgoals: pick subgoals among the environment's subgoal cells with a DQN; ``None``: on grid worlds.
+    :param one_hot_cells: one-hot cell coordinates as the levels' inputs; ``None``: on grid worlds.
+    :param reachable_subgoals: propose greedily only cells the level below can reach; ``None``: on grid worlds.
+    :param propose_reachable_goal: propose the goal itself when it is reachable; ``None``: the environment's default.
+    :param avoid_repeated_subgoals: in prediction, never propose a cell twice; ``None``: the environment's default.
+    :param null_subgoal_redraws: redraws of a proposal the level below has already achieved; ``None``: the default.
+    :param null_subgoal_redraw_noise: how a null proposal is drawn again ("exploration", ...).
+    :param redraw_without_progress: redraw when the level below made no progress; ``None``: the default.
+    :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in (0, 1].
+    :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
+    :param terminate_on_fall: training episodes end, as failures, when the robot falls; ``None``: the default.
+    :param her_ratio: share of the levels' samples relabelled with hindsight goals.
+    :param goal_selection_strategy: "future" or "final".
+    :param hindsight_across_subgoals: draw "future" hindsight goals across the subgoals of one option.
+    :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
+    :param stats_window_size: episodes averaged in the rollout logs.
+    :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
+    :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
+    :param verbose: 0 silent, 1 training logs, 2 debug.
+    :param seed: seed of everything (networks, exploration, environment).
+    :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
     :param _init_setup_model: build the networks at construction (False only for loading, which
         ignores ``actuator_from``).
-    :param kwargs: the actuator's settings, by keyword (``horizon=10``, ``learning_rate=1e-3``) or as
-        ``actuator_settings=`` (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings` documents each),
-        and SB3's arguments (``seed``, ``verbose``, ...: :class:`~sb3_hrlmg.hierarchy.algorithm.HierarchicalAlgorithm`).
     """
 
     bottom: GoalLevel
@@ -123,9 +168,53 @@ class HRLMG(HierarchicalAlgorithm):
         selector_net_arch: tuple[int, ...] | list[int] = (64, 64),
         actuator_from: str | Path | None = None,
         transfer_selector: bool = False,
+        *,
+        actuator_settings: ActuatorSettings | None = None,
+        horizon: int | None = None,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 500_000,
+        batch_size: int | None = None,
+        gradient_steps: int | None = None,
+        max_updates_per_step: float | None = None,
+        learning_starts: int | None = None,
+        gamma: float = 0.98,
+        tau: float = 0.05,
+        level_algorithm: str = "ddpg",
+        net_arch: Sequence[int] = (64, 64, 64),
+        random_action_prob: float = 0.3,
+        action_noise_std: float = 0.2,
+        subgoal_testing: bool = True,
+        subgoal_test_rate: float = 0.3,
+        subgoal_penalty: float | None = None,
+        hindsight_action: bool = True,
+        bounded_critic: bool = True,
+        critic_bound: float | None = None,
+        critic_bound_mode: str = "target",
+        discrete_subgoals: bool | None = None,
+        one_hot_cells: bool | None = None,
+        reachable_subgoals: bool | None = None,
+        propose_reachable_goal: bool | None = None,
+        avoid_repeated_subgoals: bool | None = None,
+        null_subgoal_redraws: int | None = None,
+        null_subgoal_redraw_noise: str = "exploration",
+        redraw_without_progress: bool | None = None,
+        primitive_action_scale: float = 1.0,
+        deterministic_action_scale: float | None = None,
+        terminate_on_fall: bool | None = None,
+        her_ratio: float = 0.8,
+        goal_selection_strategy: str = "future",
+        hindsight_across_subgoals: bool = False,
+        torch_num_threads: int | None = 1,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
-        **kwargs: Any,
     ) -> None:
+        # the arguments named after ActuatorSettings fields, read before any other local exists
+        settings_arguments = dict(locals())
         if actuator_levels not in (2, 3):
             raise ValueError(f"actuator_levels must be 2 or 3, got {actuator_levels!r}")
         if transfer_selector and actuator_from is None:
@@ -156,7 +245,18 @@ class HRLMG(HierarchicalAlgorithm):
         self.actuator_source: str | None = None
         #: whether the selector came from ``actuator_source`` too (``transfer_selector``)
         self.transfer_selector = bool(transfer_selector)
-        super().__init__(env, policy, _init_setup_model=_init_setup_model, **kwargs)
+        super().__init__(
+            env,
+            policy,
+            actuator_settings=ActuatorSettings.from_arguments(settings_arguments, actuator_settings),
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
         if _init_setup_model and actuator_from is not None:
             self.transfer_actuator(actuator_from, include_selector=self.transfer_selector)
 
@@ -342,11 +442,14 @@ class HRLMG(HierarchicalAlgorithm):
         self._relabelled_options += int(relabelled)
         self._relabelled_upper_transitions += end.relabelled_transitions
 
-    def _train_learners(self) -> None:
+    def _levels_in_training_order(self) -> Iterable[GoalLevel]:
         # the levels top first, as before the middle level existed
-        if not self._train_levels(reversed(self.actuator.levels)):
-            return
-        progress = self._current_progress_remaining
+        return reversed(self.actuator.levels)
+
+    def train(self, gradient_steps: int, batch_size: int) -> None:
+        """One training phase: the goal levels (top first), then the learned selector, whose
+        ``selector_gradient_steps`` follow the levels' share of their ``gradient_steps`` this phase."""
+        super().train(gradient_steps, batch_size)
         selector_buffer = self.selector.replay_buffer
         assert selector_buffer is not None
         learned = self.selector_rule == "dqn"
@@ -360,13 +463,11 @@ class HRLMG(HierarchicalAlgorithm):
             updates = int(credit)
             self._selector_update_credit = credit - updates
             if updates > 0:
-                self.selector._current_progress_remaining = progress
+                self.selector._current_progress_remaining = self._current_progress_remaining
                 # set on every phase: a buffer loaded with load_replay_buffer is a new object
                 selector_buffer.step_gamma = self.selector_step_gamma  # type: ignore[attr-defined]
                 self.selector.train(updates, self.selector_batch_size)
 
-    # ------------------------------------------------------------- prediction
-    # ------------------------------------------------------------ persistence
     # ------------------------------------------------------------- hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:
         return {name: getattr(self, name) for name in self.level_names}
@@ -374,15 +475,10 @@ class HRLMG(HierarchicalAlgorithm):
     def _other_learners(self) -> dict[str, OffPolicyAlgorithm]:
         return {"selector": self.selector}
 
-    def _choose_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
-        """The selector's choice for an unbatched observation (epsilon-greedy unless deterministic)."""
+    def _end_goal_chooser(self) -> EndGoalChooser:
         if self.selector_rule != "dqn":
-            return REFERENCE_SELECTORS[self.selector_rule](obs)
-        batch = {key: value[None] for key, value in obs.items()}
-        return int(self.selector.predict(batch, deterministic=deterministic)[0][0])
-
-    def _choose_end_goal(self, obs: dict[str, np.ndarray], deterministic: bool) -> int:
-        return self._choose_goal(obs, deterministic)
+            return RuleChoice(REFERENCE_SELECTORS[self.selector_rule])
+        return SelectorChoice(self.selector)
 
     @property
     def _stop_on_new_goal(self) -> bool:

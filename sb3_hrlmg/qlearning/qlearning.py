@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
+from sb3_hrlmg.common.vec_env import step_env
 from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
@@ -484,11 +485,14 @@ class QLearning(CheckedLoad):
             else:
                 values = row.tolist()
                 action = values.index(max(values))
-            new_obs, reward, terminated, truncated, info = env.step(action)
+            new_obs, reward, done, info = step_env(env, action)
             self.num_timesteps += 1
-            achieved = new_obs["achieved_goal"]
+            # the observation the step reached (the terminal one, when the episode ended and reset)
+            reached_obs = info["terminal_observation"] if done else new_obs
+            terminated = done and not info["TimeLimit.truncated"]
+            achieved = reached_obs["achieved_goal"]
             next_agent = cell_of[int(achieved[1]) * n + int(achieved[0])]
-            reached = new_obs["reached"]
+            reached = reached_obs["reached"]
             if goal_segments:
                 # the segment towards the target ends when the target is reached: reward 0 there
                 # (the goal test's reward), -1 on every other step
@@ -504,13 +508,9 @@ class QLearning(CheckedLoad):
                     goal = int(first_unreached_goal(reached))
                 td_target = float(reward) + gamma * max(q[next_agent, goal_cells[goal]].tolist())
             row[action] += alpha * (td_target - row[action])
-            done = bool(terminated or truncated)
             if done:
-                info["terminal_observation"] = new_obs
-                info["TimeLimit.truncated"] = bool(truncated and not terminated)
                 record_finished_episodes(self, [info], np.array([True]), self._recent_goals_reached)
                 self._episode_num += 1
-                new_obs, _ = env.reset()
                 goal_cells, goal, next_agent = self._episode_start(new_obs)
                 self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
                 alpha = float(self.lr_schedule(self._current_progress_remaining))

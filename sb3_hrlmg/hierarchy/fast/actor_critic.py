@@ -2,7 +2,7 @@
 
 An Ant level's phase is 80 updates of batch 1024 after every episode, and on a CPU those updates
 were about half of a training run's time (48% of a four-rooms run's samples, more than the physics:
-``results/README.md``; 14-17 ms of CPU per update through ``TD3.train``). Most of an update is the
+the results page, ablation P1; 14-17 ms of CPU per update through ``TD3.train``). Most of an update is the
 arithmetic of its five MLP passes and their gradients; :func:`actor_critic_updates` keeps that and
 removes the rest:
 

@@ -1,28 +1,22 @@
-"""SB3's DQN gradient steps on a goal level's MLP, without autograd's and the optimizer's per-call overhead.
+"""A DQN goal level's training phase: SB3's ``DQN.train`` updates, with the phase's shared work done once.
 
-A maze level's update is small (a 3 x 64 MLP on a batch of 256), so its cost on a CPU is torch's
-per-call overhead, not arithmetic: the autograd graph and engine, ``nn.Module`` calls,
-``clip_grad_norm_``'s grouping of the gradients and ``Adam.step``'s loop over eight parameters took
-about 2.3 ms per update (``benchmarks/bench_maze_learner.py --profile after``). :func:`mlp_dqn_updates`
-computes the same thing in fewer, larger calls:
+A level trains in phases of ``k`` updates of ``b`` rows, and its target network stays fixed within a
+phase (it is copied after it), so the phase's ``k * b`` rows are drawn in one call and their TD targets
+computed before the updates (:func:`td_targets`, or :func:`numpy_phase_inputs` for one-hot cell
+inputs). Each update is then ``DQN.train``'s: the Huber loss of the taken actions' Q-values against the
+targets, the gradient's norm clipped (``clip_grad_norm_``), one step of the optimizer. Two paths
+compute it, one per purpose:
 
-* the gradient by hand, with the operations autograd runs for ``Linear`` (``addmm``) and ``ReLU``
-  layers, the gather and the Huber loss (so the same floating-point results);
-* the parameters, their gradients and Adam's moments as views of one flat buffer each, so that the
-  gradient-norm clipping multiplies one tensor and Adam's step (torch's own functional ``adam``) is
-  one tensor's step: Adam and the clipping's scaling are elementwise, hence the same numbers as per
-  parameter.
+* :func:`numpy_dqn_updates`, the levels' path on the CPU (:func:`supports_numpy_dqn_updates`: SB3's
+  ReLU MLP under a plain Adam). A maze level's update is small (a 3 x 64 MLP on a batch of 256), so
+  through torch its cost is per-call overhead, not arithmetic (autograd's graph and engine, module
+  calls, ``Adam.step``'s loop over eight parameters); numpy computes the gradient by hand and Adam's
+  step on one flat buffer, equal to SB3's to float rounding.
+* :func:`autograd_dqn_updates`, for every other network, optimizer or device (a learned features
+  extractor included): SB3's update through autograd and the optimizer, bit for bit.
 
-The parameters and the optimizer's state are copied into the buffers once per training phase and
-back after it; the parameters' ``.grad`` stay ``None``, and module or optimizer hooks are not called
-(the levels' networks have none). ``tests/test_discrete_subgoals.py`` checks that the result equals SB3's ``DQN.train``
-on the same minibatches; :func:`supports_mlp_dqn_updates` names the networks and optimizers it handles
-(the others take the autograd path, ``GoalLevel._train_dqn``).
-
-:func:`numpy_dqn_updates` computes the same updates in numpy, equal to float rounding: a numpy call
-costs less than a torch call, which on these sizes is most of an update's cost. It is the levels' path
-on the CPU (:func:`supports_numpy_dqn_updates`); torch's (:func:`mlp_dqn_updates`) serves networks on
-other devices.
+SB3's ``DQN.train`` itself is the reference both are tested against (``tests/test_discrete_subgoals.py``,
+``tests/test_dqn_update.py``); ``GoalLevel._train_dqn`` picks the path.
 """
 
 from __future__ import annotations
@@ -31,8 +25,13 @@ import math
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.dqn.policies import QNetwork
 from torch import nn
-from torch.optim.adam import adam as functional_adam
+
+from sb3_hrlmg.hierarchy.fast.encoding import CellOneHotExtractor
+from sb3_hrlmg.hierarchy.fast.numpy_mlp import single_thread_blas
+from sb3_hrlmg.hierarchy.policies import BoundedQNetwork
 
 
 def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
@@ -47,37 +46,6 @@ def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
     if not all(type(layer) is nn.ReLU for layer in layers[1::2]):
         return None
     return linears  # type: ignore[return-value]
-
-
-def supports_mlp_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) -> bool:
-    """Whether :func:`mlp_dqn_updates` computes ``optimizer``'s updates of ``network``.
-
-    ``network`` must be SB3's ReLU MLP with biases whose parameters (all trainable, of one dtype and
-    device) are the trainable parameters of ``optimizer``, a plain ``th.optim.Adam`` (one parameter
-    group, no AMSGrad, no fused, capturable, differentiable or decoupled weight decay variant) whose
-    state is empty or at the same step for every parameter.
-    """
-    linears = _mlp_layers(network)
-    if linears is None or type(optimizer) is not th.optim.Adam or len(optimizer.param_groups) != 1:
-        return False
-    group = optimizer.param_groups[0]
-    if any(group.get(flag) for flag in ("amsgrad", "fused", "capturable", "differentiable", "decoupled_weight_decay")):
-        return False
-    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
-    if not all(parameter.requires_grad for parameter in parameters):
-        return False
-    if len({(parameter.dtype, parameter.device) for parameter in parameters}) != 1:
-        return False
-    # parameters of the optimizer outside the network (a frozen features extractor's) get no gradient
-    trainable = {id(parameter) for parameter in group["params"] if parameter.requires_grad}
-    if trainable != {id(parameter) for parameter in parameters}:
-        return False
-    states = [optimizer.state.get(parameter, {}) for parameter in parameters]
-    if not any(states):
-        return True
-    if not all(set(state) == {"step", "exp_avg", "exp_avg_sq"} for state in states):
-        return False
-    return len({float(state["step"]) for state in states}) == 1
 
 
 def _flat_adam_state(
@@ -123,129 +91,78 @@ def _store_adam_state(
                 state["exp_avg_sq"].copy_(exp_avg_sq.view_as(parameter))
 
 
-def mlp_dqn_updates(
+def supports_numpy_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) -> bool:
+    """Whether :func:`numpy_dqn_updates` computes ``optimizer``'s updates of ``network``.
+
+    ``network`` must be SB3's ReLU MLP with biases whose parameters (all trainable, on the CPU in
+    float32 or float64) are the trainable parameters of ``optimizer``, a plain ``th.optim.Adam`` (one
+    parameter group, a float learning rate, no AMSGrad, maximize, fused, capturable, differentiable or
+    decoupled weight decay variant) whose state is empty or at the same step for every parameter.
+    """
+    linears = _mlp_layers(network)
+    if linears is None or type(optimizer) is not th.optim.Adam or len(optimizer.param_groups) != 1:
+        return False
+    group = optimizer.param_groups[0]
+    flags = ("amsgrad", "maximize", "fused", "capturable", "differentiable", "decoupled_weight_decay")
+    if any(group.get(flag) for flag in flags) or not isinstance(group["lr"], float):
+        return False
+    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
+    if not all(parameter.requires_grad for parameter in parameters):
+        return False
+    if {(parameter.dtype, parameter.device.type) for parameter in parameters} not in (
+        {(th.float32, "cpu")},
+        {(th.float64, "cpu")},
+    ):
+        return False
+    # parameters of the optimizer outside the network (a frozen features extractor's) get no gradient
+    trainable = {id(parameter) for parameter in group["params"] if parameter.requires_grad}
+    if trainable != {id(parameter) for parameter in parameters}:
+        return False
+    states = [optimizer.state.get(parameter, {}) for parameter in parameters]
+    if not any(states):
+        return True
+    if not all(set(state) == {"step", "exp_avg", "exp_avg_sq"} for state in states):
+        return False
+    return len({float(state["step"]) for state in states}) == 1
+
+
+def numpy_dqn_updates(
     network: nn.Sequential,
-    optimizer: th.optim.Adam,
+    optimizer: th.optim.Optimizer,
     features: th.Tensor,
     actions: th.Tensor,
     targets: th.Tensor,
     batch_size: int,
     max_grad_norm: float,
 ) -> th.Tensor:
-    """SB3's DQN update of ``network`` on the consecutive minibatches of ``batch_size`` rows; their losses.
+    """SB3's DQN update of ``network`` on the consecutive minibatches of ``batch_size`` rows, in numpy; their losses.
 
     Each update is ``DQN.train``'s: the Huber loss of the taken actions' Q-values against ``targets``,
     the gradient's norm clipped to ``max_grad_norm`` (``clip_grad_norm_``), one step of ``optimizer``.
-    The caller checks :func:`supports_mlp_dqn_updates` first.
+    The gradient is computed by hand, with the operations autograd runs for the ``Linear`` and
+    ``ReLU`` layers, the gather and the Huber loss; the parameters, their gradients and Adam's moments
+    are views of one flat buffer each, so that the clipping scales one array and Adam's step (torch's
+    single-tensor formula) is one array's step: both are elementwise, hence the same numbers as per
+    parameter. On networks this small a torch call costs more than its arithmetic (a few
+    microseconds of dispatch each, about 40 calls per update); numpy's calls cost less, and the
+    matrix products go to the same kind of BLAS kernel. The results differ from torch's by rounding
+    only (the order of a reduction, a fused multiply-add).
+
+    The parameters and the optimizer's state are copied into the buffers once per call and back
+    after it, as ``Adam.step`` leaves them; the parameters' ``.grad`` stay ``None``, and module or
+    optimizer hooks are not called (the levels' networks have none). The caller checks
+    :func:`supports_numpy_dqn_updates` first and holds numpy's BLAS on one thread (the products are
+    too small to split).
 
     :param network: the Q-network's MLP (``QNetwork.q_net``), from features to Q-values.
-    :param optimizer: its Adam optimizer; its state is read and written as ``Adam.step`` would.
+    :param optimizer: its Adam optimizer (:func:`supports_numpy_dqn_updates`); its state is read and
+        written as ``Adam.step`` would.
     :param features: ``(k * b, n_features)``: the minibatches' features, one after the other.
     :param actions: ``(k * b, 1)`` (int64): the taken actions.
     :param targets: ``(k * b, 1)``: the TD targets.
     :param batch_size: ``b``; ``k`` is the number of rows over it.
     :param max_grad_norm: the gradient-norm clipping threshold.
     :return: ``(k,)``: each update's loss (before its step).
-    """
-    linears = _mlp_layers(network)
-    assert linears is not None
-    group = optimizer.param_groups[0]
-    beta1, beta2 = group["betas"]
-    parameters = [parameter for layer in linears for parameter in (layer.weight, layer.bias)]
-    sizes = [parameter.numel() for parameter in parameters]
-    states = [optimizer.state[parameter] for parameter in parameters]
-    optimizer.zero_grad(set_to_none=True)  # the updates never write .grad; leave none stale
-    n_updates = features.shape[0] // batch_size
-    losses = th.empty(n_updates)
-    # (n_params,) each: parameters, gradient, Adam's first and second moments; (): Adam's step count
-    flat_parameters, flat_exp_avg, flat_exp_avg_sq, step = _flat_adam_state(parameters, states)
-    with th.no_grad():
-        flat_gradient = th.empty_like(flat_parameters)
-        parameter_views = [view.view_as(p) for view, p in zip(flat_parameters.split(sizes), parameters, strict=True)]
-        gradient_views = [view.view_as(p) for view, p in zip(flat_gradient.split(sizes), parameters, strict=True)]
-        weights, biases = parameter_views[0::2], parameter_views[1::2]  # (out, in), (out,) per layer
-        weight_grads, bias_grads = gradient_views[0::2], gradient_views[1::2]
-        # (k * b, n_actions): the taken action of each row (the gather's backward puts the gradient there)
-        taken_mask = th.zeros(actions.shape[0], linears[-1].out_features, dtype=th.bool, device=actions.device)
-        taken_mask.scatter_(1, actions, True)
-        for update in range(n_updates):
-            rows = slice(update * batch_size, (update + 1) * batch_size)
-            # forward, keeping every layer's input: (b, n_features), then (b, hidden) after each ReLU
-            inputs = [features[rows]]
-            for layer, (weight, bias) in enumerate(zip(weights, biases, strict=True)):
-                output = th.addmm(bias, inputs[-1], weight.t())  # F.linear's op on a 2-d input
-                if layer < len(weights) - 1:
-                    inputs.append(th.relu(output))
-            taken = th.gather(output, dim=1, index=actions[rows])  # (b, 1)
-            losses[update] = nn.functional.smooth_l1_loss(taken, targets[rows])
-            # d mean(Huber) / d taken: clamp(q - target, -1, 1) / b (smooth_l1_loss's backward, beta 1)
-            gradient = (taken - targets[rows]).clamp_(-1.0, 1.0).mul_(1.0 / batch_size)  # (b, 1)
-            gradient = th.where(taken_mask[rows], gradient, 0.0)  # (b, n_actions)
-            for layer in range(len(weights) - 1, -1, -1):
-                # addmm's backward: weight (out, in) = g^T x, bias (out,) = sum_b g, input (b, in) = g W
-                th.mm(gradient.t(), inputs[layer], out=weight_grads[layer])
-                th.sum(gradient, dim=0, out=bias_grads[layer])
-                if layer > 0:
-                    # ReLU's backward, on its output
-                    gradient = th.ops.aten.threshold_backward(gradient.mm(weights[layer]), inputs[layer], 0)
-            # clip_grad_norm_: the norm of the parameters' norms, then one scaling of every gradient
-            norms = th._foreach_norm(gradient_views, 2.0)
-            total_norm = th.linalg.vector_norm(th.stack(norms), 2.0)
-            flat_gradient.mul_(th.clamp(max_grad_norm / (total_norm + 1e-6), max=1.0))
-            functional_adam(
-                [flat_parameters],
-                [flat_gradient],
-                [flat_exp_avg],
-                [flat_exp_avg_sq],
-                [],
-                [step],
-                foreach=False,
-                amsgrad=False,
-                beta1=beta1,
-                beta2=beta2,
-                lr=group["lr"],
-                weight_decay=group["weight_decay"],
-                eps=group["eps"],
-                maximize=group["maximize"],
-            )
-    _store_adam_state(parameters, states, flat_parameters, flat_exp_avg, flat_exp_avg_sq, step)
-    return losses
-
-
-def supports_numpy_dqn_updates(network: nn.Module, optimizer: th.optim.Optimizer) -> bool:
-    """Whether :func:`numpy_dqn_updates` computes ``optimizer``'s updates of ``network``: those of
-    :func:`supports_mlp_dqn_updates`, with the parameters on the CPU in float32 or float64, a
-    float learning rate and no ``maximize``."""
-    if not supports_mlp_dqn_updates(network, optimizer):
-        return False
-    group = optimizer.param_groups[0]
-    parameter = next(network.parameters())
-    return (
-        parameter.device.type == "cpu"
-        and parameter.dtype in (th.float32, th.float64)
-        and isinstance(group["lr"], float)
-        and not group["maximize"]
-    )
-
-
-def numpy_dqn_updates(
-    network: nn.Sequential,
-    optimizer: th.optim.Adam,
-    features: th.Tensor,
-    actions: th.Tensor,
-    targets: th.Tensor,
-    batch_size: int,
-    max_grad_norm: float,
-) -> th.Tensor:
-    """:func:`mlp_dqn_updates` in numpy: the same updates, equal to float rounding.
-
-    On networks this small a torch call costs more than its arithmetic (a few microseconds of
-    dispatch each, about 40 calls per update); numpy's calls cost less, and the matrix products go to
-    the same kind of BLAS kernel. The results differ from torch's by rounding only (the order of a
-    reduction, a fused multiply-add): ``tests/test_discrete_subgoals.py`` checks them against SB3's
-    ``DQN.train``. The caller checks :func:`supports_numpy_dqn_updates` first and holds numpy's BLAS
-    on one thread (the products are too small to split). The parameters and the result are
-    :func:`mlp_dqn_updates`'s.
     """
     linears = _mlp_layers(network)
     assert linears is not None
@@ -351,6 +268,126 @@ def numpy_dqn_updates(
     flat_tensors[3].fill_(step)
     _store_adam_state(parameters, states, *flat_tensors)
     return th.from_numpy(losses.astype(np.float32))
+
+
+def _rows(observations: th.Tensor | dict[str, th.Tensor], rows: slice) -> th.Tensor | dict[str, th.Tensor]:
+    """The ``rows`` of a batch of observations (a tensor, or a dict of them as the levels' are)."""
+    if isinstance(observations, dict):
+        return {key: value[rows] for key, value in observations.items()}
+    return observations[rows]
+
+
+def autograd_dqn_updates(
+    q_net: nn.Module,
+    optimizer: th.optim.Optimizer,
+    clipped_parameters: list[th.Tensor],
+    observations: th.Tensor | dict[str, th.Tensor],
+    actions: th.Tensor,
+    targets: th.Tensor,
+    batch_size: int,
+    max_grad_norm: float,
+) -> th.Tensor:
+    """SB3's DQN update of ``q_net`` on the consecutive minibatches of ``batch_size`` rows, through
+    autograd and ``optimizer``; their losses.
+
+    ``DQN.train``'s operations in its order, for any network, optimizer and device: the Q-values of
+    the minibatch's inputs, the Huber loss of the taken actions' against ``targets``, the gradient of
+    ``clipped_parameters`` (SB3 clips the whole policy's) clipped to norm ``max_grad_norm``, one step.
+    The inputs are the observations for a Q-network with a learned features extractor (which then
+    gets its gradient), or the phase's features, computed once, for its MLP alone.
+
+    :param q_net: the Q-network (``QNetwork``) or its MLP (``QNetwork.q_net``), from ``observations``
+        to Q-values ``(b, n_actions)``.
+    :param optimizer: its optimizer.
+    :param clipped_parameters: the parameters whose gradient norm is clipped.
+    :param observations: ``(k * b, ...)`` (or a dict of such): the minibatches' observations or features, one
+        after the other.
+    :param actions: ``(k * b, 1)`` (int64): the taken actions.
+    :param targets: ``(k * b, 1)``: the TD targets.
+    :param batch_size: ``b``; ``k`` is the number of rows over it.
+    :param max_grad_norm: the gradient-norm clipping threshold.
+    :return: ``(k,)``: each update's loss (before its step).
+    """
+    n_updates = actions.shape[0] // batch_size
+    losses = th.empty(n_updates)
+    for update in range(n_updates):
+        rows = slice(update * batch_size, (update + 1) * batch_size)
+        taken = th.gather(q_net(_rows(observations, rows)), dim=1, index=actions[rows])  # (b, 1)
+        loss = nn.functional.smooth_l1_loss(taken, targets[rows])
+        optimizer.zero_grad()
+        loss.backward()
+        th.nn.utils.clip_grad_norm_(clipped_parameters, max_grad_norm)
+        optimizer.step()
+        losses[update] = loss.detach()
+    return losses
+
+
+def td_targets(q_net_target: QNetwork, data: DictReplayBufferSamples, gamma: float) -> th.Tensor:
+    """``DQN.train``'s TD targets of the rows of ``data``, ``(k * b, 1)``: reward plus the discounted greedy
+    value of the next observation under the target network (clamped where it is a bounded one), none
+    after a reached goal (``done``)."""
+    with th.no_grad():
+        if isinstance(q_net_target, BoundedQNetwork):
+            next_values = q_net_target.greedy_values(data.next_observations).reshape(-1, 1)  # (k * b, 1)
+        else:
+            next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
+        return data.rewards + (1.0 - data.dones) * gamma * next_values  # (k * b, 1)
+
+
+def supports_numpy_phase_inputs(q_net: QNetwork, q_net_target: QNetwork) -> bool:
+    """Whether :func:`numpy_phase_inputs` computes the features and TD targets of ``q_net`` and its target:
+    one-hot cell inputs (``CellOneHotExtractor``, which encodes in numpy too) and SB3's ReLU MLP as the
+    target network, on the CPU (:func:`supports_numpy_greedy_values`)."""
+    return (
+        isinstance(q_net.features_extractor, CellOneHotExtractor)
+        and isinstance(q_net_target.features_extractor, CellOneHotExtractor)
+        and supports_numpy_greedy_values(q_net_target.q_net)
+    )
+
+
+def numpy_phase_inputs(
+    q_net: QNetwork, q_net_target: QNetwork, data: DictReplayBufferSamples, gamma: float
+) -> tuple[th.Tensor, th.Tensor]:
+    """The features ``(k * b, n_features)`` and TD targets ``(k * b, 1)`` of a training phase's rows,
+    computed in numpy (the one-hot encoding, the target network's greedy values): the torch path's
+    numbers (``q_net.extract_features``, :func:`td_targets`), to float rounding, at less of torch's
+    per-call cost on these sizes. The caller checks :func:`supports_numpy_phase_inputs` first."""
+    extractor, target_extractor = q_net.features_extractor, q_net_target.features_extractor
+    assert isinstance(extractor, CellOneHotExtractor) and isinstance(target_extractor, CellOneHotExtractor)
+    observations = {key: value.numpy() for key, value in data.observations.items()}  # type: ignore[union-attr]
+    next_observations = {key: value.numpy() for key, value in data.next_observations.items()}  # type: ignore[union-attr]
+    features = extractor.numpy_forward(observations)  # (k * b, n_features)
+    # the greedy value of each distinct next observation once (a few hundred cells and goals recur
+    # across the phase's rows), then spread back to the rows
+    rows = len(features)
+    keys = target_extractor.keys
+    raw = np.concatenate([next_observations[key].reshape(rows, -1) for key in keys], axis=1)  # (k * b, d)
+    representatives, inverse = unique_rows(raw)
+    distinct = {key: next_observations[key][representatives] for key in keys}
+    next_features = target_extractor.numpy_forward(distinct)  # (n_distinct, n_features)
+    q_bound = None
+    if isinstance(q_net_target, BoundedQNetwork) and q_net_target.clip_output:
+        q_bound = q_net_target.q_bound
+    next_values = numpy_greedy_values(q_net_target.q_net, next_features, q_bound)[inverse]  # (k * b,)
+    rewards, dones = data.rewards.numpy().reshape(-1), data.dones.numpy().reshape(-1)  # (k * b,)
+    targets = rewards + (1.0 - dones) * np.float32(gamma) * next_values  # (k * b,)
+    return th.from_numpy(features), th.from_numpy(targets.astype(np.float32).reshape(-1, 1))
+
+
+def phase_inputs(
+    q_net: QNetwork, q_net_target: QNetwork, data: DictReplayBufferSamples, gamma: float
+) -> tuple[th.Tensor, th.Tensor]:
+    """The features ``(k * b, n_features)`` and TD targets ``(k * b, 1)`` of a training phase's rows for a
+    Q-network whose features extractor has no parameters: in numpy, on one BLAS thread, where
+    :func:`supports_numpy_phase_inputs` says so, else in torch (``q_net.extract_features``,
+    :func:`td_targets`)."""
+    if supports_numpy_phase_inputs(q_net, q_net_target):
+        with single_thread_blas():
+            return numpy_phase_inputs(q_net, q_net_target, data, gamma)
+    targets = td_targets(q_net_target, data, gamma)
+    with th.no_grad():
+        features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, n_features)
+    return features, targets
 
 
 def supports_numpy_greedy_values(network: nn.Module) -> bool:

@@ -5,7 +5,8 @@ change abruptly from one cell to the next (a wall between two cells makes them f
 fed the raw coordinates fits that poorly: regressed on the exact shortest-path Q-values of the
 m = 5 maze (199 free cells, goals within 15 steps; 40k Adam steps), a 3 x 64 network picks a best
 action in 79% of the pairs with raw coordinates and in 99.7% with one-hot ones. A 2 x 256 network
-gets 98% from raw coordinates, at about three times the time per update. See ``benchmarks/fit_maze_q.py``.
+gets 98% from raw coordinates, at about three times the time per update (``benchmarks/fit_maze_q.py``
+at commit 76af376, in git history).
 
 :class:`CellOneHot` describes which input entries are cell coordinates and encodes them, in numpy
 (the levels' acting path) and in torch (:class:`CellOneHotExtractor`, the SB3 features extractor of

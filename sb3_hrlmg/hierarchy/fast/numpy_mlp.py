@@ -65,6 +65,25 @@ class NumpyMLP:
                 x = np.tanh(x)
         return x
 
+    def max_over_pairs(
+        self, rows: np.ndarray, row_inputs: slice, columns: np.ndarray, column_inputs: slice
+    ) -> np.ndarray:
+        """The largest output of the network on the input of every pair of ``rows`` ``(m, d_r)`` and
+        ``columns`` ``(n, d_c)``, shape ``(m, n)``; the network's input is their concatenation, ``rows``
+        at the entries ``row_inputs`` and ``columns`` at ``column_inputs`` (a level's states and goals).
+
+        The first layer is linear in the concatenated input, so a pair's pre-activation is the sum of
+        the two parts' (the bias added once): ``m + n`` products with the first layer instead of
+        ``m * n``; all pairs then go through the rest as one ``(m * n, hidden)`` batch, on one BLAS thread.
+        """
+        weight, bias = self.layers[0]  # (input_dim, hidden), (hidden,)
+        with single_thread_blas():
+            from_rows = rows @ weight[row_inputs]  # (m, hidden)
+            from_columns = columns @ weight[column_inputs] + bias  # (n, hidden)
+            first = (from_rows[:, None, :] + from_columns[None, :, :]).reshape(-1, weight.shape[1])  # (m * n, hidden)
+            values = self.after_first_layer(first).max(axis=1)  # (m * n, n_outputs) -> (m * n,)
+        return values.reshape(rows.shape[0], columns.shape[0])
+
 
 def fused_adam_supported(device: th.device | str) -> bool:
     """Whether torch's fused Adam runs on ``device`` (CPU from torch 2.4 on, CUDA)."""

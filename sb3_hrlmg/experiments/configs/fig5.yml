@@ -1,0 +1,28 @@
+# The paper's Fig. 5: success against training batches on the Ant reacher with 2 goals.
+description: >-
+  Fig. 5: HRL-MG, HAC and DDPG + HER on AntMultiGoal-v0 with 2 goals, 3 seeds each; 20 batches of 100
+  training episodes (2,000 episodes at 1,000 steps), 50 deterministic test episodes after each batch.
+  The algorithms' defaults for the environment (sb3_hrlmg.defaults: learning starts after 25k steps);
+  DDPG + HER with the same 25k.
+defaults:
+  env: AntMultiGoal-v0
+  env_kwargs: {n_goals: 2}
+  seeds: [0, 1, 2]
+  protocol: {batch_episodes: 100, test_episodes: 50, max_batches: 20}
+groups:
+  hrlmg:
+    algo: hrlmg
+    label: HRL-MG
+    # the three runs of the Ant's final defaults were made with the learning-curve command before this
+    # grid ran, then adopted (their settings checked against the cells'): each cell folder holds its run
+    # and adopted_seed<seed>.json naming the source, so they are finished cells of this grid
+    paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
+  hac:
+    algo: hac
+    label: HAC
+    paper: {success_rate: 0.65, text: "60-70%, first successes in batch 4"}
+  ddpg_her:
+    algo: ddpg_her
+    label: DDPG + HER
+    hyperparams: {learning_starts: 25000}
+    paper: {success_rate: 0.0, text: "0%"}

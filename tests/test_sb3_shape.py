@@ -1,0 +1,119 @@
+"""The hierarchies in SB3's shape: collect_rollouts / train, the callback hooks, predict in the policy,
+constructors that list their arguments."""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import RolloutReturn
+
+from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
+from sb3_hrlmg.hierarchy.policies import HierarchyPolicy
+from sb3_hrlmg.hierarchy.settings import ActuatorSettings
+
+TINY: dict[str, Any] = dict(buffer_size=5_000, batch_size=16, gradient_steps=2, learning_starts=100, net_arch=(16,))
+SELECTOR: dict[str, Any] = dict(selector_batch_size=8, selector_learning_starts=2, selector_net_arch=(8,))
+
+
+class HookCounter(BaseCallback):
+    """Counts every hook SB3's callbacks have and checks their order."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.counts = {"training_start": 0, "rollout_start": 0, "step": 0, "rollout_end": 0, "training_end": 0}
+        self.in_rollout = False
+
+    def _on_training_start(self) -> None:
+        self.counts["training_start"] += 1
+
+    def _on_rollout_start(self) -> None:
+        assert not self.in_rollout, "on_rollout_start twice without on_rollout_end"
+        self.in_rollout = True
+        self.counts["rollout_start"] += 1
+
+    def _on_step(self) -> bool:
+        assert self.in_rollout, "on_step outside a rollout"
+        self.counts["step"] += 1
+        return True
+
+    def _on_rollout_end(self) -> None:
+        assert self.in_rollout
+        self.in_rollout = False
+        self.counts["rollout_end"] += 1
+
+    def _on_training_end(self) -> None:
+        self.counts["training_end"] += 1
+
+
+def _point_env(max_episode_steps: int = 50) -> gym.Env:
+    return gym.make("PointMultiGoal-v0", n_goals=2, max_episode_steps=max_episode_steps)
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_learn_fires_every_sb3_callback_hook(algorithm: type[HierarchicalAlgorithm]) -> None:
+    kwargs = dict(TINY, **SELECTOR) if algorithm is HRLMG else TINY
+    model = algorithm(_point_env(), seed=0, horizon=5, **kwargs)
+    counter = HookCounter()
+    model.learn(300, callback=counter)
+    counts = counter.counts
+    assert counts["training_start"] == counts["training_end"] == 1
+    assert counts["step"] == 300
+    # one rollout per episode (50 steps each: 6 of them), the budget's end closes the last
+    assert counts["rollout_start"] == counts["rollout_end"] == 6
+    assert model._episode_num == 6 and model.actuator.levels[0].model._n_updates > 0
+
+
+def test_collect_rollouts_collects_until_an_episode_ends_and_train_updates_every_learner() -> None:
+    model = HRLMG(_point_env(40), seed=1, horizon=5, **dict(TINY, learning_starts=0), **SELECTOR)
+    _, callback = model._setup_learn(10_000, HookCounter())
+    assert model.env is not None
+    rollout = model.collect_rollouts(model.env, callback)
+    assert isinstance(rollout, RolloutReturn)
+    assert (rollout.episode_timesteps, rollout.n_episodes, rollout.continue_training) == (40, 1, True)
+    assert model.num_timesteps == 40 and model.selector.replay_buffer.size() >= 1
+    for _ in range(6):  # the bottom level's buffer warm (the levels' own learning_starts: 250 transitions)
+        model.collect_rollouts(model.env, callback)
+    bottom = model.actuator.levels[0]
+    assert bottom.buffer.size() == 280 and bottom.model._n_updates == 0
+    model.train(gradient_steps=3, batch_size=8)
+    assert bottom.model._n_updates == 3
+    assert model.selector._n_updates > 0  # the selector trains after the levels
+
+
+def test_predict_delegates_to_the_policy() -> None:
+    model = HRLMG(_point_env(), seed=2, horizon=5, **TINY, **SELECTOR)
+    assert isinstance(model.policy, HierarchyPolicy)
+    obs, _ = model.env.envs[0].reset(seed=3)  # type: ignore[union-attr]
+    model._rng = np.random.default_rng(7)
+    by_model = [model.predict(obs)[0] for _ in range(3)]
+    model.policy.rng = np.random.default_rng(7)
+    by_policy = [model.policy.predict(obs)[0] for _ in range(3)]
+    # the same exploring draws from the same generator: model.predict is the policy's
+    np.testing.assert_array_equal(np.stack(by_model), np.stack(by_policy))
+    action, state = model.policy.predict(obs, deterministic=True)
+    assert action.shape == model.action_space.shape and state.shape[0] == 1
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_constructors_list_every_setting(algorithm: type[HierarchicalAlgorithm]) -> None:
+    parameters = inspect.signature(algorithm).parameters
+    for item in fields(ActuatorSettings):
+        assert item.name in parameters, item.name
+        assert parameters[item.name].default == item.default
+        assert f":param {item.name}:" in (algorithm.__doc__ or "")
+    assert not any(p.kind is p.VAR_KEYWORD for p in parameters.values())  # no **kwargs to guess through
+
+
+def test_keywords_replace_the_fields_of_a_given_settings_object() -> None:
+    settings = ActuatorSettings(horizon=7, gamma=0.9)
+    model = HAC(_point_env(), actuator_settings=settings, gamma=0.95, **TINY)
+    assert model.actuator_settings.horizon == 7 and model.gamma == 0.95
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        HAC(_point_env(), horizn=5)  # type: ignore[call-arg]
