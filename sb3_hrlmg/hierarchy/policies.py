@@ -221,6 +221,9 @@ class HierarchyPolicy(nn.Module):
         self.stop_on_new_goal = stop_on_new_goal
         self.action_space = action_space
         self.rng = rng
+        # the last prediction's state and the observation's goals and reached mask, for a caller that
+        # does not pass the state back (_carried_state)
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def initial_state(self, n_envs: int, n_goals: int) -> np.ndarray:
         """A fresh hierarchy state for ``n_envs`` environments with ``n_goals`` goals (no goal chosen yet)."""
@@ -253,6 +256,8 @@ class HierarchyPolicy(nn.Module):
         n_envs, n_goals = batched["reached"].shape
         actuator = self.actuator
         # sized by the observation: a rule-based end goal choice (HAC's) acts on any number of goals
+        if state is None and episode_start is None:
+            state = self._carried_state(batched)
         state = actuator.initial_state(n_envs, n_goals) if state is None else np.array(state, dtype=np.float64)
         if episode_start is not None:
             starts = np.asarray(episode_start, dtype=bool).reshape(-1)
@@ -268,9 +273,34 @@ class HierarchyPolicy(nn.Module):
         rows.testing[:] = deterministic  # no exploration anywhere, or everywhere
         actions = np.asarray(actuator.actions(rows, states, self.rng, training=False), dtype=self.action_space.dtype)
         state = actuator.pack_state(rows, batched["reached"])
+        self._last = (state.copy(), batched["desired_goals"].copy(), batched["reached"].copy())
         if single:
             return actions[0], state
         return actions, state
+
+    def _carried_state(self, batched: dict[str, np.ndarray]) -> np.ndarray | None:
+        """The state to go on from when ``predict`` is called without one (SB3's plain loop,
+        ``action, _ = model.predict(obs)``): the last prediction's, with every row whose episode
+        visibly started again (other desired goals, or fewer goals reached) fresh; ``None`` when there
+        is no last prediction of this shape.
+
+        Without it such a loop would start the hierarchy afresh on every step: a new end goal, a new
+        subgoal and no attempt ever carried to its end. Passing ``state`` and ``episode_start`` back,
+        as ``evaluate_policy`` does, stays the exact way (a new episode with the same goals and none
+        reached yet cannot be told from the last one).
+        """
+        if self._last is None:
+            return None
+        state, goals, reached = self._last
+        if goals.shape != batched["desired_goals"].shape:
+            return None
+        goal_axes = tuple(range(1, goals.ndim))
+        restarted = np.any(goals != batched["desired_goals"], axis=goal_axes) | np.any(
+            batched["reached"] < reached, axis=1
+        )  # (n_envs,)
+        state = state.copy()
+        state[restarted] = self.actuator.initial_state(int(restarted.sum()), reached.shape[1])
+        return state
 
 
 class BoundedQNetwork(QNetwork):
