@@ -14,6 +14,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.defaults import DEFAULT_TRAINING_EPISODES, ENVIRONMENT_DEFAULTS, GENERIC_DEFAULTS
+from sb3_hrlmg.registry import algorithm_names
 
 CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
 
@@ -59,7 +60,7 @@ def test_environment_defaults_apply_unless_given() -> None:
     )
 
 
-@pytest.mark.parametrize("algo", ["hrlmg", "hac"])
+@pytest.mark.parametrize("algo", algorithm_names(hierarchical=True))
 def test_zoo_configs_are_in_step_with_the_defaults(algo: str) -> None:
     entries = yaml.safe_load((CONFIGS / f"{algo}.yml").read_text())
     cls = {"hrlmg": HRLMG, "hac": HAC}[algo]

@@ -4,13 +4,14 @@ constructors that list their arguments."""
 from __future__ import annotations
 
 import inspect
+import warnings
 from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, StopTrainingOnMaxEpisodes
 from stable_baselines3.common.type_aliases import RolloutReturn
 
 from sb3_hrlmg import HAC, HRLMG
@@ -92,9 +93,10 @@ def test_predict_delegates_to_the_policy() -> None:
     assert isinstance(model.policy, HierarchyPolicy)
     obs, _ = model.env.envs[0].reset(seed=3)  # type: ignore[union-attr]
     model._rng = np.random.default_rng(7)
-    by_model = [model.predict(obs)[0] for _ in range(3)]
+    start = np.ones(1, dtype=bool)  # each call a fresh episode
+    by_model = [model.predict(obs, episode_start=start)[0] for _ in range(3)]
     model.policy.rng = np.random.default_rng(7)
-    by_policy = [model.policy.predict(obs)[0] for _ in range(3)]
+    by_policy = [model.policy.predict(obs, episode_start=start)[0] for _ in range(3)]
     # the same exploring draws from the same generator: model.predict is the policy's
     np.testing.assert_array_equal(np.stack(by_model), np.stack(by_policy))
     action, state = model.policy.predict(obs, deterministic=True)
@@ -117,3 +119,20 @@ def test_keywords_replace_the_fields_of_a_given_settings_object() -> None:
     assert model.actuator_settings.horizon == 7 and model.gamma == 0.95
     with pytest.raises(TypeError, match="unexpected keyword"):
         HAC(_point_env(), horizn=5)  # type: ignore[call-arg]
+
+
+def test_learn_below_learning_starts_warns_once() -> None:
+    model = HAC(_point_env(), seed=0, horizon=5, **TINY)  # learning_starts=100
+    with pytest.warns(UserWarning, match="before learning_starts=100"):
+        model.learn(60)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model.learn(30, reset_num_timesteps=False)  # once per model
+        model.learn(200)  # past learning_starts: no warning
+
+
+def test_callbacks_see_the_run_name(capsys: pytest.CaptureFixture[str]) -> None:
+    model = HAC(_point_env(), seed=0, horizon=5, **TINY)
+    model.learn(1_000, callback=StopTrainingOnMaxEpisodes(max_episodes=2, verbose=1))
+    assert model.num_timesteps == 100  # two 50-step episodes
+    assert "because the HAC model reached max_episodes=2" in capsys.readouterr().out

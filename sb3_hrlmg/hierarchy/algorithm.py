@@ -20,6 +20,7 @@ training loop over a VecEnv, logging, saving and loading (weights, optimisers, c
 from __future__ import annotations
 
 import math
+import warnings
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
@@ -189,6 +190,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
         )
         self.goal_spec = None
         self._rollout: RolloutState | None = None
+        self._warned_before_learning_starts = False
         self._init_statistics(stats_window_size)
         if self.env is not None:
             self._read_environment()
@@ -522,13 +524,23 @@ class HierarchicalAlgorithm(SavedHierarchy):
             if self.env is None:
                 raise ValueError("learn() without total_timesteps needs an environment to read its step limit from")
             total_timesteps = default_total_timesteps(self._episode_step_limit())
+        # named for the callbacks too: SB3's read it from learn's locals (StopTrainingOnMaxEpisodes' message)
+        tb_log_name = tb_log_name or type(self).__name__
         total_timesteps, callback = self._setup_learn(
-            total_timesteps, callback, reset_num_timesteps, tb_log_name or type(self).__name__, progress_bar
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         assert self.env is not None
         settings = self.actuator_settings
         # resolved against the environment (ActuatorSettings.resolve)
         assert settings.learning_starts is not None and settings.batch_size is not None
+        if total_timesteps <= settings.learning_starts and not self._warned_before_learning_starts:
+            self._warned_before_learning_starts = True
+            warnings.warn(
+                f"{type(self).__name__}.learn() stops at {total_timesteps} steps, before learning_starts="
+                f"{settings.learning_starts}: no learner trains in this call. Train for more steps, or pass "
+                "a smaller learning_starts to the constructor",
+                stacklevel=2,
+            )
         previous_threads = th.get_num_threads()
         if settings.torch_num_threads is not None:
             th.set_num_threads(settings.torch_num_threads)

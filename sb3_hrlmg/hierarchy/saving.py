@@ -42,7 +42,8 @@ class SavedHierarchy(CheckedLoad):
 
     def _excluded_save_params(self) -> list[str]:
         learners = [*self._goal_levels(), *self._other_learners()]
-        return [*super()._excluded_save_params(), *learners, "actuator", "actuator_settings", "_rollout"]
+        transient = ["_rollout", "_warned_before_learning_starts"]  # the running process's, not the model's
+        return [*super()._excluded_save_params(), *learners, "actuator", "actuator_settings", *transient]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         optimizers = [f"{name}.policy.optimizer" for name in self._other_learners()]
