@@ -76,7 +76,7 @@ def test_default_horizon_comes_from_the_step_limit() -> None:
         (dict(subgoal_test_rate=1.5), "subgoal_test_rate"),
         (dict(level_algorithm="sac"), "level_algorithm"),
         (dict(random_action_prob=-0.1), "random_action_prob"),
-        (dict(policy_kwargs=dict(net_arch=[8])), "policy_kwargs"),
+        (dict(policy_kwargs=dict(activation_fn=None)), "policy_kwargs"),
     ],
 )
 def test_bad_arguments_raise_clear_errors(kwargs: dict, name: str) -> None:

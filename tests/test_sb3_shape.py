@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback, StopTrainingOnMaxEpisodes
+from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.type_aliases import RolloutReturn
 
 from sb3_hrlmg import HAC, HRLMG
@@ -136,3 +137,25 @@ def test_callbacks_see_the_run_name(capsys: pytest.CaptureFixture[str]) -> None:
     model.learn(1_000, callback=StopTrainingOnMaxEpisodes(max_episodes=2, verbose=1))
     assert model.num_timesteps == 100  # two 50-step episodes
     assert "because the HAC model reached max_episodes=2" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("net_arch", [[24, 24], dict(pi=[24, 24], qf=[24, 24])])
+def test_policy_kwargs_net_arch_is_every_levels_net_arch(net_arch: Any) -> None:
+    model = HRLMG(_point_env(), policy_kwargs=dict(net_arch=net_arch), buffer_size=1_000)
+    assert model.net_arch == (24, 24)
+    hidden = [layer.out_features for layer in model.bottom.model.actor.mu if hasattr(layer, "out_features")]
+    assert hidden[:2] == [24, 24]
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(policy_kwargs=dict(net_arch=dict(pi=[8], qf=[16]))), "pi == qf"),
+        (dict(policy_kwargs=dict(net_arch=[8]), net_arch=(16,)), "pass one"),
+        (dict(policy_kwargs=dict(n_critics=1)), "n_critics"),
+        (dict(action_noise=NormalActionNoise(np.zeros(2), 0.1 * np.ones(2))), "action_noise_std"),
+    ],
+)
+def test_sb3_arguments_without_a_counterpart_are_refused_naming_the_setting(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        HAC(_point_env(), **kwargs)

@@ -30,6 +30,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, RolloutReturn
 from stable_baselines3.common.utils import safe_mean
@@ -140,7 +141,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
     :param actuator_settings: the goal levels' settings (``None``: the defaults of :class:`ActuatorSettings`).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
-    :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
+    :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
+    :param action_noise: SB3's exploration noise object: refused, naming the settings that explore here.
     :param verbose: 0 silent, 1 training logs, 2 debug.
     :param seed: seed of everything (networks, exploration, environment).
     :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
@@ -162,18 +164,22 @@ class HierarchicalAlgorithm(SavedHierarchy):
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
+        action_noise: ActionNoise | None = None,
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
         name = type(self).__name__
-        if policy_kwargs:
+        if action_noise is not None:
             raise ValueError(
-                f"{name} takes no policy_kwargs: set net_arch and the other arguments of its docstring instead"
+                f"{name} takes no action_noise: every goal level explores with Gaussian noise of action_noise_std "
+                "times its action half-range and with random_action_prob uniform actions; pass action_noise_std=... "
+                "(and random_action_prob=0.0 for noise alone)"
             )
+        settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
         # set before SB3's constructor, which stores the learning rate it is passed (the settings' own)
-        self.actuator_settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
+        self.actuator_settings = settings.with_policy_kwargs(policy_kwargs, name)
         env, policy = self._env_and_policy(env, policy)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]

@@ -345,6 +345,40 @@ class ActuatorSettings:
         changed = {name: value for name, value in given.items() if not _same_value(value, _DEFAULTS[name])}
         return replace(base, **changed) if changed else base
 
+    def with_policy_kwargs(self, policy_kwargs: Mapping[str, Any] | None, owner: str) -> ActuatorSettings:
+        """These settings with SB3's ``policy_kwargs=dict(net_arch=...)`` applied, as TD3/DDPG read it.
+
+        ``net_arch`` (a list, or ``dict(pi=..., qf=...)`` with the same layers for both) becomes the
+        levels' ``net_arch``; any other key has no counterpart here and is refused, as is a
+        ``net_arch`` that differs from one given as a setting.
+
+        :param owner: the algorithm's name, for the messages.
+        """
+        if not policy_kwargs:
+            return self
+        other = sorted(set(policy_kwargs) - {"net_arch"})
+        if other:
+            raise ValueError(
+                f"{owner} reads only net_arch from policy_kwargs (every goal level's hidden layers); {other} "
+                "have no counterpart: set the settings of its docstring instead (learning_rate, gamma, tau, ...)"
+            )
+        arch = policy_kwargs["net_arch"]
+        if isinstance(arch, Mapping):
+            actor, critic = arch.get("pi"), arch.get("qf")
+            if actor is None or critic is None or list(actor) != list(critic):
+                raise ValueError(
+                    f"{owner} gives every level one net_arch for its actor and its critic: policy_kwargs net_arch "
+                    f"{dict(arch)} needs pi == qf (or pass a list)"
+                )
+            arch = actor
+        if not isinstance(arch, Sequence) or isinstance(arch, str):
+            raise ValueError(f"policy_kwargs net_arch must be a list of layer sizes, got {arch!r}")
+        if tuple(self.net_arch) not in (tuple(arch), _DEFAULTS["net_arch"]):
+            raise ValueError(
+                f"{owner} got net_arch={list(self.net_arch)} and policy_kwargs=dict(net_arch={list(arch)}): pass one"
+            )
+        return replace(self, net_arch=tuple(arch))
+
     def as_dict(self) -> dict[str, Any]:
         """The fields by name (the values themselves, not copies)."""
         return {item.name: getattr(self, item.name) for item in fields(self)}

@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
@@ -134,7 +135,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
-    :param policy_kwargs: unused placeholder kept for SB3/RL Zoo compatibility (must be empty).
+    :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
+    :param action_noise: SB3's exploration noise object: refused, naming the settings that explore here.
     :param verbose: 0 silent, 1 training logs, 2 debug.
     :param seed: seed of everything (networks, exploration, environment).
     :param device: torch device ("auto" picks CUDA when present; the networks are small, CPU is fine).
@@ -208,6 +210,7 @@ class HRLMG(HierarchicalAlgorithm):
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
+        action_noise: ActionNoise | None = None,
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
@@ -252,6 +255,7 @@ class HRLMG(HierarchicalAlgorithm):
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
+            action_noise=action_noise,
             verbose=verbose,
             seed=seed,
             device=device,
