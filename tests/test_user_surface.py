@@ -224,8 +224,8 @@ def test_bad_level_arguments_are_refused_at_construction(make: Any, kwargs: dict
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(selector_exploration_initial_eps=1.5), r"selector_exploration_initial_eps must be in \[0, 1\]"),
-        (dict(selector_exploration_final_eps=-0.1), r"selector_exploration_final_eps must be in \[0, 1\]"),
+        (dict(selector_exploration_initial_eps=1.5), r"selector_exploration_initial_eps must be a number in \[0, 1\]"),
+        (dict(selector_exploration_final_eps=-0.1), r"selector_exploration_final_eps must be a number in \[0, 1\]"),
         (dict(selector_target_update_interval=0), r"selector_target_update_interval .* integer >= 1"),
         (dict(selector_target_update_interval=-5), r"selector_target_update_interval .* integer >= 1"),
         (dict(selector_learning_rate=math.inf), "selector_learning_rate must be a finite number >= 0"),

@@ -48,7 +48,7 @@ from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, HierarchyPolicy
 from sb3_hrlmg.hierarchy.saving import SavedHierarchy
-from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings
+from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings, is_integer
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
@@ -176,6 +176,10 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 f"{name} takes no action_noise: every goal level explores with Gaussian noise of action_noise_std "
                 "times its action half-range and with random_action_prob uniform actions; pass action_noise_std=... "
                 "(and random_action_prob=0.0 for noise alone)"
+            )
+        if not is_integer(stats_window_size) or stats_window_size < 1:
+            raise ValueError(
+                f"stats_window_size (episodes averaged in the logs) must be an integer >= 1, got {stats_window_size!r}"
             )
         settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
         # set before SB3's constructor, which stores the learning rate it is passed (the settings' own)
@@ -530,6 +534,16 @@ class HierarchicalAlgorithm(SavedHierarchy):
             if self.env is None:
                 raise ValueError("learn() without total_timesteps needs an environment to read its step limit from")
             total_timesteps = default_total_timesteps(self._episode_step_limit())
+        if not is_integer(total_timesteps) or total_timesteps < 0:
+            # 0 trains nothing, as in SB3
+            raise ValueError(
+                f"total_timesteps (primitive steps to train for) must be an integer >= 0 or None (the paper's "
+                f"2,000 episodes), got {total_timesteps!r}"
+            )
+        if log_interval is not None and (not is_integer(log_interval) or log_interval < 0):
+            raise ValueError(
+                f"log_interval (episodes between log dumps) must be an integer >= 0 or None, got {log_interval!r}"
+            )
         # named for the callbacks too: SB3's read it from learn's locals (StopTrainingOnMaxEpisodes' message)
         tb_log_name = tb_log_name or type(self).__name__
         total_timesteps, callback = self._setup_learn(

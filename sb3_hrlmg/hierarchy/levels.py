@@ -64,6 +64,7 @@ def check_learning_rate(name: str, value: float | Schedule) -> None:
 def check_net_arch(name: str, value: Any) -> None:
     """Raise a ValueError naming ``name`` unless ``value`` lists hidden-layer widths that are integers >= 1."""
     widths = tuple(value) if isinstance(value, list | tuple) else None
+    # an empty list is a network without hidden layers, as SB3 builds it
     if widths is None or any(isinstance(w, bool) or not isinstance(w, int | np.integer) or w < 1 for w in widths):
         raise ValueError(
             f"{name} must be a list of hidden-layer widths, each an integer >= 1 (e.g. [64, 64]), got {value!r}"

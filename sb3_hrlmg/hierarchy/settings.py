@@ -51,8 +51,14 @@ RESOLVED_FIELDS = (
 )
 
 
-def _is_integer(value: object) -> bool:
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is an integer a setting can take (not a bool, a float or a string)."""
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def is_number(value: object) -> bool:
+    """Whether ``value`` is a real number a setting can take (not a bool, a string or NaN)."""
+    return isinstance(value, int | float | np.number) and not isinstance(value, bool) and not np.isnan(value)
 
 
 @dataclass(frozen=True)
@@ -246,17 +252,20 @@ class ActuatorSettings:
             value = getattr(self, name)
             if name != "buffer_size" and value is None:
                 continue
-            if not isinstance(value, int | np.integer) or value < 1:
+            if not is_integer(value) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
         for name in ("gradient_steps", "learning_starts"):
             value = getattr(self, name)
-            if value is not None and value < 0:
-                raise ValueError(f"{name} must be >= 0, got {value}")
+            if value is not None and (not is_integer(value) or value < 0):
+                raise ValueError(f"{name} must be an integer >= 0 or None (the environment's default), got {value!r}")
+        for name in ("subgoal_testing", "hindsight_action", "bounded_critic"):
+            if not isinstance(getattr(self, name), bool | np.bool_):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         cap = self.max_updates_per_step
         if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int | float | np.number) or not cap > 0):
             raise ValueError(f"max_updates_per_step must be a number > 0 (math.inf: no cap) or None, got {cap!r}")
         redraws = self.null_subgoal_redraws
-        if redraws is not None and (not _is_integer(redraws) or redraws < 0):
+        if redraws is not None and (not is_integer(redraws) or redraws < 0):
             raise ValueError(
                 f"null_subgoal_redraws must be an integer >= 0 (0: keep every proposal) or None, got {redraws!r}"
             )
@@ -293,8 +302,8 @@ class ActuatorSettings:
             raise ValueError(f"critic_bound must be a finite number > 0, or None for horizon; got {bound!r}")
         for name in ("subgoal_test_rate", "action_noise_std", "random_action_prob", "her_ratio", "gamma", "tau"):
             value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {value}")
+            if not is_number(value) or not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
         if self.critic_bound_mode not in ("target", "sigmoid"):
             raise ValueError(f"critic_bound_mode must be 'target' or 'sigmoid', got {self.critic_bound_mode!r}")
         if self.level_algorithm not in ("ddpg", "td3"):
@@ -305,7 +314,7 @@ class ActuatorSettings:
                 f"goal_selection_strategy must be one of {strategies}, got {self.goal_selection_strategy!r}"
             )
         threads = self.torch_num_threads
-        if threads is not None and (not _is_integer(threads) or threads < 1):
+        if threads is not None and (not is_integer(threads) or threads < 1):
             raise ValueError(f"torch_num_threads must be an integer >= 1, or None to leave torch's; got {threads!r}")
 
     # ------------------------------------------------------------ building

@@ -20,7 +20,7 @@ from sb3_hrlmg.hierarchy.levels import GoalLevel, check_learning_rate, check_net
 from sb3_hrlmg.hierarchy.option_env import SelectorOptionEnv
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS, RuleChoice
-from sb3_hrlmg.hierarchy.settings import ActuatorSettings
+from sb3_hrlmg.hierarchy.settings import ActuatorSettings, is_integer, is_number
 from sb3_hrlmg.hrlmg.policies import SelectorChoice
 
 
@@ -240,7 +240,9 @@ class HRLMG(HierarchicalAlgorithm):
         self.selector_exploration_fraction = selector_exploration_fraction
         self.selector_exploration_initial_eps = selector_exploration_initial_eps
         self.selector_exploration_final_eps = selector_exploration_final_eps
-        self.selector_net_arch = tuple(selector_net_arch)
+        # a list from a YAML config or a JSON zip: one immutable form (anything else fails its check)
+        arch = selector_net_arch
+        self.selector_net_arch = tuple(arch) if isinstance(arch, list | tuple) else arch
         self._relabelled_options = 0
         self._total_options = 0
         self._relabelled_upper_transitions = 0
@@ -278,20 +280,26 @@ class HRLMG(HierarchicalAlgorithm):
             value = getattr(self, name)
             if not isinstance(value, int | np.integer) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if self.option_attempts is not None and self.option_attempts < 1:
-            raise ValueError(f"option_attempts must be >= 1 or None, got {self.option_attempts}")
+        attempts = self.option_attempts
+        if attempts is not None and (not is_integer(attempts) or attempts < 1):
+            raise ValueError(f"option_attempts must be an integer >= 1 or None (the horizon), got {attempts!r}")
         for name in ("selector_gradient_steps", "selector_learning_starts"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in (
-            "selector_gamma",
-            "selector_exploration_fraction",
-            "selector_exploration_initial_eps",
-            "selector_exploration_final_eps",
-        ):
             value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {value}")
+            if not is_integer(value) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if not isinstance(self.dynamic_goal_test, bool | np.bool_):
+            raise ValueError(f"dynamic_goal_test must be True or False, got {self.dynamic_goal_test!r}")
+        for name in ("selector_gamma", "selector_exploration_initial_eps", "selector_exploration_final_eps"):
+            value = getattr(self, name)
+            if not is_number(value) or not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+        fraction = self.selector_exploration_fraction
+        if not is_number(fraction) or not 0.0 < fraction <= 1.0:
+            # SB3's linear schedule divides by it
+            raise ValueError(
+                f"selector_exploration_fraction (the share of training over which epsilon decays) must be a "
+                f"number in (0, 1], got {fraction!r}"
+            )
         step_gamma = self.selector_step_gamma
         if step_gamma is not None and (
             isinstance(step_gamma, bool) or not isinstance(step_gamma, int | float) or not 0.0 < step_gamma <= 1.0
