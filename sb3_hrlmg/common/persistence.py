@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import io
+import os
 import pathlib
 from typing import Any, TypeVar
 
@@ -49,7 +50,27 @@ def check_env_set(model: BaseAlgorithm) -> None:
 
 
 class CheckedLoad(BaseAlgorithm):
-    """SB3's ``load``, first checking that the file holds a model of this class (not another of the package's)."""
+    """SB3's ``load``, first checking that the file holds a model of this class (not another of the package's),
+    and SB3's ``save`` made atomic for a path: the zip is written beside it and swapped in whole, so a
+    failed save (a full disk, a kill) leaves the previous file as it was."""
+
+    def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
+        if not isinstance(path, str | pathlib.Path):
+            super().save(path, exclude=exclude, include=include)  # a stream: the caller's to manage
+            return
+        target = pathlib.Path(path)
+        if target.suffix == "":  # SB3 appends its suffix to a path without one
+            target = target.with_suffix(".zip")
+        if target.is_dir():
+            super().save(path, exclude=exclude, include=include)  # SB3's own answer (it saves beside the folder)
+            return
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(f".{target.name}.{os.getpid()}.partial")
+        try:
+            super().save(partial, exclude=exclude, include=include)
+            os.replace(partial, target)
+        finally:
+            partial.unlink(missing_ok=True)
 
     @classmethod
     def load(  # type: ignore[override]
