@@ -1,8 +1,13 @@
-"""Faults that must lose nothing: a save that fails half-way leaves the previous model whole."""
+"""Faults that must lose nothing: a save that fails half-way leaves the previous model whole; two runs
+never write into one folder."""
 
 from __future__ import annotations
 
 import errno
+import json
+import socket
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +17,8 @@ import pytest
 import stable_baselines3.common.base_class as sb3_base_class
 
 from sb3_hrlmg import HAC, QLearning
+from sb3_hrlmg.experiments.protocol import train_cell
+from sb3_hrlmg.experiments.spec import BatchProtocol
 
 
 def _full_disk(path: Any, *args: Any, **kwargs: Any) -> None:
@@ -46,3 +53,22 @@ def test_qlearning_saves_atomically_too(tmp_path: Path, monkeypatch: pytest.Monk
     with pytest.raises(OSError):
         model.save(tmp_path / "table")
     assert (tmp_path / "table.zip").read_bytes() == saved
+
+
+def test_a_second_run_on_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path: Path) -> None:
+    protocol = BatchProtocol(batch_episodes=1, test_episodes=1, max_batches=1)
+    point, hyper = {"max_episode_steps": 20}, {"learning_starts": 0, "gradient_steps": 1, "batch_size": 16}
+    lock = tmp_path / ".lock_seed0"
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        lock.write_text(json.dumps({"pid": other.pid, "host": socket.gethostname()}))
+        with pytest.raises(RuntimeError, match=f"in use.*process {other.pid}"):
+            train_cell("hac", "PointMultiGoal-v0", point, hyper, 0, protocol, tmp_path, resume=True)
+        assert not (tmp_path / "curve_seed0.jsonl").exists()  # refused before writing anything
+    finally:
+        other.kill()
+        other.wait()
+    # the holder is gone (killed): its lock no longer blocks, and the run removes its own at the end
+    train_cell("hac", "PointMultiGoal-v0", point, hyper, 0, protocol, tmp_path, resume=True)
+    assert len((tmp_path / "curve_seed0.jsonl").read_text().splitlines()) == 1
+    assert not lock.exists()

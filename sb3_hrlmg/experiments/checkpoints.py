@@ -16,7 +16,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Callable
+import socket
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -310,3 +312,55 @@ __all__ = [
     "recover_checkpoint",
     "save_checkpoint",
 ]
+
+
+# ------------------------------------------------------------------------------ one run per folder
+def _process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this machine (signal 0 checks without sending anything)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # it runs, as another user
+    return True
+
+
+@contextmanager
+def seed_lock(out: str | Path, seed: int) -> Iterator[Path]:
+    """Hold ``OUT/.lock_seed<seed>`` while a run of ``seed`` writes into ``out``: a second run on the
+    same folder and seed (a second ``--resume``, or a runner cell started twice) is refused while the
+    first runs on this machine, so that two runs never interleave curve rows and checkpoints. A lock
+    left by a run that was killed (its process gone) is taken over.
+
+    :raises RuntimeError: naming the process that holds the folder.
+    """
+    path = Path(out) / f".lock_seed{seed}"
+    owner = {"pid": os.getpid(), "host": socket.gethostname()}
+    for _ in range(2):
+        try:
+            descriptor = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                holder = json.loads(path.read_text() or "{}")
+            except (OSError, ValueError):
+                holder = {}
+            pid, host = holder.get("pid"), holder.get("host")
+            if isinstance(pid, int) and host == owner["host"] and pid != owner["pid"] and _process_alive(pid):
+                raise RuntimeError(
+                    f"{out} is in use: seed {seed} is being trained there by process {pid} (lock {path}). Wait for "
+                    "it to end or stop it; two runs on one folder would interleave their curves and checkpoints"
+                ) from None
+            # a killed run's lock, this process's own left by a crash, or another machine's (a checkout
+            # moved or a machine renamed: its process cannot be checked from here)
+            path.unlink(missing_ok=True)
+            continue
+        with os.fdopen(descriptor, "w") as handle:
+            json.dump(owner, handle)
+        break
+    else:
+        raise RuntimeError(f"could not take the lock {path}")
+    try:
+        yield path
+    finally:
+        path.unlink(missing_ok=True)

@@ -71,6 +71,7 @@ from sb3_hrlmg.experiments.checkpoints import (
     load_checkpoint,
     recover_checkpoint,
     save_checkpoint,
+    seed_lock,
 )
 from sb3_hrlmg.experiments.spec import TABLE_METRICS, BatchProtocol, Cell, CellResult, cell_folder, takes_argument
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
@@ -320,111 +321,122 @@ def train_cell(
         )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    curve_path = out / f"curve_seed{seed}.jsonl"
-    checkpoint = recover_checkpoint(out, seed) if resume else None
-    if resume and checkpoint is None and curve_finished(out, seed, protocol):
-        # a finished run whose checkpoint is gone (a fresh clone): keep its curve, train nothing
-        print(f"seed {seed}: finished already ({curve_path} reaches the protocol's end); nothing to resume", flush=True)
-        return curve_path
-    env_kwargs = dict(env_kwargs)
-    training_kwargs = {**env_kwargs, **(train_env_kwargs or {})}
-    env = make_training_env(algo, env_id, training_kwargs, 1 if agents else n_envs)
-    eval_env = Monitor(make_env(algo, env_id, env_kwargs))
-    eval_env.reset(seed=10_000 + seed)
-
-    batch, wall_offset, rows = 0, 0.0, []
-    algorithm = entry.cls
-    if resume and checkpoint is None and _old_layout(out, seed):
-        raise SystemExit(
-            f"{out} holds a checkpoint of the old layout (checkpoint_seed{seed}.zip + buffers_seed{seed}.pkl), "
-            "whose model and buffers cannot be checked against each other; --resume continues only "
-            f"checkpoint_seed{seed}/ folders. Start the run again in a new --out (--evaluate-only still "
-            "reads the old zip)"
-        )
-    legacy = False
-    if checkpoint is not None:
-        model, state = load_checkpoint(checkpoint, algorithm, env)
-        batch, wall_offset, rows = int(state["batch"]), float(state["wall_time_s"]), list(state["rows"])
-        # a run whose rows predate the planned budget goes on as it started
-        legacy = predates_planned_budget(rows)
-        # the curve file may be behind the checkpoint (killed before its row was appended) or hold a
-        # partial line: the checkpoint's rows are the truth
-        _write_atomically(curve_path, "".join(json.dumps(row) + "\n" for row in rows))
-        print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
-    else:
-        model = make_model(
-            algo, env, hyperparams, seed, actuator_from=actuator_from, tensorboard_log=tensorboard_log, n_envs=n_envs
-        )
-        curve_path.write_text("")
-    planned = None if legacy else protocol.step_bound(model_step_limit(model), n_envs)
-
-    # every row names the code and the settings it came from
-    provenance = {
-        "commit": git_commit(),
-        "hyperparams": resolved_hyperparameters(model),
-        "run_args": dict(run_args or {}),
-    }
-    if "n_goals" in env_kwargs:
-        n_goals = env_kwargs["n_goals"]
-    elif isinstance(env, VecEnv):
-        n_goals = env.get_attr("n_goals")[0] if env.has_attr("n_goals") else None
-    else:
-        n_goals = getattr(env.unwrapped, "n_goals", None)
-    start = time.time() - wall_offset
-    # max_batches 0: one row, batch 0, the model as built (a transferred actuator under a fixed selector)
-    evaluation_only = protocol.max_batches == 0 and not rows
-    while evaluation_only or (
-        batch < protocol.max_batches and model.num_timesteps < protocol.max_steps and not protocol.converged(rows)
-    ):
-        finished = 0
-        if not evaluation_only:
-            budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
-            if budget <= 0:
-                break
-            stop = StopAfterEpisodes(protocol.batch_episodes)
-            model.learn(
-                total_timesteps=budget,
-                callback=stop,
-                reset_num_timesteps=False,
-                log_interval=protocol.batch_episodes,
-                tb_log_name=f"seed{seed}",
+    # one run per folder and seed: a second --resume on a folder in use is refused
+    with seed_lock(out, seed):
+        curve_path = out / f"curve_seed{seed}.jsonl"
+        checkpoint = recover_checkpoint(out, seed) if resume else None
+        if resume and checkpoint is None and curve_finished(out, seed, protocol):
+            # a finished run whose checkpoint is gone (a fresh clone): keep its curve, train nothing
+            print(
+                f"seed {seed}: finished already ({curve_path} reaches the protocol's end); nothing to resume",
+                flush=True,
             )
-            batch, finished = batch + 1, stop.finished
-        evaluation_only = False
-        result = evaluate(model, eval_env, protocol.test_episodes)
-        previous = int(rows[-1]["train_episodes"]) if rows else 0
-        wall_time_s = round(time.time() - start, 1)
-        row: dict[str, Any] = {
-            "batch": batch,
-            # each batch ends with its last episode, or (the last batch) at the step budget; with several
-            # environments, episodes that end on the same step may take a batch past batch_episodes
-            "train_episodes": previous + finished,
-            "timesteps": model.num_timesteps,
-            "planned_timesteps": planned,
-            "wall_time_s": wall_time_s,
-            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            "n_goals": n_goals,
-            "n_envs": n_envs,
-            **result,
-            **_training_state(model),
-            **provenance,
+            return curve_path
+        env_kwargs = dict(env_kwargs)
+        training_kwargs = {**env_kwargs, **(train_env_kwargs or {})}
+        env = make_training_env(algo, env_id, training_kwargs, 1 if agents else n_envs)
+        eval_env = Monitor(make_env(algo, env_id, env_kwargs))
+        eval_env.reset(seed=10_000 + seed)
+
+        batch, wall_offset, rows = 0, 0.0, []
+        algorithm = entry.cls
+        if resume and checkpoint is None and _old_layout(out, seed):
+            raise SystemExit(
+                f"{out} holds a checkpoint of the old layout (checkpoint_seed{seed}.zip + buffers_seed{seed}.pkl), "
+                "whose model and buffers cannot be checked against each other; --resume continues only "
+                f"checkpoint_seed{seed}/ folders. Start the run again in a new --out (--evaluate-only still "
+                "reads the old zip)"
+            )
+        legacy = False
+        if checkpoint is not None:
+            model, state = load_checkpoint(checkpoint, algorithm, env)
+            batch, wall_offset, rows = int(state["batch"]), float(state["wall_time_s"]), list(state["rows"])
+            # a run whose rows predate the planned budget goes on as it started
+            legacy = predates_planned_budget(rows)
+            # the curve file may be behind the checkpoint (killed before its row was appended) or hold a
+            # partial line: the checkpoint's rows are the truth
+            _write_atomically(curve_path, "".join(json.dumps(row) + "\n" for row in rows))
+            print(f"seed {seed}: resumed at batch {batch}, {model.num_timesteps} steps", flush=True)
+        else:
+            model = make_model(
+                algo,
+                env,
+                hyperparams,
+                seed,
+                actuator_from=actuator_from,
+                tensorboard_log=tensorboard_log,
+                n_envs=n_envs,
+            )
+            curve_path.write_text("")
+        planned = None if legacy else protocol.step_bound(model_step_limit(model), n_envs)
+
+        # every row names the code and the settings it came from
+        provenance = {
+            "commit": git_commit(),
+            "hyperparams": resolved_hyperparameters(model),
+            "run_args": dict(run_args or {}),
         }
-        rows.append(row)
-        # checkpoint first (its state holds the row), then the curve line: a run stopped in between
-        # resumes after this batch and rewrites the curve file from the checkpoint's rows
-        save_checkpoint(
-            model, out, seed, batch=batch, wall_time_s=wall_time_s, rows=rows, planned_timesteps=planned,
-            protocol=protocol, fault=fault,
-        )  # fmt: skip
-        _fault("checkpoint_saved", fault)
-        with curve_path.open("a") as handle:
-            handle.write(json.dumps(row) + "\n")
-        shown = {key: value for key, value in row.items() if key not in provenance}
-        print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in shown.items()), flush=True)
-    if algo in FINAL_MODEL_ALGORITHMS:
-        # small enough to commit beside the curve: a fresh clone can still start actuator transfer from it
-        model.save(final_model_path(out, seed))
-    return curve_path
+        if "n_goals" in env_kwargs:
+            n_goals = env_kwargs["n_goals"]
+        elif isinstance(env, VecEnv):
+            n_goals = env.get_attr("n_goals")[0] if env.has_attr("n_goals") else None
+        else:
+            n_goals = getattr(env.unwrapped, "n_goals", None)
+        start = time.time() - wall_offset
+        # max_batches 0: one row, batch 0, the model as built (a transferred actuator under a fixed selector)
+        evaluation_only = protocol.max_batches == 0 and not rows
+        while evaluation_only or (
+            batch < protocol.max_batches and model.num_timesteps < protocol.max_steps and not protocol.converged(rows)
+        ):
+            finished = 0
+            if not evaluation_only:
+                budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
+                if budget <= 0:
+                    break
+                stop = StopAfterEpisodes(protocol.batch_episodes)
+                model.learn(
+                    total_timesteps=budget,
+                    callback=stop,
+                    reset_num_timesteps=False,
+                    log_interval=protocol.batch_episodes,
+                    tb_log_name=f"seed{seed}",
+                )
+                batch, finished = batch + 1, stop.finished
+            evaluation_only = False
+            result = evaluate(model, eval_env, protocol.test_episodes)
+            previous = int(rows[-1]["train_episodes"]) if rows else 0
+            wall_time_s = round(time.time() - start, 1)
+            row: dict[str, Any] = {
+                "batch": batch,
+                # each batch ends with its last episode, or (the last batch) at the step budget; with several
+                # environments, episodes that end on the same step may take a batch past batch_episodes
+                "train_episodes": previous + finished,
+                "timesteps": model.num_timesteps,
+                "planned_timesteps": planned,
+                "wall_time_s": wall_time_s,
+                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+                "n_goals": n_goals,
+                "n_envs": n_envs,
+                **result,
+                **_training_state(model),
+                **provenance,
+            }
+            rows.append(row)
+            # checkpoint first (its state holds the row), then the curve line: a run stopped in between
+            # resumes after this batch and rewrites the curve file from the checkpoint's rows
+            save_checkpoint(
+                model, out, seed, batch=batch, wall_time_s=wall_time_s, rows=rows, planned_timesteps=planned,
+                protocol=protocol, fault=fault,
+            )  # fmt: skip
+            _fault("checkpoint_saved", fault)
+            with curve_path.open("a") as handle:
+                handle.write(json.dumps(row) + "\n")
+            shown = {key: value for key, value in row.items() if key not in provenance}
+            print(f"seed {seed} " + " ".join(f"{key}={value}" for key, value in shown.items()), flush=True)
+        if algo in FINAL_MODEL_ALGORITHMS:
+            # small enough to commit beside the curve: a fresh clone can still start actuator transfer from it
+            model.save(final_model_path(out, seed))
+        return curve_path
 
 
 # ------------------------------------------------------------------- a cell of an experiment
