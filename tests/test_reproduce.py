@@ -550,3 +550,12 @@ def test_fig4_is_drawn_from_the_tables(tmp_path: Path, capsys: pytest.CaptureFix
     assert main(argv) == 0
     assert figure.stat().st_size > 0 and f"figure: {figure}" in capsys.readouterr().out
     assert {path.parent.name for path in tmp_path.glob("*/table.json")} == {"fig4_room", "fig4"}
+
+
+def test_the_table_counts_batches_of_the_protocol_the_cells_ran_under(tmp_path: Path) -> None:
+    experiment = load_experiment("smoke")
+    cells = spec.with_protocol(experiment.cells(), max_batches=7)  # --max-batches 7
+    summaries = tables.summarize_groups(experiment, cells, tmp_path)
+    assert summaries and all(summary.group.protocol.max_batches == 7 for summary in summaries)
+    planned = {group.protocol.max_batches for group in experiment.groups}
+    assert 7 not in planned  # the grid file's own count is another

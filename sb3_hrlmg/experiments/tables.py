@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,8 +86,11 @@ def summarize_groups(experiment: Experiment, cells: Sequence[Cell], root: str | 
     summaries: dict[str, GroupSummary] = {}
     for group in experiment.groups:
         mine = [results[c.name] for c in cells if c.group == group.name and results[c.name].batches]
-        if not any(c.group == group.name for c in cells):
+        group_cells = [c for c in cells if c.group == group.name]
+        if not group_cells:
             continue
+        # the protocol the cells ran under (the command line's --max-batches included), not the grid file's
+        group = replace(group, protocol=group_cells[0].protocol)
         counted = [cell for cell in mine if cell.finished] or mine
         metrics: dict[str, dict[str, Any]] = {}
         for key in TABLE_METRICS:
