@@ -7,9 +7,11 @@ or failed later with a message that did not say what was wrong.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from sb3_hrlmg import HAC, HRLMG
@@ -85,3 +87,49 @@ def test_load_refuses_a_keyword_the_constructor_does_not_take(tmp_path: Any) -> 
     with pytest.raises(TypeError, match="bogus_setting"):
         HAC.load(tmp_path / "hac", bogus_setting=1)
     assert HAC.load(tmp_path / "hac", horizon=7, seed=3).horizon == 7  # settings and SB3's arguments pass
+
+
+def _published_point() -> tuple[HRLMG, dict[str, np.ndarray]]:
+    model = HRLMG.load(Path(__file__).resolve().parents[1] / "models" / "hrlmg_point2.zip")
+    obs, _ = _env().reset(seed=0)
+    return model, obs
+
+
+PREDICT_INPUTS: list[tuple[str, Any, str]] = [
+    ("observation", math.nan, "NaN"),
+    ("desired_goals", math.inf, "NaN or infinite"),
+    ("reached", 2, "0 or 1"),
+    ("observation", "drop", "keys"),
+    ("achieved_goal", "drop", "keys"),
+    ("observation", "extra column", "numbers"),
+    ("desired_goals", "extra column", "numbers"),
+    ("desired_goals", "extra goal", "one goal per entry"),
+    ("reached", "extra goal", "one goal per entry"),
+]
+
+
+@pytest.mark.parametrize("key, change, match", PREDICT_INPUTS, ids=[f"{k}:{c}" for k, c, _ in PREDICT_INPUTS])
+def test_predict_refuses_an_observation_that_is_not_the_models(key: str, change: Any, match: str) -> None:
+    model, obs = _published_point()
+    obs = {name: np.array(value, dtype=np.float64) for name, value in obs.items()}
+    if change == "drop":
+        del obs[key]
+    elif change == "extra column":
+        obs[key] = np.concatenate([obs[key], np.zeros((*obs[key].shape[:-1], 1))], axis=-1)
+    elif change == "extra goal":
+        obs[key] = np.concatenate([obs[key], obs[key][:1]], axis=0)
+    else:
+        obs[key] = np.full_like(obs[key], change)
+    with pytest.raises(ValueError, match=match):
+        model.predict(obs, deterministic=True)
+
+
+def test_predict_refuses_another_goal_count_for_a_learned_selector_only() -> None:
+    model, _ = _published_point()
+    three_goals, _ = gym.make("PointMultiGoal-v0", n_goals=3).reset(seed=0)
+    with pytest.raises(ValueError, match="among 2 goals"):
+        model.predict(three_goals)
+    with pytest.raises(ValueError, match="keys"):
+        model.predict(np.zeros(4))  # type: ignore[arg-type]
+    rule = HRLMG.load(Path(__file__).resolve().parents[1] / "models" / "hrlmg_point2.zip", selector="nearest")
+    rule.predict(three_goals, deterministic=True)  # a rule takes any number of goals

@@ -235,6 +235,10 @@ class HierarchicalAlgorithm(SavedHierarchy):
         """How the policy chooses the end goal to pursue next (built once the learners exist)."""
         raise NotImplementedError
 
+    def _end_goal_count(self) -> int | None:
+        """The number of goals the end goal choice needs (``None``: any, a rule's)."""
+        return None
+
     @property
     def _stop_on_new_goal(self) -> bool:
         """Whether reaching any unreached goal ends the pursuit of the current one."""
@@ -416,6 +420,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
             self._stop_on_new_goal,
             self.action_space,
             self._rng,
+            observation_space=self.observation_space,  # type: ignore[arg-type]
+            goal_count=self._end_goal_count(),
         )
         if self._level_counters:
             self._restore_level_counters()

@@ -202,6 +202,10 @@ class HierarchyPolicy(nn.Module):
         (HRL-MG's dynamic goal test).
     :param action_space: the environment's action space (the dtype of the returned actions).
     :param rng: the generator of the levels' exploration when not ``deterministic``.
+    :param observation_space: the multi-goal observation space the hierarchy was built for: what
+        :meth:`predict` checks its input against (``None``: no check).
+    :param goal_count: the number of goals the end goal choice needs (a learned selector's); ``None``:
+        any number (a rule).
     """
 
     def __init__(
@@ -212,6 +216,8 @@ class HierarchyPolicy(nn.Module):
         stop_on_new_goal: bool,
         action_space: spaces.Space,
         rng: np.random.Generator,
+        observation_space: spaces.Dict | None = None,
+        goal_count: int | None = None,
     ) -> None:
         super().__init__()
         for name, policy in policies.items():
@@ -221,6 +227,8 @@ class HierarchyPolicy(nn.Module):
         self.stop_on_new_goal = stop_on_new_goal
         self.action_space = action_space
         self.rng = rng
+        self.observation_space = observation_space
+        self.goal_count = goal_count
         # the last prediction's state and the observation's goals and reached mask, for a caller that
         # does not pass the state back (_carried_state)
         self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -249,7 +257,7 @@ class HierarchyPolicy(nn.Module):
         :return: the primitive actions ``(n_envs, ...)`` (unbatched for an unbatched observation)
             and the next state.
         """
-        batched = {key: np.asarray(value) for key, value in observation.items()}
+        batched = self._checked_observation(observation)
         single = batched["reached"].ndim == 1
         if single:
             batched = {key: value[None] for key, value in batched.items()}
@@ -277,6 +285,45 @@ class HierarchyPolicy(nn.Module):
         if single:
             return actions[0], state
         return actions, state
+
+    def _checked_observation(self, observation: Any) -> dict[str, np.ndarray]:
+        """``observation`` as arrays, refused with a ValueError that says what is wrong unless it is one
+        multi-goal observation (or a batch of them) of the layout the hierarchy was built for."""
+        keys = ("observation", "achieved_goal", "desired_goals", "reached")
+        if not isinstance(observation, dict) or any(key not in observation for key in keys):
+            got = sorted(observation) if isinstance(observation, dict) else type(observation).__name__
+            raise ValueError(f"predict takes a multi-goal observation, a dict with keys {list(keys)}; got {got}")
+        batched = {key: np.asarray(value) for key, value in observation.items()}
+        reached, goals, states = batched["reached"], batched["desired_goals"], batched["observation"]
+        if reached.ndim not in (1, 2) or goals.ndim != reached.ndim + 1 or states.ndim != reached.ndim:
+            raise ValueError(
+                f"predict: 'reached' (n_goals,), 'desired_goals' (n_goals, goal_dim) and 'observation' (state_dim,), "
+                f"each with a leading batch axis or none; got shapes {reached.shape}, {goals.shape}, {states.shape}"
+            )
+        if goals.shape[:-1] != reached.shape or states.shape[:-1] != reached.shape[:-1]:
+            raise ValueError(
+                f"predict: 'desired_goals' {goals.shape} must list one goal per entry of 'reached' {reached.shape}, "
+                f"and 'observation' {states.shape} the same batch"
+            )
+        if not np.isin(reached, (0, 1)).all():
+            raise ValueError(f"predict: 'reached' holds 0 or 1 per goal, got {np.unique(reached).tolist()}")
+        for key in ("observation", "desired_goals", "achieved_goal"):
+            if not np.isfinite(batched[key]).all():
+                raise ValueError(f"predict: '{key}' holds NaN or infinite values")
+        space = self.observation_space
+        if space is not None:
+            for key in ("observation", "desired_goals"):
+                expected = space[key].shape[-1]  # type: ignore[index]
+                if batched[key].shape[-1] != expected:
+                    raise ValueError(
+                        f"predict: '{key}' entries have {batched[key].shape[-1]} numbers, this model's have {expected}"
+                    )
+        if self.goal_count is not None and reached.shape[-1] != self.goal_count:
+            raise ValueError(
+                f"predict: this model's selector chooses among {self.goal_count} goals, the observation has "
+                f"{reached.shape[-1]} (a rule, selector='nearest' or 'listed', takes any number)"
+            )
+        return batched
 
     def _carried_state(self, batched: dict[str, np.ndarray]) -> np.ndarray | None:
         """The state to go on from when ``predict`` is called without one (SB3's plain loop,

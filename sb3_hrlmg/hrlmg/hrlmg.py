@@ -492,6 +492,10 @@ class HRLMG(HierarchicalAlgorithm):
             return RuleChoice(REFERENCE_SELECTORS[self.selector_rule])
         return SelectorChoice(self.selector)
 
+    def _end_goal_count(self) -> int | None:
+        # the learned selector's Q-network has one output per goal
+        return int(self.selector.action_space.n) if self.selector_rule == "dqn" else None  # type: ignore[attr-defined]
+
     @property
     def _stop_on_new_goal(self) -> bool:
         return self.dynamic_goal_test
