@@ -4,8 +4,10 @@ the process-pool backend, adopted runs, the Fig. 4 figure from the tables, and -
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -319,6 +321,37 @@ def test_sigterm_stops_the_process_pools_workers(tmp_path: Path) -> None:
     finally:
         if parent.poll() is None:
             parent.kill()
+
+
+def test_kill_9_of_the_command_ends_its_workers(tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "sb3_hrlmg.reproduce", "smoke", "--backend", "processes", "--max-parallel", "1"]
+    command += ["--max-batches", "100000", "--out", str(tmp_path), "--quiet"]
+    parent = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    workers: list[int] = []
+    try:
+        curve = tmp_path / "smoke" / "point_n2_s0" / "curve_seed0.jsonl"
+        deadline = time.time() + 240
+        while not curve.exists() and time.time() < deadline and parent.poll() is None:
+            time.sleep(0.5)
+        assert curve.exists(), parent.stderr.read().decode() if parent.stderr else "no curve"
+        workers = _children(parent.pid)
+        assert workers, "the pool started no worker"
+        parent.kill()  # SIGKILL: the command runs no clean-up of its own
+        parent.wait(timeout=30)
+
+        def alive() -> list[int]:
+            return [pid for pid in workers if Path(f"/proc/{pid}").exists() and "Z" not in _state(pid)]
+
+        deadline = time.time() + 30
+        while alive() and time.time() < deadline:
+            time.sleep(0.5)
+        assert not alive(), f"workers {alive()} outlived the killed command"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        for pid in workers:  # whatever the outcome, leave no training process behind
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _state(pid: int) -> str:

@@ -71,15 +71,38 @@ class _RayBackend:
             self.ray.shutdown()
 
 
+def _stop_with_parent(parent: int) -> None:
+    """A pool worker's initializer: end the worker once its parent (the command) is gone.
+
+    A ``kill -9`` of the command runs none of its clean-up, and its workers, re-parented, would go on
+    training and writing curve rows; a daemon thread checks the parent once a second. The worker ends
+    as by ``SIGTERM``: its cell resumes from its last checkpoint (saved whole) and the lock it leaves
+    is taken over by the next run.
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="stop-with-parent", daemon=True).start()
+
+
 class _ProcessBackend:
-    """Cells in a local pool of processes (spawned, one process per cell)."""
+    """Cells in a local pool of processes (spawned, one process per cell, each ending with the command)."""
 
     def __init__(self, workers: int) -> None:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers = workers
-        self.pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), max_tasks_per_child=1)
+        self.pool = ProcessPoolExecutor(
+            workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            max_tasks_per_child=1,
+            initializer=_stop_with_parent,
+            initargs=(os.getpid(),),
+        )
 
     def parallel(self) -> int:
         return self.workers
