@@ -298,36 +298,18 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process tree from /proc")
-def test_sigterm_stops_the_process_pools_workers(tmp_path: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "kill-9"])
+def test_stopping_the_command_ends_the_process_pools_workers(tmp_path: Path, stop: signal.Signals) -> None:
+    """SIGTERM: the command stops its workers; kill -9 (no clean-up of its own): each worker ends itself."""
     command = [sys.executable, "-m", "sb3_hrlmg.reproduce", "smoke", "--backend", "processes", "--max-parallel", "1"]
     # a smoke cell that would run for hours, so that its worker is busy when the command is stopped
     command += ["--max-batches", "100000", "--out", str(tmp_path), "--quiet"]
     parent = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        curve = tmp_path / "smoke" / "point_n2_s0" / "curve_seed0.jsonl"
-        deadline = time.time() + 240
-        while not curve.exists() and time.time() < deadline and parent.poll() is None:
-            time.sleep(0.5)
-        assert curve.exists(), parent.stderr.read().decode() if parent.stderr else "no curve"
-        workers = _children(parent.pid)
-        assert workers, "the pool started no worker"
-        parent.send_signal(signal.SIGTERM)
-        assert parent.wait(timeout=60) != 0
-        deadline = time.time() + 30
-        while any(Path(f"/proc/{pid}").exists() for pid in workers) and time.time() < deadline:
-            time.sleep(0.5)
-        left = [pid for pid in workers if Path(f"/proc/{pid}").exists() and "Z" not in _state(pid)]
-        assert not left, f"workers {left} outlived the command"
-    finally:
-        if parent.poll() is None:
-            parent.kill()
-
-
-def test_kill_9_of_the_command_ends_its_workers(tmp_path: Path) -> None:
-    command = [sys.executable, "-m", "sb3_hrlmg.reproduce", "smoke", "--backend", "processes", "--max-parallel", "1"]
-    command += ["--max-batches", "100000", "--out", str(tmp_path), "--quiet"]
-    parent = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     workers: list[int] = []
+
+    def alive() -> list[int]:
+        return [pid for pid in workers if Path(f"/proc/{pid}").exists() and "Z" not in _state(pid)]
+
     try:
         curve = tmp_path / "smoke" / "point_n2_s0" / "curve_seed0.jsonl"
         deadline = time.time() + 240
@@ -336,16 +318,12 @@ def test_kill_9_of_the_command_ends_its_workers(tmp_path: Path) -> None:
         assert curve.exists(), parent.stderr.read().decode() if parent.stderr else "no curve"
         workers = _children(parent.pid)
         assert workers, "the pool started no worker"
-        parent.kill()  # SIGKILL: the command runs no clean-up of its own
-        parent.wait(timeout=30)
-
-        def alive() -> list[int]:
-            return [pid for pid in workers if Path(f"/proc/{pid}").exists() and "Z" not in _state(pid)]
-
+        parent.send_signal(stop)
+        assert parent.wait(timeout=60) != 0
         deadline = time.time() + 30
         while alive() and time.time() < deadline:
             time.sleep(0.5)
-        assert not alive(), f"workers {alive()} outlived the killed command"
+        assert not alive(), f"workers {alive()} outlived the command"
     finally:
         if parent.poll() is None:
             parent.kill()

@@ -54,6 +54,10 @@ class CheckedLoad(BaseAlgorithm):
     and SB3's ``save`` made atomic for a path: the zip is written beside it and swapped in whole, so a
     failed save (a full disk, a kill) leaves the previous file as it was."""
 
+    @classmethod
+    def _check_load_keywords(cls, kwargs: dict[str, Any]) -> None:
+        """Hook: refuse ``load`` keywords the class does not take (default: SB3's, any)."""
+
     def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Any = None, include: Any = None) -> None:
         if not isinstance(path, str | pathlib.Path):
             super().save(path, exclude=exclude, include=include)  # a stream: the caller's to manage
@@ -84,6 +88,7 @@ class CheckedLoad(BaseAlgorithm):
         **kwargs: Any,
     ) -> SelfCheckedLoad:
         check_saved_algorithm(cls, path)
+        cls._check_load_keywords(kwargs)
         return super().load(  # type: ignore[return-value]
             path,
             env=env,

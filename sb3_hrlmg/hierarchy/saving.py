@@ -13,18 +13,15 @@ from __future__ import annotations
 import inspect
 import io
 import pathlib
-from typing import Any, TypeVar
+from typing import Any
 
 import torch as th
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
-from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hrlmg.common.persistence import CheckedLoad
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.settings import ActuatorSettings
-
-SelfSavedHierarchy = TypeVar("SelfSavedHierarchy", bound="SavedHierarchy")
 
 
 class SavedHierarchy(CheckedLoad):
@@ -37,34 +34,16 @@ class SavedHierarchy(CheckedLoad):
     _level_counters: dict[str, dict[str, Any]]
 
     @classmethod
-    def load(  # type: ignore[override]
-        cls: type[SelfSavedHierarchy],
-        path: str | pathlib.Path | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> SelfSavedHierarchy:
-        """SB3's ``load``; ``kwargs`` replace the saved constructor arguments and settings by name
-        (``HRLMG.load(path, selector="nearest", horizon=10)``), and a name the constructor does not take
-        is refused (SB3 would set it as a stray attribute)."""
+    def _check_load_keywords(cls, kwargs: dict[str, Any]) -> None:
+        """``load``'s keywords replace the saved constructor arguments and settings by name
+        (``HRLMG.load(path, selector="nearest", horizon=10)``); a name the constructor does not take is
+        refused (SB3 would set it as a stray attribute)."""
         unknown = sorted(set(kwargs) - cls._constructor_arguments())
         if unknown:
             raise TypeError(
                 f"{cls.__name__}.load() got unexpected keyword argument(s) {unknown}: it takes the constructor's "
                 f"arguments (help({cls.__name__}))"
             )
-        return super().load(  # type: ignore[return-value]
-            path,
-            env=env,
-            device=device,
-            custom_objects=custom_objects,
-            print_system_info=print_system_info,
-            force_reset=force_reset,
-            **kwargs,
-        )
 
     @classmethod
     def _constructor_arguments(cls) -> set[str]:
