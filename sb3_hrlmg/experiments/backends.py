@@ -19,6 +19,7 @@ from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
+from sb3_hrlmg.common.processes import stop_with_parent
 from sb3_hrlmg.experiments.adoption import adopt_cell
 from sb3_hrlmg.experiments.checkpoints import find_checkpoint_model, is_finished
 from sb3_hrlmg.experiments.protocol import cell_result, run_cell
@@ -71,23 +72,6 @@ class _RayBackend:
             self.ray.shutdown()
 
 
-def _stop_with_parent(parent: int) -> None:
-    """A pool worker's initializer: end the worker once its parent (the command) is gone.
-
-    A ``kill -9`` of the command runs none of its clean-up, and its workers, re-parented, would go on
-    training and writing curve rows; a daemon thread checks the parent once a second. The worker ends
-    as by ``SIGTERM``: its cell resumes from its last checkpoint (saved whole) and the lock it leaves
-    is taken over by the next run.
-    """
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os.kill(os.getpid(), signal.SIGTERM)
-
-    threading.Thread(target=watch, name="stop-with-parent", daemon=True).start()
-
-
 class _ProcessBackend:
     """Cells in a local pool of processes (spawned, one process per cell, each ending with the command)."""
 
@@ -100,7 +84,7 @@ class _ProcessBackend:
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             max_tasks_per_child=1,
-            initializer=_stop_with_parent,
+            initializer=stop_with_parent,
             initargs=(os.getpid(),),
         )
 

@@ -76,6 +76,9 @@ class HAC(HierarchicalAlgorithm):
     :param goal_selection_strategy: "future" or "final".
     :param hindsight_across_subgoals: draw "future" hindsight goals across the subgoals of one option.
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
+    :param n_actors: actor processes that collect experience while this process trains (0: collect
+        and train in turn, bit-exact reproducible; see ``sb3_hrlmg.hierarchy.asynchronous``).
+    :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -128,6 +131,8 @@ class HAC(HierarchicalAlgorithm):
         goal_selection_strategy: str = "future",
         hindsight_across_subgoals: bool = False,
         torch_num_threads: int | None = 1,
+        n_actors: int = 0,
+        max_actor_lag: int = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -146,6 +151,8 @@ class HAC(HierarchicalAlgorithm):
             env,
             policy,
             actuator_settings=ActuatorSettings.from_arguments(settings_arguments, actuator_settings),
+            n_actors=n_actors,
+            max_actor_lag=max_actor_lag,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,

@@ -20,6 +20,7 @@ training loop over a VecEnv, logging, saving and loading (weights, optimisers, c
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
@@ -44,6 +45,7 @@ from sb3_hrlmg.common.vec_env import step_vec_env
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
+from sb3_hrlmg.hierarchy.asynchronous import ActorPacket, ActorPool, ingest_packet
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, HierarchyPolicy
@@ -139,6 +141,9 @@ class HierarchicalAlgorithm(SavedHierarchy):
     :param policy: "MultiInputPolicy" (the hierarchy's policy; kept for SB3/RL Zoo construction). SB3's
         positional order ``HRLMG("MultiInputPolicy", env)`` works as well as ``HRLMG(env)``.
     :param actuator_settings: the goal levels' settings (``None``: the defaults of :class:`ActuatorSettings`).
+    :param n_actors: actor processes that collect experience while this process trains (0: collect
+        and train in turn, bit-exact reproducible; see :mod:`sb3_hrlmg.hierarchy.asynchronous`).
+    :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -161,6 +166,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
         env: GymEnv | str | None,
         policy: str | type,
         actuator_settings: ActuatorSettings | None = None,
+        n_actors: int = 0,
+        max_actor_lag: int = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -181,6 +188,13 @@ class HierarchicalAlgorithm(SavedHierarchy):
             raise ValueError(
                 f"stats_window_size (episodes averaged in the logs) must be an integer >= 1, got {stats_window_size!r}"
             )
+        for argument, value in (("n_actors", n_actors), ("max_actor_lag", max_actor_lag)):
+            low = 0 if argument == "n_actors" else 1
+            if not is_integer(value) or value < low:
+                raise ValueError(f"{argument} must be an integer >= {low}, got {value!r}")
+        self.n_actors = int(n_actors)
+        self.max_actor_lag = int(max_actor_lag)
+        self._actor_pool: ActorPool | None = None
         settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
         # set before SB3's constructor, which stores the learning rate it is passed (the settings' own)
         self.actuator_settings = settings.with_policy_kwargs(policy_kwargs, name)
@@ -571,26 +585,108 @@ class HierarchicalAlgorithm(SavedHierarchy):
         if settings.torch_num_threads is not None:
             th.set_num_threads(settings.torch_num_threads)
         callback.on_training_start(locals(), globals())
-        self._rollout = self._new_rollout_state()
         try:
-            while self.num_timesteps < total_timesteps:
-                rollout = self.collect_rollouts(self.env, callback)
-                # one training phase per finished episode; a collection cut short counts as one
-                for _ in range(max(rollout.n_episodes, int(not rollout.continue_training))):
-                    self._episode_num += 1
-                    self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-                    gradient_steps = self._phase_gradient_steps()
-                    if self.num_timesteps >= settings.learning_starts:
-                        self.train(gradient_steps, settings.batch_size)
-                    if log_interval and self._episode_num % log_interval == 0:
-                        self._dump_logs()
-                if not rollout.continue_training:
-                    break
+            if self.n_actors:
+                self._learn_with_actors(callback, log_interval, reset_num_timesteps)
+            else:
+                self._rollout = self._new_rollout_state()
+                while self.num_timesteps < total_timesteps:
+                    rollout = self.collect_rollouts(self.env, callback)
+                    # one training phase per finished episode; a collection cut short counts as one
+                    self._training_phases(max(rollout.n_episodes, int(not rollout.continue_training)), log_interval)
+                    if not rollout.continue_training:
+                        break
         finally:
             self._rollout = None
             th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
+
+    def _training_phases(self, n_phases: int, log_interval: int | None) -> None:
+        """Run ``n_phases`` training phases (one per finished episode), dumping logs every ``log_interval`` episodes."""
+        settings = self.actuator_settings
+        assert settings.learning_starts is not None and settings.batch_size is not None
+        for _ in range(n_phases):
+            self._episode_num += 1
+            self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
+            gradient_steps = self._phase_gradient_steps()
+            if self.num_timesteps >= settings.learning_starts:
+                self.train(gradient_steps, settings.batch_size)
+            if log_interval and self._episode_num % log_interval == 0:
+                self._dump_logs()
+
+    # ------------------------------------------------------ asynchronous
+    def _learn_with_actors(self, callback: BaseCallback, log_interval: int | None, reset_num_timesteps: bool) -> None:
+        """``learn`` with ``n_actors`` actor processes collecting (:mod:`sb3_hrlmg.hierarchy.asynchronous`):
+        store each episode's packet, replay its steps to the callback, run the training phases the
+        synchronous loop would, and share the new weights."""
+        pool = self._actor_pool
+        if pool is None or not pool.alive():
+            if pool is not None:
+                pool.close()
+            self._actor_pool = pool = ActorPool(self, self.n_actors, self.max_actor_lag)
+        pool.begin(self.num_timesteps, self._total_timesteps, reset_num_timesteps)
+        stopped, finished = False, False
+        try:
+            for packet in pool.packets_until_done():
+                ingest_packet(self, packet)
+                self._steps_since_phase += packet.steps
+                if stopped:
+                    self.num_timesteps += packet.steps  # collected before the actors saw the stop
+                elif not self._replay_steps(packet, callback):
+                    stopped = True
+                    pool.stop()
+                # publications since the weights the packet was collected with: one per training phase
+                self.logger.record_mean("async/weight_lag", (pool.weights.version - packet.weights_version) // 2)
+                self.logger.record_mean("async/data_age_s", time.time() - (packet.started + packet.ended) / 2)
+                self._training_phases(max(packet.n_episodes, int(not packet.continue_training)), log_interval)
+                pool.publish()
+            finished = True
+        finally:
+            if not finished:  # an error or Ctrl-C: the actors may be mid-episode
+                pool.close()
+                self._actor_pool = None
+
+    def _replay_steps(self, packet: ActorPacket, callback: BaseCallback) -> bool:
+        """Count a packet's steps and call the callback's hooks for them as the synchronous loop does
+        (``on_step`` once per vector step, with ``dones`` and ``infos`` where episodes ended); return
+        False when the callback stops training (the packet's remaining steps are counted all the same)."""
+        callback.on_rollout_start()
+        no_dones = np.zeros(packet.n_envs, dtype=bool)
+        no_infos: list[dict[str, Any]] = [{} for _ in range(packet.n_envs)]
+        ends = {index: (dones, infos) for index, dones, infos in packet.episode_ends}
+        shown: np.ndarray | None = None
+        for index in range(packet.vec_steps):
+            self.num_timesteps += packet.n_envs
+            dones, infos = ends.get(index, (no_dones, no_infos))
+            if dones is not shown:
+                callback.update_locals({"dones": dones, "infos": infos, "done": bool(dones[0]), "info": infos[0]})
+                shown = dones
+            if not callback.on_step():
+                self.num_timesteps += (packet.vec_steps - index - 1) * packet.n_envs
+                return False
+        callback.on_rollout_end()
+        return True
+
+    def close_actors(self) -> None:
+        """End the actor processes of asynchronous training (they end with the model or the process
+        otherwise; the next ``learn`` starts new ones)."""
+        if self._actor_pool is not None:
+            self._actor_pool.close()
+            self._actor_pool = None
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        # actors step copies of the old environments
+        self.close_actors()
+        super().set_env(env, force_reset=force_reset)
+
+    def _collection_counter_values(self) -> dict[str, int]:
+        """Hook: the integer attributes that collecting increments (an actor sends their increments
+        with each packet, the learner adds them)."""
+        return {}
+
+    def _on_option_ingested(self, learner: str) -> None:
+        """Hook: an actor's option transition was written into ``learner``'s buffer (its schedules step)."""
 
     def train(self, gradient_steps: int, batch_size: int) -> None:
         """One training phase: ``gradient_steps`` updates of ``batch_size`` for every goal level
@@ -730,6 +826,10 @@ class HierarchicalAlgorithm(SavedHierarchy):
         """Record the episode statistics and every learner's scalars, then dump the logger."""
 
         def record_extra() -> None:
+            if self._actor_pool is not None:
+                learner_wait, actor_wait = self._actor_pool.take_timers()
+                self.logger.record("async/learner_wait", learner_wait)
+                self.logger.record("async/actor_wait", actor_wait)
             if self._recent_subgoal_hits:
                 self.logger.record("rollout/subgoal_hit_rate", safe_mean(list(self._recent_subgoal_hits)))
             self._record_logs()

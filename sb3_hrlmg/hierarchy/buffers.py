@@ -76,6 +76,36 @@ class StagedTransition(NamedTuple):
     relabel: bool
 
 
+class SequenceRows(NamedTuple):
+    """A closed sequence as arrays, ``n`` transitions each, in the order they were stored.
+
+    What :meth:`GoalSequenceBuffer.end_sequence` writes into the ring, or hands to the buffer's
+    ``sequence_sink`` in an actor process (:mod:`sb3_hrlmg.hierarchy.asynchronous`), whose learner
+    writes it with :meth:`GoalSequenceBuffer.write_rows`.
+
+    :param states: ``(n, state_dim)``.
+    :param goals: ``(n, goal_dim)``: the desired goals.
+    :param actions: ``(n, ...)``: the actions in the buffer's units.
+    :param next_states: ``(n, state_dim)``.
+    :param next_achieved: ``(n, goal_dim)``: the goals the next states achieve.
+    :param rewards: ``(n,)``.
+    :param dones: ``(n,)`` float: 1 where no bootstrap follows.
+    :param relabel: ``(n,)`` bool: whether hindsight may rewrite the transition.
+    """
+
+    states: np.ndarray
+    goals: np.ndarray
+    actions: np.ndarray
+    next_states: np.ndarray
+    next_achieved: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    relabel: np.ndarray
+
+    def __len__(self) -> int:  # type: ignore[override]
+        return int(self.rewards.shape[0])
+
+
 class GoalSequenceBuffer(DictReplayBuffer):
     """Hindsight replay buffer of one goal-conditioned level.
 
@@ -121,6 +151,9 @@ class GoalSequenceBuffer(DictReplayBuffer):
     :param optimize_memory_usage: unsupported, must be False.
     :param handle_timeout_termination: unused; time limits never set ``done`` here.
     """
+
+    #: where closed sequences go instead of the ring (an actor process's list; ``None``: the ring)
+    sequence_sink: list[SequenceRows] | None = None
 
     def __init__(
         self,
@@ -223,18 +256,39 @@ class GoalSequenceBuffer(DictReplayBuffer):
 
     def _write_sequence(self, sequence: list[StagedTransition]) -> None:
         sequence = sequence[-self.buffer_size :]  # a sequence longer than the ring keeps its end
-        n = len(sequence)
+        # in the ring's dtypes (what assigning into the ring casts to): an actor's packets stay small
+        state_dtype = self.observations["observation"].dtype
+        rows = SequenceRows(
+            np.stack([t.state for t in sequence]).astype(state_dtype, copy=False),
+            np.stack([t.goal for t in sequence]).astype(self.observations["desired_goal"].dtype, copy=False),
+            np.stack([t.action for t in sequence]).astype(self.actions.dtype, copy=False),
+            np.stack([t.next_state for t in sequence]).astype(state_dtype, copy=False),
+            np.stack([t.next_achieved for t in sequence]),
+            np.array([t.reward for t in sequence], dtype=self.rewards.dtype),
+            np.array([float(t.done) for t in sequence], dtype=self.dones.dtype),
+            np.array([t.relabel for t in sequence], dtype=bool),
+        )
+        if self.sequence_sink is not None:
+            self.sequence_sink.append(rows)
+        else:
+            self.write_rows(rows)
+
+    def write_rows(self, rows: SequenceRows) -> None:
+        """Write one closed sequence into the ring contiguously (an actor's, in asynchronous training)."""
+        if len(rows) > self.buffer_size:  # a sequence longer than the ring keeps its end
+            rows = SequenceRows(*(column[-self.buffer_size :] for column in rows))
+        n = len(rows)
         indices = (self.pos + np.arange(n)) % self.buffer_size  # (n,)
-        self.observations["observation"][indices, 0] = np.stack([t.state for t in sequence])
-        self.observations["desired_goal"][indices, 0] = np.stack([t.goal for t in sequence])
-        self.next_observations["observation"][indices, 0] = np.stack([t.next_state for t in sequence])
-        self.next_observations["desired_goal"][indices, 0] = np.stack([t.goal for t in sequence])
-        self.actions[indices, 0] = np.stack([t.action for t in sequence]).reshape(n, *self.actions.shape[2:])
-        self.rewards[indices, 0] = [t.reward for t in sequence]
-        self.dones[indices, 0] = [float(t.done) for t in sequence]
-        self.next_achieved[indices] = np.stack([t.next_achieved for t in sequence])
+        self.observations["observation"][indices, 0] = rows.states
+        self.observations["desired_goal"][indices, 0] = rows.goals
+        self.next_observations["observation"][indices, 0] = rows.next_states
+        self.next_observations["desired_goal"][indices, 0] = rows.goals
+        self.actions[indices, 0] = rows.actions.reshape(n, *self.actions.shape[2:])
+        self.rewards[indices, 0] = rows.rewards
+        self.dones[indices, 0] = rows.dones
+        self.next_achieved[indices] = rows.next_achieved
         self.seq_end[indices] = indices[-1]
-        self.relabel_allowed[indices] = [t.relabel for t in sequence]
+        self.relabel_allowed[indices] = rows.relabel
         if self.pos + n >= self.buffer_size:
             self.full = True
         self.pos = int((self.pos + n) % self.buffer_size)
@@ -303,6 +357,25 @@ class GoalSequenceBuffer(DictReplayBuffer):
         )
 
 
+class OptionRow(NamedTuple):
+    """One option's transition as the selector's buffer stores it.
+
+    :param obs: the unbatched selector observation the option began from.
+    :param next_obs: the one it ended on.
+    :param action: the goal index stored (the chosen one, or the one reached under the dynamic goal test).
+    :param reward: the selector's reward (paper Eq. 2) for ``action``.
+    :param terminated: no bootstrap from ``next_obs``.
+    :param steps: the option's primitive steps.
+    """
+
+    obs: dict[str, np.ndarray]
+    next_obs: dict[str, np.ndarray]
+    action: int
+    reward: float
+    terminated: bool
+    steps: int
+
+
 def selector_reward(outcome: OptionOutcome, action: int) -> float:
     """Paper Eq. 2: +1 when the mission is accomplished, 0 when the goal ``action`` was reached, else -1."""
     if outcome.mission_done:
@@ -326,6 +399,8 @@ class OptionReplayBuffer(DictReplayBuffer):
 
     #: the per-step discount of the samples' options (``None``: the DQN's ``gamma`` per option)
     step_gamma: float | None = None
+    #: where stored options go instead of the buffer (an actor process's list; ``None``: the buffer)
+    option_sink: list[OptionRow] | None = None
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -355,19 +430,26 @@ class OptionReplayBuffer(DictReplayBuffer):
         if dynamic_goal_test and not outcome.newly_reached[action] and outcome.first_reached >= 0:
             action = outcome.first_reached
             relabelled = True
-        reward = selector_reward(outcome, action)
-        batched_obs = {key: value[None] for key, value in obs.items()}
-        batched_next = {key: value[None] for key, value in next_obs.items()}
-        self.option_steps[self.pos] = outcome.steps  # before add() moves pos on
+        row = OptionRow(obs, next_obs, action, selector_reward(outcome, action), terminated, outcome.steps)
+        if self.option_sink is not None:
+            self.option_sink.append(row)
+        else:
+            self.write_option(row)
+        return action, relabelled
+
+    def write_option(self, row: OptionRow) -> None:
+        """Store one option's transition as :meth:`add_option` derived it (an actor's, in asynchronous training)."""
+        batched_obs = {key: value[None] for key, value in row.obs.items()}
+        batched_next = {key: value[None] for key, value in row.next_obs.items()}
+        self.option_steps[self.pos] = row.steps  # before add() moves pos on
         super().add(
             batched_obs,
             batched_next,
-            np.array([[action]]),
-            np.array([reward], dtype=np.float32),
-            np.array([terminated]),
+            np.array([[row.action]]),
+            np.array([row.reward], dtype=np.float32),
+            np.array([row.terminated]),
             [{}],
         )
-        return action, relabelled
 
     def _get_samples(  # type: ignore[override]
         self, batch_inds: np.ndarray, env: VecNormalize | None = None

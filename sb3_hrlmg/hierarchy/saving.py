@@ -68,7 +68,8 @@ class SavedHierarchy(CheckedLoad):
 
     def _excluded_save_params(self) -> list[str]:
         learners = [*self._goal_levels(), *self._other_learners()]
-        transient = ["_rollout", "_warned_before_learning_starts"]  # the running process's, not the model's
+        # the running process's, not the model's
+        transient = ["_rollout", "_warned_before_learning_starts", "_actor_pool"]
         return [*super()._excluded_save_params(), *learners, "actuator", "actuator_settings", *transient]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

@@ -133,6 +133,9 @@ class HRLMG(HierarchicalAlgorithm):
     :param goal_selection_strategy: "future" or "final".
     :param hindsight_across_subgoals: draw "future" hindsight goals across the subgoals of one option.
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
+    :param n_actors: actor processes that collect experience while this process trains (0: collect
+        and train in turn, bit-exact reproducible; see ``sb3_hrlmg.hierarchy.asynchronous``).
+    :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -207,6 +210,8 @@ class HRLMG(HierarchicalAlgorithm):
         goal_selection_strategy: str = "future",
         hindsight_across_subgoals: bool = False,
         torch_num_threads: int | None = 1,
+        n_actors: int = 0,
+        max_actor_lag: int = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -254,6 +259,8 @@ class HRLMG(HierarchicalAlgorithm):
             env,
             policy,
             actuator_settings=ActuatorSettings.from_arguments(settings_arguments, actuator_settings),
+            n_actors=n_actors,
+            max_actor_lag=max_actor_lag,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -438,10 +445,15 @@ class HRLMG(HierarchicalAlgorithm):
             outcome.mission_done if terminated is None else terminated,
             self.dynamic_goal_test,
         )
+        self._step_selector_schedules()
+        return relabelled
+
+    def _step_selector_schedules(self) -> None:
+        """Count one stored option for the selector: its exploration rate and target-network copies
+        follow the options stored (SB3's ``DQN._on_step``)."""
         self.selector.num_timesteps += 1
         self.selector._current_progress_remaining = self._current_progress_remaining
         self.selector._on_step()
-        return relabelled
 
     def _on_option_end(
         self, option_obs: dict[str, np.ndarray], final_obs: dict[str, np.ndarray], end: PursuitEnd, terminated: bool
@@ -453,6 +465,16 @@ class HRLMG(HierarchicalAlgorithm):
         self._total_options += 1
         self._relabelled_options += int(relabelled)
         self._relabelled_upper_transitions += end.relabelled_transitions
+
+    def _collection_counter_values(self) -> dict[str, int]:
+        return {
+            "_total_options": self._total_options,
+            "_relabelled_options": self._relabelled_options,
+            "_relabelled_upper_transitions": self._relabelled_upper_transitions,
+        }
+
+    def _on_option_ingested(self, learner: str) -> None:
+        self._step_selector_schedules()
 
     def _levels_in_training_order(self) -> Iterable[GoalLevel]:
         # the levels top first, as before the middle level existed
