@@ -26,9 +26,8 @@ runs the environments in actor processes and keeps only the updates in its own p
 Actors live as long as the model (kept across ``learn`` calls, as the environments' episodes are in
 synchronous training): ``model.close_actors()``, ``set_env``, the model's deletion, the end of the
 process or a ``kill -9`` of it end them (each watches its parent). A failed or killed actor stops
-``learn`` with an error that names it. The processes are started with ``forkserver`` where the
-platform has it, else ``spawn`` (as SB3's ``SubprocVecEnv``), so a script that trains with actors
-needs the usual ``if __name__ == "__main__":`` guard.
+``learn`` with an error that names it. The processes are started with ``spawn``, so a script that
+trains with actors needs the usual ``if __name__ == "__main__":`` guard, as with SB3's ``SubprocVecEnv``.
 """
 
 from __future__ import annotations
@@ -46,7 +45,7 @@ import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import partial
-from multiprocessing import get_all_start_methods, get_context
+from multiprocessing import get_context
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -407,8 +406,9 @@ def _without_monitor(spec: Any, name: str) -> Any:
 
 
 def start_method() -> str:
-    """``forkserver`` where the platform has it, else ``spawn`` (SB3's ``SubprocVecEnv`` choice)."""
-    return "forkserver" if "forkserver" in get_all_start_methods() else "spawn"
+    """``spawn``: a fresh interpreter per actor, whose parent is the learner itself (so it can watch
+    it), on every platform; the learner's torch threads and open files are not inherited."""
+    return "spawn"
 
 
 @dataclass
