@@ -17,6 +17,14 @@ groups:
     # grid ran, then adopted (their settings checked against the cells'): each cell folder holds its run
     # and adopted_seed<seed>.json naming the source, so they are finished cells of this grid
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
+  hrlmg_async:
+    algo: hrlmg
+    label: HRL-MG, asynchronous (1 actor)
+    # beyond the paper: the same defaults, collected by one actor process while this one trains
+    # (sb3_hrlmg.hierarchy.asynchronous); the same updates per step, weights at most 2 phases old
+    hyperparams: {n_actors: 1}
+    seeds: [0, 1]
+    paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
   hac:
     algo: hac
     label: HAC
