@@ -6,7 +6,9 @@ lowered to ``--warmup`` so that the timed part trains), trains ``--warmup`` step
 asynchronous runs this also starts the actors), then times ``learn(--steps)``. ``n_actors=0`` is the
 synchronous loop; ``--collect-only`` adds the synchronous loop without updates (``gradient_steps=0``),
 the rate a single core's physics and acting allow (the ceiling of one actor). Every run reports its
-level updates per primitive step, which must be the same in all of them::
+level updates per primitive step, which must be the same in all of them, and an asynchronous run the
+shares of its timed part the learner waited for packets and the actors for room in the queue (the
+side that waits less is the bottleneck)::
 
     python benchmarks/bench_async.py --actors 0 1 --collect-only --json benchmarks/results/bench_async_ant_2cores.json
     # a many-core machine (16 cores): one learner and up to 14 actors
@@ -56,13 +58,21 @@ def measure(args: argparse.Namespace, n_actors: int, gradient_steps: int | None)
     warmup_s = time.perf_counter() - started
     updates_before = model.bottom.model._n_updates
     steps_before = model.num_timesteps
+    if model._actor_pool is not None:
+        model._actor_pool.take_timers()  # count the waits of the timed part only
     started = time.perf_counter()
-    model.learn(args.steps, reset_num_timesteps=False)
+    model.learn(args.steps, reset_num_timesteps=False, log_interval=None)  # no dump resets the waits
     elapsed = time.perf_counter() - started
     steps = model.num_timesteps - steps_before
     updates = model.bottom.model._n_updates - updates_before
+    waits: dict[str, float] = {}
+    if model._actor_pool is not None:
+        learner_wait, actor_wait = model._actor_pool.take_timers()
+        # which side is the bottleneck: the one that waits less
+        waits = {"learner_wait_share": round(learner_wait, 3), "actor_wait_share": round(actor_wait, 3)}
     model.close_actors()
     return {
+        **waits,
         "n_actors": n_actors,
         "gradient_steps": model.actuator_settings.gradient_steps,
         "timed_steps": steps,

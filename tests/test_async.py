@@ -136,6 +136,24 @@ def test_callbacks_see_every_step_and_episode_and_can_stop_training(algorithm: t
     model.close_actors()
 
 
+def test_two_actors_on_two_environments_each_fill_one_buffer() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    env = make_vec_env("PointMultiGoal-v0", n_envs=2, env_kwargs={"n_goals": 2, "max_episode_steps": 50})
+    model = HRLMG(env, seed=0, n_actors=2, **TINY, **SELECTOR)
+    counter = CountingCallback()
+    model.learn(1_000, callback=counter)
+    model.close_actors()
+    # each actor stops at the run's budget as it sees it: at most one vector step of each beyond it
+    assert 1_000 <= model.num_timesteps <= 1_000 + 2 * 2
+    assert counter.steps * 2 == model.num_timesteps
+    assert model.bottom.buffer.size() == model.num_timesteps
+    assert counter.episodes >= 16
+    # the actors have their own seeds: the selector's first options differ in their goals' positions
+    obs = model.selector.replay_buffer.observations["desired_goals"][: model.selector.replay_buffer.size(), 0]
+    assert len({tuple(np.round(goals.ravel(), 4)) for goals in obs}) > counter.episodes // 2
+
+
 def test_lag_and_staleness_are_logged(tmp_path: Path) -> None:
     model = HRLMG(point_env(), seed=0, n_actors=1, **TINY, **SELECTOR)
     model.set_logger(configure(str(tmp_path), ["csv"]))

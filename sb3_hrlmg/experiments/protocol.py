@@ -12,7 +12,11 @@ arguments of the run), and the run is checkpointed, so a stopped run resumes whe
 The checkpoint of a seed is one folder, ``OUT/checkpoint_seed<seed>/``, replaced as a whole after every
 batch (:mod:`sb3_hrlmg.experiments.checkpoints`): the model, its replay buffers and the run's state. A
 run killed at any point resumes from the last complete checkpoint: the curve file is rewritten from the
-checkpoint's rows, and the model's counters and buffer sizes are checked against its state.
+checkpoint's rows, and the model's counters and buffer sizes are checked against its state. What the
+checkpoint does not hold (numpy's, torch's and Python's generators, the training environment, the test
+episodes) is seeded anew at every batch from the seed and the batch number (:func:`seed_batch`), so a
+run stopped and resumed is the uninterrupted run, curve row for row, on one environment and without
+actors (with several environments their episodes in progress are lost at a stop; actors add their lag).
 
 Every batch's ``learn`` gets the rest of the run's planned budget, ``min(max_steps, max_batches x
 batch_episodes x episode step limit)`` primitive steps, so that the schedules that follow the training
@@ -39,6 +43,7 @@ from __future__ import annotations
 import inspect
 import json
 import os
+import random
 import resource
 import subprocess
 import time
@@ -49,6 +54,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -150,6 +156,32 @@ class StopAfterEpisodes(BaseCallback):
         dones = self.locals.get("dones")
         self.finished += int(np.sum(dones)) if dones is not None else int(bool(self.locals.get("done")))
         return self.finished < self.n_episodes
+
+
+def seed_batch(model: BaseAlgorithm, seed: int, batch: int, reset_training_env: bool) -> int:
+    """Seed what a checkpoint does not hold at the start of batch ``batch + 1``, from ``(seed, batch)``
+    alone; return the seed of the batch's test episodes.
+
+    A checkpoint holds the model (weights, optimisers, counters, its own generators) and its buffers;
+    the process-wide generators (numpy's, torch's, Python's) and the environments are not in it. Drawn
+    anew from the seed and the batch number, in an uninterrupted run as in a resumed one, a run stopped
+    after batch k and resumed goes on exactly as the uninterrupted run (``tests/test_resume.py``).
+
+    :param reset_training_env: also seed the training environment and start its next episode afresh
+        (one environment: a batch ends with its episode, so nothing is cut). With several environments
+        the others are mid-episode; their episodes go on, and a resumed run differs from there.
+    """
+    numpy_seed, torch_seed, python_seed, env_seed, test_seed = (
+        int(value) for value in np.random.SeedSequence([seed, batch]).generate_state(5)
+    )
+    np.random.seed(numpy_seed)
+    th.manual_seed(torch_seed)
+    random.seed(python_seed)
+    if reset_training_env and model.env is not None:
+        model.env.seed(env_seed)
+        # learn resets the environment with that seed
+        model._last_obs = None  # type: ignore[assignment]
+    return test_seed
 
 
 def evaluate(model: BaseAlgorithm, env: gym.Env, n_episodes: int) -> dict[str, float]:
@@ -283,7 +315,8 @@ def train_cell(
     :param env_id: the registered environment id.
     :param env_kwargs: its keyword arguments (``n_goals``, ...).
     :param hyperparams: constructor arguments of the algorithm (``make_ddpg_her``'s for ``ddpg_her``).
-    :param seed: the seed of the model; the test environment is seeded with ``10_000 + seed``.
+    :param seed: the seed of the model; each batch's process-wide generators, training environment (one
+        environment) and test episodes are seeded from it and the batch number (:func:`seed_batch`).
     :param protocol: the batch protocol.
     :param out: the output folder (``curve_seed<seed>.jsonl`` and ``checkpoint_seed<seed>/``).
     :param resume: continue from the checkpoint in ``out`` when there is one (else start afresh).
@@ -336,7 +369,6 @@ def train_cell(
         training_kwargs = {**env_kwargs, **(train_env_kwargs or {})}
         env = make_training_env(algo, env_id, training_kwargs, 1 if agents else n_envs)
         eval_env = Monitor(make_env(algo, env_id, env_kwargs))
-        eval_env.reset(seed=10_000 + seed)
 
         batch, wall_offset, rows = 0, 0.0, []
         algorithm = entry.cls
@@ -389,6 +421,7 @@ def train_cell(
             batch < protocol.max_batches and model.num_timesteps < protocol.max_steps and not protocol.converged(rows)
         ):
             finished = 0
+            test_seed = seed_batch(model, seed, batch, reset_training_env=n_envs == 1 and not agents)
             if not evaluation_only:
                 budget = LEGACY_BATCH_BUDGET if planned is None else planned - int(model.num_timesteps)
                 if budget <= 0:
@@ -403,6 +436,7 @@ def train_cell(
                 )
                 batch, finished = batch + 1, stop.finished
             evaluation_only = False
+            eval_env.reset(seed=test_seed)
             result = evaluate(model, eval_env, protocol.test_episodes)
             previous = int(rows[-1]["train_episodes"]) if rows else 0
             wall_time_s = round(time.time() - start, 1)
