@@ -11,8 +11,9 @@ shares of its timed part the learner waited for packets and the actors for room 
 side that waits less is the bottleneck)::
 
     python benchmarks/bench_async.py --actors 0 1 --collect-only --json benchmarks/results/bench_async_ant_2cores.json
-    # a many-core machine (16 cores): one learner and up to 14 actors
+    # a many-core machine (16 cores): one learner and up to 14 actors, the learner on 1 or 2 threads
     python benchmarks/bench_async.py --actors 0 1 2 4 8 14 --collect-only --json bench_async_ant_16cores.json
+    python benchmarks/bench_async.py --actors 4 8 --learner-threads 2 --json bench_async_ant_16cores_2threads.json
 
 Run it with nothing else on the machine: on 2 cores the actor and the learner take one core each.
 """
@@ -46,6 +47,8 @@ def git_commit() -> str | None:
 def measure(args: argparse.Namespace, n_actors: int, gradient_steps: int | None) -> dict[str, Any]:
     """Train ``--warmup`` steps untimed, then time ``--steps`` more; the rate and the updates per step."""
     kwargs: dict[str, Any] = {} if gradient_steps is None else {"gradient_steps": gradient_steps}
+    if args.learner_threads is not None:
+        kwargs["torch_num_threads"] = args.learner_threads
     model = HRLMG(
         gym.make(args.env, n_goals=args.n_goals),
         seed=args.seed,
@@ -91,6 +94,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=12_000, help="timed steps of learn (whole episodes run)")
     parser.add_argument("--warmup", type=int, default=3_000, help="untimed steps first; learning starts there")
     parser.add_argument("--collect-only", action="store_true", help="also time the synchronous loop without updates")
+    parser.add_argument(
+        "--learner-threads", type=int, default=None, help="torch threads of the training process (default: 1)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None, help="write the results to this JSON file")
     args = parser.parse_args()
@@ -110,6 +116,7 @@ def main() -> None:
         "timed_steps": args.steps,
         "warmup_steps": args.warmup,
         "seed": args.seed,
+        "learner_threads": args.learner_threads,
         "commit": git_commit(),
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),

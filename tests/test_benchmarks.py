@@ -80,3 +80,20 @@ def test_the_level_update_benchmark_times_both_ways(tmp_path: Path) -> None:
         assert timings["sb3"] > 0 and timings["batched"] > 0 and timings["speedup"] > 0
     for runs in report["cpu_ms_per_update"].values():
         assert len(runs["sb3"]) == len(runs["batched"]) == 2
+
+
+def test_the_async_benchmark_times_both_loops_with_the_same_updates(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    bench = load_script("bench_async")
+    out = tmp_path / "bench.json"
+    argv = ["bench_async.py", "--env", "PointMultiGoal-v0", "--steps", "400", "--warmup", "200", "--actors", "0", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--collect-only", "--json", str(out)])
+    bench.main()
+    runs = json.loads(out.read_text())["runs"]
+    assert [(run["n_actors"], run["gradient_steps"]) for run in runs] == [(0, 40), (1, 40), (0, 0)]
+    synchronous, asynchronous, collect_only = runs
+    # the same schedule of updates in both loops: only where the steps are collected differs
+    assert synchronous["bottom_updates_per_step"] == pytest.approx(asynchronous["bottom_updates_per_step"], rel=0.35)
+    assert synchronous["bottom_updates_per_step"] > 0 and collect_only["bottom_updates_per_step"] == 0
+    assert {"learner_wait_share", "actor_wait_share", "speedup"} <= set(asynchronous)
