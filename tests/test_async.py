@@ -229,7 +229,9 @@ def test_save_load_keeps_the_mode_and_training_goes_on(tmp_path: Path) -> None:
     model.close_actors()
     loaded = HRLMG.load(tmp_path / "model", env=point_env())
     assert (loaded.n_actors, loaded.max_actor_lag, loaded._actor_pool) == (1, 2, None)
-    loaded.learn(200, reset_num_timesteps=False)
+    loaded.learn(0, reset_num_timesteps=False)  # nothing to collect: no actor is started
+    assert loaded._actor_pool is None
+    loaded.learn(200, reset_num_timesteps=False, progress_bar=True)
     assert loaded.num_timesteps == 500
     loaded.close_actors()
     synchronous = HRLMG.load(tmp_path / "model", env=point_env(), n_actors=0)

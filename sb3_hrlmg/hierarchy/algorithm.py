@@ -620,6 +620,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
         """``learn`` with ``n_actors`` actor processes collecting (:mod:`sb3_hrlmg.hierarchy.asynchronous`):
         store each episode's packet, replay its steps to the callback, run the training phases the
         synchronous loop would, and share the new weights."""
+        if self.num_timesteps >= self._total_timesteps:
+            return  # nothing to collect (learn(0)), as in the synchronous loop
         pool = self._actor_pool
         if pool is None or not pool.alive():
             if pool is not None:
