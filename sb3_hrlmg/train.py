@@ -3,7 +3,8 @@
     python -m sb3_hrlmg.train --algo hrlmg --env PointMultiGoal-v0 [-conf FILE] [zoo flags...]
 
 This registers the package's environments and algorithms (``hrlmg``, ``hac``, ``ddpg_her``,
-``qlearning``) with ``rl_zoo3``, fills in ``-conf zoo_configs/<algo>.yml`` when it is not given,
+``qlearning``) with ``rl_zoo3``, fills in ``-conf zoo_configs/<algo>.yml`` when it is not given (for
+stock ``ddpg`` and ``dqn`` on the package's environments: ``ddpg_her.yml``, the DDPG + HER baseline),
 and hands the command line to ``rl_zoo3.train.train()``: every zoo flag works (``-n``, ``--seed``,
 ``-f``, ``--tensorboard-log``, ``--eval-freq``, ``--save-freq``, ``-params``, ``--env-kwargs``,
 ``-optimize`` with ``--n-trials``, ``--storage``, ``--sampler``, ...) and the runs land in the zoo's
@@ -29,6 +30,18 @@ import yaml
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg.defaults import environment_defaults
 from sb3_hrlmg.zoo import ALGORITHMS, AlgorithmNotAvailableError, default_config, get_algorithm, register_with_zoo
+
+#: the stock SB3 algorithms whose entries for the package's environments are in :data:`BASELINE_CONFIG`
+BASELINE_ALGORITHMS = ("ddpg", "dqn")
+#: the zoo config of the stock DDPG + HER baseline (``zoo_configs/ddpg_her.yml``, installed with the package)
+BASELINE_CONFIG = "ddpg_her"
+
+
+def _config_entries(config: Path) -> set[str]:
+    """The environment ids a zoo config file has entries for."""
+    data = yaml.safe_load(config.read_text()) or {}
+    return set(data) if isinstance(data, dict) else set()
+
 
 #: the algorithm used when ``--algo`` is not given (the zoo's own default, ppo, has no config here)
 DEFAULT_ALGO = "hrlmg"
@@ -69,7 +82,12 @@ def prepare_argv(argv: list[str], default_algo: str = DEFAULT_ALGO) -> list[str]
         algo = default_algo
         argv = ["--algo", algo, *argv]
     if algo not in ALGORITHMS:
-        return argv  # a stock zoo algorithm (or a typo, which the zoo's parser reports)
+        # a stock zoo algorithm (or a typo, which the zoo's parser reports); DDPG and DQN on one of the
+        # package's environments take the installed DDPG + HER entries, the same from a wheel as from a checkout
+        baseline = default_config(BASELINE_CONFIG) if algo in BASELINE_ALGORITHMS else None
+        if known.conf_file is None and baseline is not None and known.env in _config_entries(baseline):
+            argv += ["-conf", str(baseline)]
+        return argv
     get_algorithm(algo)
     if known.conf_file is None:
         config = default_config(algo)

@@ -112,6 +112,12 @@ def test_prepare_argv_fills_in_the_default_config(tmp_path: Path, monkeypatch: p
     assert prepare_argv(["--env", ENV_ID]) == ["--algo", "hrlmg", "--env", ENV_ID, "-conf", str(config)]
     assert prepare_argv(["--algo", "hrlmg", "-conf", "mine.yml"]) == ["--algo", "hrlmg", "-conf", "mine.yml"]
     assert prepare_argv(["--algo", "ppo"]) == ["--algo", "ppo"]  # a stock zoo algorithm: the zoo's own config
+    # stock DDPG / DQN on the package's environments: the installed DDPG + HER entries (a wheel has them too)
+    baseline = str(config.with_name("ddpg_her.yml"))
+    assert prepare_argv(["--algo", "ddpg", "--env", ENV_ID]) == ["--algo", "ddpg", "--env", ENV_ID, "-conf", baseline]
+    maze = ["--algo", "dqn", "--env", "Maze2DMultiGoal-v0"]
+    assert prepare_argv(maze) == [*maze, "-conf", baseline]
+    assert prepare_argv(["--algo", "ddpg", "--env", "Pendulum-v1"]) == ["--algo", "ddpg", "--env", "Pendulum-v1"]
     # without the package data and the checkout's folder, -conf is required
     monkeypatch.setattr(zoo, "CONFIG_PACKAGE", "sb3_hrlmg.no_such_configs")
     monkeypatch.setattr(zoo, "CONFIG_DIR", tmp_path / "absent")
