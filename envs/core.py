@@ -219,9 +219,19 @@ def make_goal_test(
     if threshold is None:
         values = default if mode is GoalTestMode.BOX else np.full_like(default, default[0])
     else:
-        values = np.broadcast_to(np.asarray(threshold, dtype=np.float64), default.shape).copy()
-        if np.any(values <= 0) or not np.all(np.isfinite(values)):
-            raise ValueError(f"goal_threshold must be positive and finite, got {threshold}")
+        given = np.asarray(threshold)
+        goal_dim = default.shape[0]
+        if (
+            given.dtype.kind not in "iuf"  # a bool is no distance, nor a string
+            or given.shape not in ((), (goal_dim,))
+            or np.any(given <= 0)
+            or not np.all(np.isfinite(given))
+        ):
+            raise ValueError(
+                f"goal_threshold must be one positive finite number or {goal_dim} of them (one per goal "
+                f"dimension), got {threshold!r}"
+            )
+        values = np.broadcast_to(given.astype(np.float64), default.shape).copy()
     return GoalTest(values, mode)
 
 

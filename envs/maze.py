@@ -33,6 +33,7 @@ Conventions
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -576,6 +577,11 @@ class Maze2DMultiGoalEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(
+                f"options must be None or a dict with keys among ['start', 'goals'], got {options!r} "
+                f"({type(options).__name__})"
+            )
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = set(options) - {"start", "goals"}

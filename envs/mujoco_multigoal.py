@@ -9,6 +9,8 @@ lives here, written once.
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -48,6 +50,9 @@ class MujocoMultiGoalEnv(MujocoEnv):
     terminated or truncated; ``step`` raises a RuntimeError otherwise (Gymnasium leaves stepping a
     finished episode undefined; here it would keep reporting the last goal as reached).
 
+    An action outside the action space is clipped to it; the first such action of an environment
+    warns (a ``UserWarning`` naming the bounds), later ones pass silently.
+
     :param n_goals: number of desired goals per episode.
     :param max_episode_steps: step limit; ``None`` for the single-goal limit times ``n_goals``.
     :param goal_test: ``"box"`` (per-dimension thresholds, the default) or ``"euclidean"``.
@@ -55,10 +60,12 @@ class MujocoMultiGoalEnv(MujocoEnv):
         dimension; the radius in Euclidean mode); ``None`` keeps the task's default.
     :param n_subgoal_markers: number of (green) subgoal markers, see :meth:`set_subgoal_markers`.
     :param render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
-    :param width: width of rendered images.
-    :param height: height of rendered images.
-    :param camera_name: camera used for rendering; the top-down camera ``"top"`` by default.
-    :param camera_id: camera id used for rendering (instead of ``camera_name``).
+    :param width: width of rendered images, in pixels (>= 1).
+    :param height: height of rendered images, in pixels (>= 1).
+    :param camera_name: camera used for rendering, one of the model's (``"top"``, the top-down
+        camera and the default).
+    :param camera_id: camera id used for rendering (instead of ``camera_name``): -1 (the free
+        camera) to the model's last camera.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 0}
@@ -93,6 +100,9 @@ class MujocoMultiGoalEnv(MujocoEnv):
             raise ValueError(f"n_subgoal_markers must be an integer >= 0, got {n_subgoal_markers!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        for name, pixels in (("width", width), ("height", height)):
+            if isinstance(pixels, bool) or not isinstance(pixels, int | np.integer) or pixels < 1:
+                raise ValueError(f"{name} (of rendered images, in pixels) must be an integer >= 1, got {pixels!r}")
         self._n_subgoal_markers = n_subgoal_markers
         self.tracker = core.MultiGoalTracker(test, self._n_goals)
         goal_space = self._goal_spec.goal_space
@@ -111,6 +121,7 @@ class MujocoMultiGoalEnv(MujocoEnv):
             camera_id=camera_id,
             camera_name=camera_name,
         )
+        self._check_camera(camera_name, camera_id)
         self._goal_sites = np.array(
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f"goal_{i}") for i in range(self._n_goals)]
         )
@@ -122,6 +133,8 @@ class MujocoMultiGoalEnv(MujocoEnv):
         self._action_low = self.model.actuator_ctrlrange[:, 0].copy()
         self._action_high = self.model.actuator_ctrlrange[:, 1].copy()
         self._ctrl = np.zeros(self.model.nu, dtype=np.float64)
+        #: whether this environment has warned that it clipped an action (it warns once)
+        self._warned_clipping = False
         # phi(state) = clip(state[indices], low, high) of the goal projection, precomputed: the
         # same map as goal_spec.goal_projection without its per-call conversions.
         phi = self._goal_spec.goal_projection
@@ -132,6 +145,21 @@ class MujocoMultiGoalEnv(MujocoEnv):
         # True until reset() and again once an episode has ended: the goals are placeholders before
         # the first reset, and a finished episode has nothing left to reach
         self._needs_reset = True
+
+    def _check_camera(self, camera_name: str | None, camera_id: int | None) -> None:
+        """Refuse a camera the model does not have (MuJoCo would render from the free camera, or abort)."""
+        names = [self.model.camera(i).name for i in range(self.model.ncam)]
+        if camera_name is not None and (not isinstance(camera_name, str) or camera_name not in names):
+            raise ValueError(f"camera_name must be one of this model's cameras {names}, got {camera_name!r}")
+        if camera_id is not None and (
+            isinstance(camera_id, bool)
+            or not isinstance(camera_id, int | np.integer)
+            or not -1 <= camera_id < len(names)
+        ):
+            raise ValueError(
+                f"camera_id must be an integer in [-1, {len(names) - 1}] (-1: the free camera; cameras {names}), "
+                f"got {camera_id!r}"
+            )
 
     # --------------------------------------------------------------- task hooks
     def _build_goal_spec(self, goal_test: core.GoalTest) -> core.GoalSpec:
@@ -282,6 +310,11 @@ class MujocoMultiGoalEnv(MujocoEnv):
 
     def _draw_episode(self, options: dict[str, Any] | None) -> tuple[np.ndarray, np.ndarray]:
         options = {} if options is None else options
+        if not isinstance(options, Mapping):
+            raise ValueError(
+                f"options must be None or a dict with keys among {list(RESET_OPTIONS)}, got {options!r} "
+                f"({type(options).__name__})"
+            )
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; accepted: {list(RESET_OPTIONS)}")
@@ -295,6 +328,15 @@ class MujocoMultiGoalEnv(MujocoEnv):
             low, high = self._goal_extra_range()
             goals = self.arena.sample_goals(self.np_random, start, self._n_goals, self._goal_spec.goal_test, low, high)
         return start, goals
+
+    def _warn_clipped(self, action: np.ndarray) -> None:
+        self._warned_clipping = True
+        warnings.warn(
+            f"{type(self).__name__}: the action {action.tolist()} is outside the action space (low "
+            f"{self._action_low.tolist()}, high {self._action_high.tolist()}) and was clipped to it "
+            "(warned once per environment; later clipped actions pass silently)",
+            stacklevel=3,
+        )
 
     def _get_obs(self, state: np.ndarray, achieved: np.ndarray) -> dict[str, np.ndarray]:
         return {
@@ -364,6 +406,9 @@ class MujocoMultiGoalEnv(MujocoEnv):
         norm = ctrl @ ctrl
         if norm != norm:  # a NaN entry (clipping maps +-inf into range); cheaper than np.isnan().any()
             raise ValueError(f"action must not contain NaN, got {action}")
+        # list comparison: exact, and about 5x cheaper than numpy's on vectors of 2 to 8 entries
+        if not self._warned_clipping and ctrl.tolist() != action.tolist():
+            self._warn_clipped(action)
         self.do_simulation(ctrl, self.frame_skip)
         self._elapsed_steps += 1
         state = self._state()

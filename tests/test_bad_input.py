@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sb3_hrlmg import HAC, HRLMG
+from sb3_hrlmg import HAC, HRLMG, QLearning
 
 SETTINGS_INPUTS: list[tuple[str, Any]] = [
     # integers: NaN, infinities, fractions, strings and booleans are no count of steps
@@ -133,3 +133,69 @@ def test_predict_refuses_another_goal_count_for_a_learned_selector_only() -> Non
         model.predict(np.zeros(4))  # type: ignore[arg-type]
     rule = HRLMG.load(Path(__file__).resolve().parents[1] / "models" / "hrlmg_point2.zip", selector="nearest")
     rule.predict(three_goals, deterministic=True)  # a rule takes any number of goals
+
+
+def _maze_model() -> tuple[QLearning, dict[str, np.ndarray]]:
+    env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2)
+    obs, _ = env.reset(seed=0)
+    return QLearning(env, seed=0), obs
+
+
+@pytest.mark.parametrize("key", ["observation", "achieved_goal", "desired_goals", "reached"])
+def test_qlearning_predict_refuses_an_observation_without_a_key(key: str) -> None:
+    model, obs = _maze_model()
+    del obs[key]
+    with pytest.raises(ValueError, match=rf"keys \[.*\]; got one without \['{key}'\]"):
+        model.predict(obs, deterministic=True)
+    with pytest.raises(ValueError, match="a dict with keys"):
+        model.predict(np.zeros(11), deterministic=True)  # type: ignore[arg-type]
+
+
+QLEARNING_BATCHES: list[tuple[str, int]] = [("reached", 1), ("observation", 1), ("achieved_goal", 3)]
+
+
+@pytest.mark.parametrize("key, rows", QLEARNING_BATCHES, ids=[f"{k}:{r}" for k, r in QLEARNING_BATCHES])
+def test_qlearning_predict_refuses_entries_of_different_batch_sizes(key: str, rows: int) -> None:
+    model, obs = _maze_model()
+    batch = {name: np.stack([value, value]) for name, value in obs.items()}
+    batch[key] = np.stack([obs[key]] * rows)
+    with pytest.raises(ValueError, match=r"a batch of the same size, got shapes .*\(2, 2, 2\)"):
+        model.predict(batch, deterministic=True)
+    model.predict({name: np.stack([value, value]) for name, value in obs.items()}, deterministic=True)
+
+
+def test_qlearning_predict_refuses_another_observation_layout() -> None:
+    model, obs = _maze_model()
+    three_goals = {**obs, "desired_goals": np.concatenate([obs["desired_goals"], obs["desired_goals"][:1]])}
+    with pytest.raises(ValueError, match=r"'desired_goals' has shape \(3, 2\); this model's is \(2, 2\)"):
+        model.predict(three_goals, deterministic=True)
+
+
+BAD_SEEDS: list[Any] = ["a", 1.5, np.float64(2.0), True, -1, 2**32]
+
+
+@pytest.mark.parametrize("seed", BAD_SEEDS, ids=repr)
+def test_check_seed_names_seed_and_the_accepted_values(seed: Any) -> None:
+    from sb3_hrlmg.hierarchy.settings import check_seed
+
+    with pytest.raises(ValueError, match=r"HRLMG: seed must be None or an integer in \[0, 4294967295\]"):
+        check_seed(seed, "HRLMG")
+    with pytest.raises(ValueError, match=r"in \[0, 4294967291\]"):
+        check_seed(2**32 - 4, "HRLMG", headroom=4)  # the levels' seeds (seed + 4) must stay numpy seeds
+    assert check_seed(None, "HRLMG") is None
+    assert type(check_seed(np.int64(3), "HRLMG")) is int  # SB3's seeding refuses numpy integers
+
+
+@pytest.mark.parametrize("seed", BAD_SEEDS, ids=repr)
+def test_qlearning_refuses_a_seed_that_is_no_integer(seed: Any) -> None:
+    with pytest.raises(ValueError, match=r"QLearning: seed must be None or an integer in \[0, "):
+        QLearning(gym.make("Maze2DMultiGoal-v0", m=0), seed=seed)
+    assert QLearning(gym.make("Maze2DMultiGoal-v0", m=0), seed=np.int64(3)).seed == 3
+
+
+@pytest.mark.parametrize("algorithm", [HRLMG, HAC])
+def test_a_hierarchy_refuses_a_seed_that_is_no_integer(algorithm: type) -> None:
+    for seed in BAD_SEEDS:
+        with pytest.raises(ValueError, match="seed must be None or an integer"):
+            algorithm(_env(), seed=seed)
+    assert algorithm(_env(), seed=np.int64(3)).seed == 3

@@ -297,8 +297,9 @@ def test_bad_action_raises() -> None:
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ValueError):
         env.step(np.array([np.nan, 0.0], dtype=np.float32))
-    # Out-of-range actions are clipped to the action space.
-    env.step(np.array([5.0, -5.0], dtype=np.float32))
+    # Out-of-range actions are clipped to the action space, with a warning (once per environment).
+    with pytest.warns(UserWarning, match="clipped"):
+        env.step(np.array([5.0, -5.0], dtype=np.float32))
     np.testing.assert_array_equal(env.data.ctrl, [1.0, -1.0])
 
 

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 import sb3_hrlmg  # noqa: F401  (registers the environments)
 from sb3_hrlmg.diagnose import DIAGNOSES
+from sb3_hrlmg.diagnose.common import UsageError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,9 +33,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering where a diagnosis renders
-    importlib.import_module(f"sb3_hrlmg.diagnose.{DIAGNOSES[args.diagnosis]}").run(args)
+    try:
+        importlib.import_module(f"sb3_hrlmg.diagnose.{DIAGNOSES[args.diagnosis]}").run(args)
+    except UsageError as error:
+        parser.error(f"{args.diagnosis}: {error}")
 
 
 if __name__ == "__main__":

@@ -10,11 +10,77 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
+import gymnasium as gym
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_hrlmg.envs import ENV_ENTRY_POINTS
+from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 from sb3_hrlmg.registry import algorithm_names, entry_of, get_algorithm, load
+
+
+class UsageError(ValueError):
+    """A flag a diagnosis cannot run with (an environment it does not support, one that does not fit the
+    model): ``python -m sb3_hrlmg.diagnose`` reports it as a usage error, without a traceback."""
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any], supported: Sequence[str] | None = None, **fixed: Any) -> gym.Env:
+    """``gym.make(env_id, **fixed, **env_kwargs)`` for ``--env``, or a UsageError naming ``--env`` and the ids
+    accepted: ``supported``, or (``None``) any registered id.
+
+    :param fixed: keyword arguments the diagnosis sets itself (``n_goals``).
+    """
+    if supported is not None and env_id not in supported:
+        raise UsageError(f"--env {env_id!r}: this diagnosis supports {', '.join(supported)}")
+    if env_id not in gym.registry:
+        raise UsageError(
+            f"--env {env_id!r} is not a registered environment id; the package's are {', '.join(ENV_ENTRY_POINTS)}"
+        )
+    return gym.make(env_id, **fixed, **env_kwargs)
+
+
+def _mismatches(model: BaseAlgorithm, env: gym.Env) -> list[str]:
+    """How ``env``'s observations and actions differ from those ``model`` was trained on (empty: they fit)."""
+    mine, theirs = model.observation_space, env.observation_space
+    if not isinstance(theirs, spaces.Dict) or any(key not in theirs.spaces for key in MULTI_GOAL_KEYS):
+        return [f"observations without the multi-goal layout {list(MULTI_GOAL_KEYS)}"]
+    assert isinstance(mine, spaces.Dict)
+    found = []
+    for key, what in (("observation", "states"), ("achieved_goal", "goals")):
+        if mine[key].shape != theirs[key].shape:
+            found.append(f"{what} of shape {theirs[key].shape} (the model's: {mine[key].shape})")
+    ours, yours = model.action_space, env.action_space
+    if (type(ours), ours.shape, getattr(ours, "n", None)) != (type(yours), yours.shape, getattr(yours, "n", None)):
+        found.append(f"actions {yours} (the model's: {ours})")
+    return found
+
+
+def check_model_env(model: HierarchicalAlgorithm, env: gym.Env, env_id: str) -> None:
+    """A UsageError naming ``--env`` (or ``--n-goals``) unless ``env`` gives the observations and takes the
+    actions ``model`` was trained on; it lists the package's environments that would fit."""
+    found = _mismatches(model, env)
+    if found:
+        fitting = []
+        for other in ENV_ENTRY_POINTS:
+            candidate = gym.make(other)
+            if not _mismatches(model, candidate):
+                fitting.append(other)
+            candidate.close()
+        raise UsageError(
+            f"--env {env_id} does not fit the model: it has {'; '.join(found)}. The package's environments whose "
+            f"observations and actions fit the model: {', '.join(fitting) or 'none'} (with the model's --env-kwargs)"
+        )
+    goal_count = getattr(model.policy, "goal_count", None)
+    n_goals = int(env.observation_space["reached"].n)  # type: ignore[index]
+    if goal_count is not None and n_goals != goal_count:
+        raise UsageError(
+            f"--n-goals {n_goals}: this model's selector chooses among {goal_count} goals; pass --n-goals {goal_count}"
+        )
 
 
 def json_object(text: str) -> dict[str, Any]:

@@ -48,7 +48,9 @@ from sb3_hrlmg.diagnose.common import (
     add_episode_arguments,
     add_json_argument,
     add_model_arguments,
+    check_model_env,
     load_hierarchy,
+    make_env,
     recorded_args,
     write_json,
 )
@@ -56,6 +58,8 @@ from sb3_hrlmg.diagnose.stalls import add_stall_arguments, proxy_metrics
 
 #: positions of the torso height and the planar velocities in the Ant's 5-D subgoal (x, y, z, vx, vy)
 HEIGHT, VELOCITY = 2, slice(3, 5)
+#: the tasks this diagnosis reads: an ant that can fall, its 5-D subgoals (x, y, z, vx, vy)
+ANT_TASKS = ("AntMultiGoal-v0", "AntFourRoomsMultiGoal-v0")
 
 
 # ------------------------------------------------------------------ precursors
@@ -104,8 +108,9 @@ def precursors_report(
 
 
 def run_precursors(args: argparse.Namespace) -> None:
+    env = make_env(args.env, args.env_kwargs, ANT_TASKS, n_goals=args.n_goals)
     model = load_hierarchy(args.model, args.algo, **args.load_kwargs)
-    env = gym.make(args.env, n_goals=args.n_goals, **args.env_kwargs)
+    check_model_env(model, env, args.env)
     result = precursors_report(model, env, args.episodes, args.seed, args.window, args.stand_z)
     print(json.dumps(result), flush=True)
     if args.json:
@@ -163,13 +168,14 @@ def evaluate_setting(
 ) -> dict[str, Any]:
     """The metrics of ``args.episodes`` deterministic episodes with the top level's proposals clipped
     and the bottom level's actions scaled (a fresh copy of the model for each setting)."""
+    env = make_env(args.env, args.env_kwargs, ANT_TASKS, n_goals=args.n_goals)
     model = load_hierarchy(args.model, args.algo, **args.load_kwargs)
+    check_model_env(model, env, args.env)
     top = model.actuator.levels[-1]
     top.unscale = clipped_unscale(top.unscale, z_range, speed_cap)  # type: ignore[method-assign, assignment]
     if action_scale != 1.0:
         bottom = model.actuator.levels[0]
         bottom.unscale = scaled_unscale(bottom.unscale, action_scale)  # type: ignore[method-assign, assignment]
-    env = gym.make(args.env, n_goals=args.n_goals, **args.env_kwargs)
     start = time.time()
     records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
     setting = {"z_range": z_range, "speed_cap": speed_cap, "action_scale": action_scale}

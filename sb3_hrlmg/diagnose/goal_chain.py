@@ -40,7 +40,9 @@ from sb3_hrlmg.diagnose.common import (
     add_episode_arguments,
     add_json_argument,
     add_model_arguments,
+    check_model_env,
     load_hierarchy,
+    make_env,
     write_json,
 )
 
@@ -368,7 +370,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> None:
+    env = make_env(args.env, args.env_kwargs, n_goals=args.n_goals)
     model = load_hierarchy(args.model, args.algo, **args.load_kwargs)
+    check_model_env(model, env, args.env)
+    env.close()
     report = chain_report(model, args.env, args.n_goals, args.episodes, args.seed, args.env_kwargs)
     report["model"] = args.model
     report["env_kwargs"] = args.env_kwargs

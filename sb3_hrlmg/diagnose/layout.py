@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_hrlmg.diagnose.common import add_json_argument, positive_int, recorded_args, write_json
-from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
+from sb3_hrlmg.envs.maze import M_RANGE, Maze2DMultiGoalEnv
 from sb3_hrlmg.hrlmg import HRLMG
 
 
@@ -92,6 +92,15 @@ def markdown(rows: Sequence[dict[str, Any]], episodes: int) -> str:
     return "\n".join(lines)
 
 
+def difficulty(text: str) -> int:
+    """``--m``: a maze difficulty, an integer in ``M_RANGE``."""
+    value = int(text)
+    low, high = M_RANGE
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"must be in [{low}, {high}] (the grid side is 11 + 2 m), got {value}")
+    return value
+
+
 def goal_count(text: str) -> int:
     """``--n-goals``: 1 to 6 (the tour tries all n! orders)."""
     value = int(text)
@@ -102,7 +111,9 @@ def goal_count(text: str) -> int:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--layouts", nargs="+", default=["maze", "room"], choices=["maze", "room", "obstacles"])
-    parser.add_argument("--m", nargs="+", type=int, default=[0, 5, 10, 15, 19], help="difficulties, each in [0, 19]")
+    parser.add_argument(
+        "--m", nargs="+", type=difficulty, default=[0, 5, 10, 15, 19], help="difficulties, each in [0, 19]"
+    )
     parser.add_argument("--episodes", type=positive_int, default=1000, help="episodes drawn per row, >= 1")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode draws")
     parser.add_argument("--n-goals", type=goal_count, default=2, help="goals per episode (the tour tries every order)")

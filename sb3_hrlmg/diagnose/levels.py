@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_hrlmg.analysis.evaluation import run_episodes
-from sb3_hrlmg.diagnose.common import add_env_arguments, add_model_arguments, load_hierarchy
+from sb3_hrlmg.diagnose.common import add_env_arguments, add_model_arguments, check_model_env, load_hierarchy, make_env
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 
 
@@ -138,7 +138,8 @@ def run(args: argparse.Namespace) -> None:
     model = load_hierarchy(args.model, args.algo, **args.load_kwargs)
     bottom = model.actuator.levels[0]
     observation_space: Any = model.observation_space  # the multi-goal Dict space the model was trained on
-    env = gym.make(args.env, n_goals=int(observation_space["reached"].n), **args.env_kwargs)
+    env = make_env(args.env, args.env_kwargs, n_goals=int(observation_space["reached"].n))
+    check_model_env(model, env, args.env)
     goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
     rng = np.random.default_rng(args.seed)
     hits = trials = 0

@@ -29,7 +29,6 @@ import json
 import time
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from sb3_hrlmg.analysis.evaluation import EpisodeRecord, run_episodes
@@ -38,7 +37,9 @@ from sb3_hrlmg.diagnose.common import (
     add_episode_arguments,
     add_json_argument,
     add_model_arguments,
+    check_model_env,
     load_hierarchy,
+    make_env,
     recorded_args,
     write_json,
 )
@@ -70,8 +71,9 @@ def evaluate_setting(args: argparse.Namespace, redraws: int, noise: str) -> dict
     """The metrics of ``args.episodes`` deterministic episodes with ``null_subgoal_redraws=redraws``
     drawn with ``null_subgoal_redraw_noise=noise``."""
     overrides = {**args.load_kwargs, "null_subgoal_redraws": redraws, "null_subgoal_redraw_noise": noise}
+    env = make_env(args.env, args.env_kwargs, n_goals=args.n_goals)
     model = load_hierarchy(args.model, args.algo, **overrides)
-    env = gym.make(args.env, n_goals=args.n_goals, **args.env_kwargs)
+    check_model_env(model, env, args.env)
     start = time.time()
     records = run_episodes(model, env, args.episodes, deterministic=True, seed=args.seed)
     return {"null_subgoal_redraws": redraws, "null_subgoal_redraw_noise": noise, **proxy_metrics(records, args, start)}

@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_hrlmg.diagnose.common import (
+    UsageError,
     add_env_kwargs_argument,
     add_json_argument,
     add_model_arguments,
@@ -68,7 +69,17 @@ def choices_report(model: Any, env_kwargs: dict[str, Any], pairs: int, near: int
     upper = hierarchy.levels[-1]
     cells = upper.subgoal_cells  # (n_cells, 2), the free cells in the environment's order
     if cells is None:
-        raise ValueError("the model's top level does not pick subgoal cells: a maze model is needed")
+        raise UsageError(
+            "--model: the model's top level proposes continuous subgoals; upper-choices reads a maze model "
+            "(Maze2DMultiGoal-v0), whose top level picks among the maze's free cells"
+        )
+    if cells.shape != unwrapped.free_cells().shape or not np.array_equal(cells, unwrapped.free_cells()):
+        side = int(cells[:, 0].max()) + 2  # the free cells span the interior [1, n - 2]
+        raise UsageError(
+            f"--env-kwargs {env_kwargs}: this maze's free cells are not those of the model's maze "
+            f"({len(cells)} free cells on a {side} x {side} grid, m = {(side - 11) // 2}); pass the model's "
+            "m, layout and maze_seed"
+        )
     # the state of the agent on each free cell: the observation the environment gives there
     xy = cells.astype(np.int64)
     states = unwrapped.observation_table[xy[:, 1], xy[:, 0]]  # (n_cells, state_dim), the table is [y, x]

@@ -45,12 +45,12 @@ from sb3_hrlmg.common.vec_env import step_vec_env
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
-from sb3_hrlmg.hierarchy.asynchronous import ActorPacket, ActorPool, ingest_packet
+from sb3_hrlmg.hierarchy.asynchronous import SEED_STRIDE, ActorPacket, ActorPool, ingest_packet
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, HierarchyPolicy
 from sb3_hrlmg.hierarchy.saving import SavedHierarchy
-from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings, is_integer
+from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings, check_seed, is_integer
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
@@ -193,6 +193,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
             if not is_integer(value) or value < low:
                 raise ValueError(f"{argument} must be an integer >= {low}, got {value!r}")
         self.n_actors = int(n_actors)
+        # the learners are seeded up to seed + 4, actor k at seed + SEED_STRIDE * k
+        seed = check_seed(seed, name, headroom=4 + SEED_STRIDE * max(self.n_actors - 1, 0))
         self.max_actor_lag = int(max_actor_lag)
         self._actor_pool: ActorPool | None = None
         settings = actuator_settings if actuator_settings is not None else ActuatorSettings()

@@ -61,6 +61,27 @@ def is_number(value: object) -> bool:
     return isinstance(value, int | float | np.number) and not isinstance(value, bool) and not np.isnan(value)
 
 
+#: the largest seed numpy's legacy seeding (SB3's ``set_random_seed``) takes
+MAX_SEED = 2**32 - 1
+
+
+def check_seed(seed: object, owner: str, headroom: int = 0) -> int | None:
+    """``seed`` as an ``int`` (or ``None``), or a ValueError naming ``seed`` and the values it accepts.
+
+    :param seed: ``None`` (unseeded) or an integer in ``[0, MAX_SEED - headroom]``; numpy integers are
+        accepted (and returned as ``int``: SB3's seeding refuses them), booleans, floats and strings not.
+    :param owner: who takes the seed, for the message (e.g. "HRLMG").
+    :param headroom: the largest offset ``owner`` adds to the seed for its parts (levels, learners,
+        actors), each of which must stay a seed numpy takes.
+    """
+    largest = MAX_SEED - headroom
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed <= largest:
+        raise ValueError(f"{owner}: seed must be None or an integer in [0, {largest}], got {seed!r}")
+    return int(seed)
+
+
 @dataclass(frozen=True)
 class ActuatorSettings:
     """The settings of a goal hierarchy's levels (HRL-MG's actuator, HAC's levels).

@@ -13,6 +13,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_hrlmg.common.persistence import check_saved_algorithm
 from sb3_hrlmg.hierarchy.actuator import PursuitEnd
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
@@ -354,6 +355,9 @@ class HRLMG(HierarchicalAlgorithm):
         """Copy the actuator (weights and optimiser states of every goal level) of the HRLMG saved at
         ``path`` into this model; the selector is left as it is unless ``include_selector``
         (see ``actuator_from`` and ``transfer_selector``)."""
+        check_saved_algorithm(
+            HRLMG, path, purpose="actuator_from (transfer_actuator) copies the goal levels of a model saved by HRLMG"
+        )
         source = HRLMG.load(path, device=self.device)
         if include_selector:
             self._check_selector_source(source, path)

@@ -22,10 +22,11 @@ from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import CheckedLoad, check_env_set
 from sb3_hrlmg.common.vec_env import step_env
-from sb3_hrlmg.envs.core import check_multi_goal_space, goal_reward
+from sb3_hrlmg.envs.core import MULTI_GOAL_KEYS, check_multi_goal_space, goal_reward
 from sb3_hrlmg.envs.maze import Maze2DMultiGoalEnv
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hierarchy.selectors import first_unreached_goal
+from sb3_hrlmg.hierarchy.settings import check_seed
 
 SelfQLearning = TypeVar("SelfQLearning", bound="QLearning")
 
@@ -287,6 +288,7 @@ class QLearning(CheckedLoad):
     ) -> None:
         if policy_kwargs:
             raise ValueError("QLearning takes no policy_kwargs: the table's size follows from the maze")
+        seed = check_seed(seed, "QLearning")
         env, policy = env_and_policy(env, policy, self.policy_aliases)
         super().__init__(
             policy=policy,  # type: ignore[arg-type]
@@ -668,15 +670,54 @@ class QLearning(CheckedLoad):
         """Greedy actions from the table; with ``deterministic=False``, epsilon-greedy at the current epsilon.
 
         Takes one observation or a batch from a VecEnv; ``state`` and ``episode_start`` are passed
-        through (the policy has no memory).
+        through (the policy has no memory). An observation without a key of the multi-goal layout,
+        with an entry of another shape than the model's, or with entries of different batch sizes is
+        refused with a ValueError that names them.
         """
-        actions, state = self.policy.predict(observation, state, episode_start, deterministic=True)
+        checked = self._checked_observation(observation)
+        actions, state = self.policy.predict(checked, state, episode_start, deterministic=True)
         if not deterministic and self.exploration_rate > 0:
             flat = np.array(actions).reshape(-1)
             explore = self._rng.random(flat.shape[0]) < self.exploration_rate
             flat[explore] = self._rng.integers(int(self.action_space.n), size=int(explore.sum()))  # type: ignore[attr-defined]
             actions = flat.reshape(np.shape(actions))
         return actions, state
+
+    def _checked_observation(self, observation: Any) -> dict[str, np.ndarray]:
+        """``observation`` as a dict of arrays, refused with a ValueError that says what is wrong unless it
+        is one maze observation of this model's layout, or a batch of them with one batch size."""
+        if not isinstance(observation, Mapping) or any(key not in observation for key in MULTI_GOAL_KEYS):
+            got = (
+                f"one without {[key for key in MULTI_GOAL_KEYS if key not in observation]}"
+                if isinstance(observation, Mapping)
+                else type(observation).__name__
+            )
+            raise ValueError(
+                f"predict takes a multi-goal observation, a dict with keys {list(MULTI_GOAL_KEYS)}; got {got}"
+            )
+        space = self.observation_space
+        assert isinstance(space, spaces.Dict)
+        arrays = {key: np.asarray(observation[key]) for key in MULTI_GOAL_KEYS}
+        batch_sizes: dict[str, int | None] = {}
+        for key, value in arrays.items():
+            shape = space[key].shape
+            assert shape is not None
+            if value.shape == shape:
+                batch_sizes[key] = None
+            elif value.ndim == len(shape) + 1 and value.shape[1:] == shape:
+                batch_sizes[key] = value.shape[0]
+            else:
+                batched = ", ".join(["batch", *(str(size) for size in shape)])
+                raise ValueError(
+                    f"predict: '{key}' has shape {value.shape}; this model's is {shape} for one observation, "
+                    f"({batched}) for a batch"
+                )
+        if len(set(batch_sizes.values())) > 1:
+            shapes = {key: value.shape for key, value in arrays.items()}
+            raise ValueError(
+                f"predict: the entries must be one observation or a batch of the same size, got shapes {shapes}"
+            )
+        return arrays
 
     # ------------------------------------------------------------ persistence
 
