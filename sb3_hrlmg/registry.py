@@ -177,8 +177,12 @@ def saved_entry(path: str | pathlib.Path | io.BufferedIOBase) -> AlgorithmEntry 
         if entry.saved_marker is not None and entry.saved_marker in saved:
             return entry
     policy = saved.get("policy_class", {})
+    module = policy.get("__module__") if isinstance(policy, dict) else None
+    # DDPG's policies are TD3's (DQN's MultiInputPolicy, of the maze's DQN + HER, is not)
+    if module == "stable_baselines3.td3.policies":
+        return ALGORITHMS["ddpg_her"]
     text = json.dumps(policy) if isinstance(policy, dict) else str(policy)
-    if "TD3Policy" in text or "MultiInputPolicy" in text:
+    if module is None and "TD3Policy" in text:  # a policy recorded without its module
         return ALGORITHMS["ddpg_her"]
     return None
 

@@ -280,3 +280,21 @@ def test_asynchronous_training_learns_the_point_task() -> None:
     model.close_actors()
     success = summarize(run_episodes(model, gym.make("PointMultiGoal-v0"), 50, seed=100))["success_rate"]["mean"]
     assert success >= 0.9, success
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"n_actors": -1}, r"n_actors must be an integer >= 0"),
+        ({"max_actor_lag": 0.5}, r"max_actor_lag must be an integer >= 1"),
+        ({"seed": "a"}, r"seed must be None or an integer"),
+        ({"stats_window_size": 0}, r"stats_window_size .* must be an integer >= 1"),
+    ],
+)
+def test_load_checks_its_overrides_as_the_constructor_does(
+    kwargs: dict[str, Any], message: str, tmp_path: Path
+) -> None:
+    HRLMG(point_env(), **TINY).save(tmp_path / "model")
+    with pytest.raises(ValueError, match=message):
+        HRLMG.load(tmp_path / "model", **kwargs)
+    assert HRLMG.load(tmp_path / "model", seed=np.int64(5), n_actors=2).seed == 5

@@ -43,3 +43,19 @@ def test_the_table_answers_every_tool() -> None:
     # each entry's class imports and names itself as the table says
     for entry in ALGORITHMS.values():
         assert entry.cls.__name__ == entry.class_name
+
+
+def test_a_stock_dqn_zip_is_not_taken_for_the_ddpg_baseline(tmp_path: Path) -> None:
+    from stable_baselines3 import DDPG, DQN
+
+    from sb3_hrlmg.baselines.her import make_ddpg_her, make_dqn_her
+
+    dqn = make_dqn_her(gym.make("Maze2DMultiGoal-v0", m=0, n_goals=1), buffer_size=200, learning_starts=0)
+    dqn.save(tmp_path / "dqn_her")
+    ddpg = make_ddpg_her(gym.make("PointMultiGoal-v0", n_goals=1), buffer_size=200, learning_starts=0)
+    ddpg.save(tmp_path / "ddpg_her")
+    assert isinstance(dqn, DQN) and isinstance(ddpg, DDPG)
+    assert saved_entry(tmp_path / "dqn_her.zip") is None
+    assert saved_entry(tmp_path / "ddpg_her.zip") is get_algorithm("ddpg_her")
+    with pytest.raises(ValueError, match="not a model saved by one of the package's algorithms"):
+        sb3_hrlmg.load(tmp_path / "dqn_her.zip")

@@ -126,6 +126,22 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
     )
 
 
+def checked_run_arguments(
+    owner: str, seed: Any = None, n_actors: Any = 0, max_actor_lag: Any = 1, stats_window_size: Any = 100
+) -> int | None:
+    """Check the arguments of a hierarchy's run that are not settings (the constructor's, and ``load``'s
+    overrides of them), each named with its accepted values in a ValueError; return the seed as an int."""
+    if not is_integer(stats_window_size) or stats_window_size < 1:
+        raise ValueError(
+            f"stats_window_size (episodes averaged in the logs) must be an integer >= 1, got {stats_window_size!r}"
+        )
+    for argument, value, low in (("n_actors", n_actors, 0), ("max_actor_lag", max_actor_lag, 1)):
+        if not is_integer(value) or value < low:
+            raise ValueError(f"{argument} must be an integer >= {low}, got {value!r}")
+    # the learners are seeded up to seed + 4, actor k at seed + SEED_STRIDE * k
+    return check_seed(seed, owner, headroom=4 + SEED_STRIDE * max(int(n_actors) - 1, 0))
+
+
 class HierarchicalAlgorithm(SavedHierarchy):
     """Base class of the package's goal hierarchies, and their shared constructor; see the module
     docstring for the hooks.
@@ -184,17 +200,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 "times its action half-range and with random_action_prob uniform actions; pass action_noise_std=... "
                 "(and random_action_prob=0.0 for noise alone)"
             )
-        if not is_integer(stats_window_size) or stats_window_size < 1:
-            raise ValueError(
-                f"stats_window_size (episodes averaged in the logs) must be an integer >= 1, got {stats_window_size!r}"
-            )
-        for argument, value in (("n_actors", n_actors), ("max_actor_lag", max_actor_lag)):
-            low = 0 if argument == "n_actors" else 1
-            if not is_integer(value) or value < low:
-                raise ValueError(f"{argument} must be an integer >= {low}, got {value!r}")
+        seed = checked_run_arguments(name, seed, n_actors, max_actor_lag, stats_window_size)
         self.n_actors = int(n_actors)
-        # the learners are seeded up to seed + 4, actor k at seed + SEED_STRIDE * k
-        seed = check_seed(seed, name, headroom=4 + SEED_STRIDE * max(self.n_actors - 1, 0))
         self.max_actor_lag = int(max_actor_lag)
         self._actor_pool: ActorPool | None = None
         settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
@@ -241,6 +248,15 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 f"{name}=...)"
             )
         super().__setattr__(name, value)
+
+    @classmethod
+    def _check_run_keywords(cls, kwargs: dict[str, Any]) -> None:
+        names = ("seed", "n_actors", "max_actor_lag", "stats_window_size")
+        given = {name: kwargs[name] for name in names if name in kwargs}
+        if given:
+            seed = checked_run_arguments(cls.__name__, **given)
+            if "seed" in kwargs:
+                kwargs["seed"] = seed
 
     # ------------------------------------------------------------ hooks
     def _levels_in_training_order(self) -> Iterable[GoalLevel]:

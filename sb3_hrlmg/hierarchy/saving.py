@@ -44,6 +44,12 @@ class SavedHierarchy(CheckedLoad):
                 f"{cls.__name__}.load() got unexpected keyword argument(s) {unknown}: it takes the constructor's "
                 f"arguments (help({cls.__name__}))"
             )
+        cls._check_run_keywords(kwargs)
+
+    @classmethod
+    def _check_run_keywords(cls, kwargs: dict[str, Any]) -> None:
+        """Hook: check ``load``'s overrides of the arguments the constructor checks itself (SB3's
+        ``load`` sets them without the constructor)."""
 
     @classmethod
     def _constructor_arguments(cls) -> set[str]:
