@@ -71,8 +71,12 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     learned = {g.actuator_from for g in table3.groups if g.hyperparams.get("transfer_selector")}
     assert swapped == learned and swapped
     fig5 = load_experiment("fig5")
-    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg"]
-    assert all(len(g.seeds) >= 3 and g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
+    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg", "hrlmg"]
+    assert all(g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
+    # the paper's three methods with 3 seeds; beside them HRL-MG with one actor (asynchronous), 2 seeds
+    assert all(len(g.seeds) >= 3 for g in fig5.groups if g.name != "hrlmg_async")
+    asynchronous = next(g for g in fig5.groups if g.name == "hrlmg_async")
+    assert (asynchronous.hyperparams, asynchronous.seeds) == ({"n_actors": 1}, (0, 1))
     fig4 = load_experiment("fig4")
     assert {g.env_kwargs["m"] for g in fig4.groups} == {0, 5, 10, 15, 19}
     assert {g.algo for g in fig4.groups} == {"hrlmg", "qlearning"}

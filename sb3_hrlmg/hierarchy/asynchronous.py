@@ -473,7 +473,7 @@ class ActorPool:
         self.running = 0
         self.timers = _Timers()
         # the processes and shared blocks go with the model, at the latest
-        self._finalizer = weakref.finalize(self, ActorPool._release, self.processes, 2.0)
+        self._finalizer = weakref.finalize(self, ActorPool._release, self.processes, self.commands, 2.0)
         ready = 0
         deadline = time.time() + START_TIMEOUT_SECONDS
         while ready < n_actors:
@@ -563,15 +563,15 @@ class ActorPool:
             return
         self.closed = True
         self.control.set_stop(True)
-        if not self.running:
-            for commands, process in zip(self.commands, self.processes, strict=True):
-                if process.exitcode is None:
-                    with contextlib.suppress(OSError, ValueError):  # a queue already closed
-                        commands.put(("close",))
         self._finalizer()
 
     @staticmethod
-    def _release(processes: list[Any], wait_seconds: float) -> None:
+    def _release(processes: list[Any], commands: list[Any], wait_seconds: float) -> None:
+        # an actor between learn calls reads the command and ends; one still collecting is terminated
+        for queue_of_commands, process in zip(commands, processes, strict=True):
+            if process.exitcode is None:
+                with contextlib.suppress(OSError, ValueError):  # a queue already closed
+                    queue_of_commands.put(("close",))
         deadline = time.time() + wait_seconds
         for process in processes:
             process.join(timeout=max(deadline - time.time(), 0.0))
