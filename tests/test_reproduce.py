@@ -574,3 +574,19 @@ def test_the_table_counts_batches_of_the_protocol_the_cells_ran_under(tmp_path: 
     assert summaries and all(summary.group.protocol.max_batches == 7 for summary in summaries)
     planned = {group.protocol.max_batches for group in experiment.groups}
     assert 7 not in planned  # the grid file's own count is another
+
+
+def test_the_table_shows_each_cells_curve_at_the_quarters_of_the_protocol(tmp_path: Path) -> None:
+    assert tables.milestone_batches(20) == [5, 10, 15, 20]
+    assert tables.milestone_batches(5) == [1, 2, 4, 5]
+    assert tables.milestone_batches(2) == []
+    experiment = parse_experiment(
+        "quarters", {"defaults": {**TINY, "protocol": {"max_batches": 4}}, "groups": {"g": {}}}
+    )
+    (cell,) = experiment.cells()
+    folder = tmp_path / cell.name
+    folder.mkdir(parents=True)
+    rows = [{"batch": b, "success_rate": b / 10, "timesteps": 100 * b, "wall_time_s": 36.0 * b} for b in (1, 2, 3)]
+    (folder / f"curve_seed{cell.seed}.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    lines = tables.milestone_lines(experiment, [cell], tmp_path)
+    assert lines[-1] == f"| {cell.name} | 0.10 | 0.20 | 0.30 | - | 300 | 0.03 h |"

@@ -275,6 +275,37 @@ def write_figure(experiment: Experiment, cells: Sequence[Cell], root: str | Path
     return plot_learning_curves(runs, Path(root) / "curves.png", title=f"{experiment.name}: test success per batch")
 
 
+def milestone_batches(max_batches: int) -> list[int]:
+    """The batches a curve is shown at in the tables: its quarters (``[5, 10, 15, 20]`` of 20 batches)."""
+    return sorted({round(max_batches * quarter / 4) for quarter in range(1, 5)} - {0}) if max_batches >= 4 else []
+
+
+def milestone_lines(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> list[str]:
+    """Each cell's test success at the quarters of the longest protocol (rows of its curve), with its
+    steps and wall-clock so far: how fast each seed learned, which the final batch alone does not say."""
+    batches = milestone_batches(max((cell.protocol.max_batches for cell in cells), default=0))
+    lines: list[str] = []
+    for cell in cells:
+        rows = {int(row["batch"]): row for row in cell_rows(root, cell)}
+        if not rows:
+            continue
+        last = rows[max(rows)]
+        values = [f"{rows[batch]['success_rate']:.2f}" if batch in rows else "-" for batch in batches]
+        hours = float(last["wall_time_s"]) / 3600
+        lines.append(f"| {cell.name} | {' | '.join(values)} | {int(last['timesteps']):,} | {hours:.2f} h |")
+    if not batches or not lines:
+        return []
+    return [
+        "",
+        f"Test success per cell after batches {', '.join(str(batch) for batch in batches)} (each cell's curve), "
+        "with its steps and wall-clock at its last batch:",
+        "",
+        f"| cell | {' | '.join(f'batch {batch}' for batch in batches)} | steps | wall-clock |",
+        f"|---|{'---:|' * (len(batches) + 2)}",
+        *lines,
+    ]
+
+
 def write_table(experiment: Experiment, cells: Sequence[Cell], root: str | Path) -> tuple[Path, Path]:
     """Write ``ROOT/table.md`` and ``ROOT/table.json``, and ``ROOT/curves.png`` where there are curves
     (:func:`write_figure`); returns the table's paths."""
@@ -283,7 +314,8 @@ def write_table(experiment: Experiment, cells: Sequence[Cell], root: str | Path)
     write_figure(experiment, cells, root)
     summaries = summarize_groups(experiment, cells, root)
     markdown, data = root / "table.md", root / "table.json"
-    markdown.write_text(markdown_table(experiment, summaries))
+    milestones = milestone_lines(experiment, cells, root)
+    markdown.write_text(markdown_table(experiment, summaries) + "".join(line + "\n" for line in milestones))
     data.write_text(
         json.dumps(
             {
@@ -300,6 +332,8 @@ def write_table(experiment: Experiment, cells: Sequence[Cell], root: str | Path)
 __all__ = [
     "GroupSummary",
     "markdown_table",
+    "milestone_batches",
+    "milestone_lines",
     "paired_comparison_lines",
     "paired_comparisons",
     "summarize_groups",
