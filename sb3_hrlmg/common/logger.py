@@ -57,6 +57,12 @@ def record_finished_episodes(
     model._update_info_buffer(infos, dones)
     for info, done in zip(infos, dones, strict=True):
         if done:
+            if "goals_reached" not in info:
+                raise ValueError(
+                    f"{type(model).__name__} reads info['goals_reached'] (the goals reached so far, an int) at the end "
+                    "of every episode, and this environment's info has none (MultiGoalTracker.info gives it): see "
+                    "docs/extending.md, 'your own environment'"
+                )
             goals_reached.append(int(info["goals_reached"]))
 
 

@@ -323,7 +323,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
     def _read_environment(self) -> None:
         assert self.env is not None
         self._check_observation_layout()
-        goal_spec = self.env.get_attr("goal_spec")[0]
+        goal_spec = self._checked_goal_spec()
         if self.goal_spec is not None and not same_goal_spec(self.goal_spec, goal_spec):
             raise ValueError("the environment's goal_spec differs from the one this model was trained with")
         self.goal_spec = goal_spec
@@ -334,6 +334,48 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 "terminate_on_fall=True needs environments with a set_terminate_on_fall method (the package's "
                 f"Ant tasks); {env_id or 'this environment'} has none: use terminate_on_fall=False"
             )
+
+    def _checked_goal_spec(self) -> GoalSpec:
+        """The environment's ``goal_spec``, checked against its spaces; a ValueError naming the missing
+        or mismatched piece of the contract (docs/extending.md) otherwise."""
+        assert self.env is not None
+        name, contract = type(self).__name__, "see docs/extending.md, 'your own environment'"
+        for attribute, what in (
+            ("goal_spec", "a sb3_hrlmg.envs.GoalSpec: the goal and subgoal spaces, projections and tests"),
+            ("max_episode_steps", "the episode's step limit, an int"),
+        ):
+            if not self.env.has_attr(attribute):
+                raise ValueError(
+                    f"{name} needs env.unwrapped.{attribute} ({what}); this environment has none: {contract}"
+                )
+        goal_spec = self.env.get_attr("goal_spec")[0]
+        if not isinstance(goal_spec, GoalSpec):
+            raise ValueError(f"{name}: env.unwrapped.goal_spec must be a sb3_hrlmg.envs.GoalSpec, got {goal_spec!r}")
+        space = self.observation_space
+        assert isinstance(space, spaces.Dict)
+        state_dim = int(space["observation"].shape[-1])  # type: ignore[index]
+        n_goals = int(space["reached"].n)  # type: ignore[index,attr-defined]
+        expected = {
+            "achieved_goal": (goal_spec.goal_dim,),
+            "desired_goals": (n_goals, goal_spec.goal_dim),
+        }
+        for key, shape in expected.items():
+            found = space[key].shape
+            if found != shape:
+                raise ValueError(
+                    f"{name}: the observation's {key!r} has shape {found}, but goal_spec's goal space "
+                    f"makes it {shape} (n_goals = {n_goals}, goal_dim = {goal_spec.goal_dim}): {contract}"
+                )
+        for label, projection, dim in (
+            ("goal_projection", goal_spec.goal_projection, goal_spec.goal_dim),
+            ("subgoal_projection", goal_spec.subgoal_projection, goal_spec.subgoal_dim),
+        ):
+            if len(projection.indices) != dim or any(not 0 <= i < state_dim for i in projection.indices):
+                raise ValueError(
+                    f"{name}: goal_spec.{label} must select {dim} entries of the {state_dim}-entry state "
+                    f"(indices in [0, {state_dim})), got indices {projection.indices}: {contract}"
+                )
+        return goal_spec
 
     def _resolve_settings(self) -> None:
         """Resolve the settings against the goal spec and, where there is one, the environment.
@@ -818,7 +860,14 @@ class HierarchicalAlgorithm(SavedHierarchy):
         assert self.env is not None
         n_envs = self.env.num_envs
         new_obs, rewards, dones, infos = step_vec_env(self.env, actions)
-        newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)  # (n_envs, n_goals)
+        try:
+            newly_reached = np.stack([info["newly_reached"] for info in infos]).astype(bool)  # (n_envs, n_goals)
+        except KeyError:
+            raise ValueError(
+                f"{type(self).__name__} reads info['newly_reached'] (the goals reached on the step, (n_goals,) bool) "
+                "after every step, and this environment's info has none (MultiGoalTracker.info gives it): see "
+                "docs/extending.md, 'your own environment'"
+            ) from None
         self.num_timesteps += n_envs
         next_states = new_obs["observation"]
         terminated = dones
