@@ -314,8 +314,10 @@ def _actor_main(settings: _ActorSettings, weights_block: Any, control_block: Any
             model._rollout = model._new_rollout_state()
             waited = 0.0
             while True:
-                version = weights.read_into(version)
-                _refresh_acting(model)
+                newest = weights.read_into(version)
+                if newest != version:  # the numpy copies only when the weights changed
+                    version = newest
+                    _refresh_acting(model)
                 model._update_current_progress_remaining(model.num_timesteps, model._total_timesteps)
                 callback.vec_steps, callback.episode_ends = 0, []
                 counters_before = model._collection_counter_values()
