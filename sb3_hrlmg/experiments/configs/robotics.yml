@@ -13,6 +13,9 @@
 #   (median step 102), 20% at half the range, 0% at 0.3; the package's HAC ant (gear 16) in none
 #   (`python benchmarks/ant_falls.py`, benchmarks/results/ant_falls.json). Random torques are what the
 #   levels act with before they learn, and in 30% of their steps after.
+# * the ant cells collect in one actor process while this one trains (n_actors 1, the asynchronous mode of
+#   sb3_hrlmg.hierarchy.asynchronous: the same updates per step, weights at most 2 phases old), so a 3M-step
+#   cell takes both cores for about an hour instead of one core for about 2.5 h.
 # Stock SB3: SAC + HER with SB3's SAC defaults and the package's update schedule, 40 updates after every
 # episode (make_sac_her), the same steps and test protocol.
 # A cell of the hierarchies ends once 5 test batches in a row reach 0.95 (converged_success); the
@@ -63,25 +66,25 @@ groups:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 2}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hac_antmaze_umaze_n1:
     algo: hac
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hac_antmaze_umaze_n2:
     algo: hac
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 2}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   sac_her_antmaze_umaze_n1:
     algo: sac_her
