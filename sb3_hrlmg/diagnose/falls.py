@@ -55,11 +55,17 @@ from sb3_hrlmg.diagnose.common import (
     write_json,
 )
 from sb3_hrlmg.diagnose.stalls import add_stall_arguments, proxy_metrics
+from sb3_hrlmg.envs import ROBOTICS_ENV_IDS
 
 #: positions of the torso height and the planar velocities in the Ant's 5-D subgoal (x, y, z, vx, vy)
 HEIGHT, VELOCITY = 2, slice(3, 5)
 #: the tasks this diagnosis reads: an ant that can fall, its 5-D subgoals (x, y, z, vx, vy)
-ANT_TASKS = ("AntMultiGoal-v0", "AntFourRoomsMultiGoal-v0")
+ANT_TASKS = (
+    "AntMultiGoal-v0",
+    "AntFourRoomsMultiGoal-v0",
+    # the Gymnasium ant in Gymnasium-Robotics' mazes (sb3_hrlmg.envs.robotics), the same 5-D subgoal
+    *(env_id for env_id in ROBOTICS_ENV_IDS if "AntMaze" in env_id),
+)
 
 
 # ------------------------------------------------------------------ precursors

@@ -13,6 +13,11 @@
 #   (median step 102), 20% at half the range, 0% at 0.3; the package's HAC ant (gear 16) in none
 #   (`python benchmarks/ant_falls.py`, benchmarks/results/ant_falls.json). Random torques are what the
 #   levels act with before they learn, and in 30% of their steps after.
+#   Test episodes act with the deterministic torques at 0.6 of that (deterministic_action_scale, the
+#   four-rooms default; a test-time setting, training is unchanged): on the batch-17 checkpoint of a first
+#   HRL-MG 1-goal run without it, test falls 0.60 -> 0.00 at the same success (0.10; 20 episodes,
+#   `python -m sb3_hrlmg.diagnose falls proxy --env sb3_hrlmg/AntMaze_UMaze-v5 --n-goals 1 --action-scale
+#   1.0 0.6`, results/reproduce/robotics/antmaze_test_torques.json).
 # * the ant cells collect in one actor process while this one trains (n_actors 1, the asynchronous mode of
 #   sb3_hrlmg.hierarchy.asynchronous: the same updates per step, weights at most 2 phases old), so a 3M-step
 #   cell takes both cores for about an hour instead of one core for about 2.5 h.
@@ -66,25 +71,25 @@ groups:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 2}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hac_antmaze_umaze_n1:
     algo: hac
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   hac_antmaze_umaze_n2:
     algo: hac
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 2}
-    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, n_actors: 1}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   sac_her_antmaze_umaze_n1:
     algo: sac_her
