@@ -13,7 +13,17 @@ machine's load hits all alike); the rate is the median over the repeats:
   ``--n-envs`` environments of a ``DummyVecEnv`` stepped together, with ``--hyperparams`` over the
   defaults (e.g. another ``batch_size``).
 
-All train from step ``--learning-starts`` on, so the rate includes learning. Prints one JSON
+All train from step ``--learning-starts`` on, so the rate includes learning. A run's first steps are
+not its costliest: until the levels succeed, episodes run to their step limit and the updates per step
+stay below their cap. ``--warm-steps N`` learns ``N`` steps untimed first and times the next ``--steps``
+(at m = 5, 300,000 steps is past the first successes of a fig4 cell), with the schedules of a run of
+``--planned-steps``. ``--against-commit REV`` times the 'after' configuration of this working tree and
+of a checkout of ``REV`` (a temporary git worktree), alternately, each repeat in its own process: a
+change's speed-up in one run::
+
+    python benchmarks/bench_maze_learner.py --m 5 --warm-steps 300000 --steps 50000 \\
+        --planned-steps 2000000 --repeats 3 --against-commit eb37e49
+ Prints one JSON
 object with the load average beside the numbers: steps per second of wall-clock and of the
 process's CPU time (on a loaded machine the latter is the steadier measure of the code's cost);
 ``--configurations`` picks some of them. ``--profile before`` (or another) instead runs that
@@ -50,6 +60,8 @@ import os
 import pstats
 import shutil
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -61,7 +73,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
-import sb3_hrlmg  # noqa: F401  (registers the environments)
+import sb3_hrlmg  # (registers the environments)
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.experiments.protocol import git_commit
 from sb3_hrlmg.hierarchy import levels
@@ -96,26 +108,58 @@ def learner_as_before() -> Iterator[None]:
         yield
 
 
+class _TimedWindow(BaseCallback):
+    """Times ``learn`` from its ``start``-th primitive step to ``start + steps`` (wall-clock and CPU), then stops it."""
+
+    def __init__(self, start: int, steps: int) -> None:
+        super().__init__()
+        self.start, self.steps = start, steps
+        self.begun: tuple[float, float, int, int] | None = None  # wall, CPU, steps, episodes at the start
+        self.result: dict[str, float] = {}
+
+    def _on_training_start(self) -> None:
+        if self.start == 0:
+            self._begin()
+
+    def _begin(self) -> None:
+        self.begun = (time.perf_counter(), time.process_time(), self.model.num_timesteps, self.model._episode_num)
+
+    def _on_step(self) -> bool:
+        if self.begun is None:
+            if self.model.num_timesteps >= self.start:
+                self._begin()
+            return True
+        if self.model.num_timesteps - self.begun[2] < self.steps:
+            return True
+        wall, cpu, steps, episodes = self.begun
+        self.result = {
+            "seconds": time.perf_counter() - wall,
+            "cpu_seconds": time.process_time() - cpu,
+            "steps": self.model.num_timesteps - steps,
+            "episodes": self.model._episode_num - episodes,
+        }
+        return False
+
+
 def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
-    """Train one ``configuration`` for ``args.steps`` primitive steps; return its steps and seconds."""
+    """Train one ``configuration`` for ``args.warm_steps`` primitive steps untimed, then ``args.steps``
+    timed; return its steps and seconds."""
     before = configuration == "before"
     n_envs = 1 if before else args.n_envs
     env = make_vec_env("Maze2DMultiGoal-v0", n_envs=n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
     kwargs: dict[str, Any] = {"learning_starts": args.learning_starts, "seed": args.seed}
     kwargs.update(BEFORE_UPDATES if before else json.loads(args.hyperparams))
     model = HRLMG(env, **kwargs)
+    window = _TimedWindow(args.warm_steps, args.steps)
     with learner_as_before() if before else contextlib.nullcontext():
-        start, start_cpu = time.perf_counter(), time.process_time()
-        model.learn(args.steps)
-        elapsed, elapsed_cpu = time.perf_counter() - start, time.process_time() - start_cpu
+        # the schedules run over a run of args.planned_steps (at least the steps made here)
+        model.learn(max(args.planned_steps, args.warm_steps + args.steps), callback=window)
+    assert window.result, "learn ended before the timed window did"
     return {
         "n_envs": n_envs,
         "gradient_steps": model.actuator_settings.gradient_steps,
         "batch_size": model.actuator_settings.batch_size,
-        "steps": model.num_timesteps,
-        "episodes": model._episode_num,
-        "seconds": elapsed,
-        "cpu_seconds": elapsed_cpu,
+        **window.result,
     }
 
 
@@ -189,6 +233,66 @@ def time_from_checkpoint(args: argparse.Namespace) -> dict[str, Any]:
         "commit": git_commit(),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "runs": runs,
+        "note": args.note,
+    }
+
+
+def _rate_in(tree: Path, args: argparse.Namespace) -> dict[str, Any]:
+    """One repeat of the 'after' configuration in a subprocess that imports the package from ``tree``."""
+    command = [sys.executable, str(Path(__file__).resolve()), "--configurations", "after", "--repeats", "1"]
+    for option in ("m", "n_envs", "steps", "learning_starts", "seed", "warm_steps", "planned_steps", "hyperparams"):
+        command += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
+    environment = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run(command, cwd=tree, env=environment, capture_output=True, text=True, check=True)
+    result = json.loads(done.stdout)
+    return {**result["runs"]["after"], "commit": result["commit"], "package": result["package"]}
+
+
+def compare_commit(args: argparse.Namespace) -> dict[str, Any]:
+    """The 'after' configuration of this working tree against a checkout of ``args.against_commit``
+    (a git worktree, removed after), ``args.repeats`` times each in rotated order, each repeat in its
+    own process: the same script and settings, only the package's code differs."""
+    here = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as temp:
+        tree = Path(temp) / "tree"
+        git = ["git", "-C", str(here), "worktree"]
+        subprocess.run([*git, "add", "--detach", str(tree), args.against_commit], check=True, capture_output=True)
+        try:
+            # the package's folders kept at the repository's top level (setup.cfg's package_dir)
+            for name in ("envs", "zoo_configs"):
+                link = tree / "sb3_hrlmg" / name
+                if not link.exists():
+                    link.symlink_to(Path("..") / name)
+            trees = {"working_tree": here, "against": tree}
+            timings: dict[str, list[dict[str, Any]]] = {name: [] for name in trees}
+            order = list(trees)
+            for repeat in range(args.repeats):
+                shift = repeat % len(order)
+                for name in order[shift:] + order[:shift]:
+                    timings[name].append(_rate_in(trees[name], args))
+        finally:
+            subprocess.run([*git, "remove", "--force", str(tree)], check=False, capture_output=True)
+    runs = {
+        name: {
+            "commit": results[0]["commit"],
+            "package": results[0]["package"],
+            "steps_per_second": round(statistics.median(r["steps_per_second"] for r in results), 1),
+            "steps_per_second_per_repeat": [r["steps_per_second"] for r in results],
+            "steps_per_cpu_second": round(statistics.median(r["steps_per_cpu_second"] for r in results), 1),
+            "steps_per_cpu_second_per_repeat": [r["steps_per_cpu_second"] for r in results],
+        }
+        for name, results in timings.items()
+    }
+    return {
+        "benchmark": "bench_maze_learner --against-commit",
+        "arguments": vars(args),
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "runs": runs,
+        "speedup": {
+            "wall": round(runs["working_tree"]["steps_per_second"] / runs["against"]["steps_per_second"], 2),
+            "cpu": round(runs["working_tree"]["steps_per_cpu_second"] / runs["against"]["steps_per_cpu_second"], 2),
+        },
         "note": args.note,
     }
 
@@ -270,6 +374,22 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=8, help="environments of the 'after' configuration")
     parser.add_argument("--steps", type=int, default=20_000, help="primitive steps per run (all envs together)")
     parser.add_argument("--learning-starts", type=int, default=2_000)
+    parser.add_argument(
+        "--warm-steps",
+        type=int,
+        default=0,
+        help="steps learnt untimed before the timed ones: a run past its first successes (e.g. 300000 at m = 5), "
+        "where short episodes bring the updates to their cap, instead of a run's first steps",
+    )
+    parser.add_argument(
+        "--planned-steps", type=int, default=0, help="the run's budget the schedules follow (at least the steps made)"
+    )
+    parser.add_argument(
+        "--against-commit",
+        default=None,
+        help="instead: the 'after' configuration of this working tree and of a checkout of this commit, "
+        "alternately in subprocesses (the same script, the other package): the learner before and after a change",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
@@ -297,6 +417,9 @@ def main() -> None:
     )
     args = parser.parse_args()
 
+    if args.against_commit is not None:
+        print(json.dumps(compare_commit(args), indent=2))
+        return
     if args.from_checkpoint is not None:
         print(json.dumps(time_from_checkpoint(args), indent=2))
         return
@@ -342,6 +465,8 @@ def main() -> None:
             {
                 "benchmark": "bench_maze_learner",
                 "arguments": vars(args),
+                "commit": git_commit(),
+                "package": str(Path(sb3_hrlmg.__file__).resolve().parent),
                 "cpu_count": os.cpu_count(),
                 "load_average_1min": round(os.getloadavg()[0], 2),
                 "runs": runs,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -29,6 +30,24 @@ def test_the_maze_learner_benchmark_times_both_learners(monkeypatch: pytest.Monk
     assert set(report["runs"]) == {"before", "after"}
     assert before["steps"] >= 300 and after["steps"] >= 300
     assert report["speedup"]["after/before"]["wall"] > 0 and report["speedup"]["after/before"]["cpu"] > 0
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="needs git (a worktree of the commit)")
+def test_the_maze_learner_benchmark_times_this_tree_against_a_commit_past_warm_steps(
+    monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    bench = load_script("bench_maze_learner")
+    argv = ["bench_maze_learner.py", "--m", "0", "--warm-steps", "300", "--steps", "200", "--learning-starts", "250"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--n-envs", "2", "--repeats", "1", "--against-commit", "HEAD"])
+    bench.main()
+    report = json.loads(capsys.readouterr().out)
+    runs = report["runs"]
+    assert set(runs) == {"working_tree", "against"}
+    # each side imported its own tree's package: the commit's checkout is another folder
+    assert runs["against"]["package"] != runs["working_tree"]["package"]
+    assert runs["against"]["commit"].split("-")[0] == runs["working_tree"]["commit"].split("-")[0]
+    assert all(run["steps_per_second"] > 0 and run["steps_per_cpu_second"] > 0 for run in runs.values())
+    assert report["speedup"]["wall"] > 0
 
 
 def test_the_maze_learner_benchmark_times_one_update_both_ways(monkeypatch: pytest.MonkeyPatch, capsys) -> None:

@@ -222,6 +222,37 @@ def test_goal_values_are_the_greedy_q_values_of_the_network() -> None:
     assert [bottom.value_of_reaching_in(k) for k in (1, 2, 3)] == pytest.approx([0.0, -1.0, -1.9])
 
 
+def test_goal_values_follow_new_weights_and_new_goals_after_the_cached_goal_side() -> None:
+    """``goal_values`` keeps the goals' side of the first layer between calls; new weights (a training
+    phase's ``refresh_inference``) and other goals, even in the same array, are seen."""
+    env = Maze2DMultiGoalEnv(m=0)
+    bottom = maze_bottom_level(env)
+    cells = env.goal_spec.subgoal_cells
+    assert cells is not None
+    state = env.observation_table[int(cells[3, 1]), int(cells[3, 0])]
+
+    def torch_values(goals: np.ndarray) -> np.ndarray:
+        obs = {
+            "observation": th.as_tensor(np.repeat(state[None], len(goals), axis=0), dtype=th.float32),
+            "desired_goal": th.as_tensor(goals, dtype=th.float32),
+        }
+        with th.no_grad():
+            return bottom.model.policy.q_net(obs).max(dim=1).values.numpy()  # type: ignore[union-attr]
+
+    before = bottom.goal_values(state, cells)
+    with th.no_grad():
+        for parameter in bottom.model.policy.q_net.parameters():
+            parameter.add_(0.05 * th.randn_like(parameter))
+    bottom.refresh_inference()
+    after = bottom.goal_values(state, cells)
+    np.testing.assert_allclose(after, torch_values(cells), atol=1e-4)
+    assert not np.allclose(after, before, atol=1e-3)
+    goals = cells.copy()
+    bottom.goal_values(state, goals)
+    goals[:] = goals[::-1]  # the same array, other goals
+    np.testing.assert_allclose(bottom.goal_values(state, goals), after[::-1], atol=1e-5)
+
+
 def test_greedy_choice_keeps_to_allowed_cells_and_exploration_does_not() -> None:
     env = Maze2DMultiGoalEnv(m=0)
     level = maze_upper_level(env, random_action_prob=1.0)

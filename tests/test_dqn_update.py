@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from unittest import mock
 
 import gymnasium as gym
 import numpy as np
@@ -13,6 +14,7 @@ from torch import nn
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.hierarchy.fast.dqn import (
     autograd_dqn_updates,
+    dqn_train,
     numpy_dqn_updates,
     numpy_greedy_values,
     numpy_phase_inputs,
@@ -147,3 +149,62 @@ def test_unique_rows_groups_equal_rows_and_survives_a_collision(monkeypatch: pyt
     np.testing.assert_array_equal(representatives, np.arange(4))
     np.testing.assert_array_equal(inverse, np.arange(4))
     assert unique_rows(np.zeros((0, 2)))[0].shape == (0,)
+
+
+def _selector_with_options(step_gamma: float | None) -> HRLMG:
+    """An HRL-MG on the maze whose selector buffer holds a few hundred options (no updates yet)."""
+    model = HRLMG("Maze2DMultiGoal-v0", seed=0, learning_starts=10**9, selector_step_gamma=step_gamma)
+    model.learn(3_000)
+    assert model.selector.replay_buffer is not None and model.selector.replay_buffer.size() > 20
+    return model
+
+
+@pytest.mark.parametrize("step_gamma", [None, 0.99])
+def test_the_selectors_phase_equals_dqn_train_on_the_same_minibatches(step_gamma: float | None) -> None:
+    """``dqn_train`` (one draw for the phase, numpy's updates) against SB3's ``DQN.train`` fed the same
+    minibatches one at a time: the same parameters, optimizer state and counters, to rounding."""
+    model = _selector_with_options(step_gamma)
+    fast, reference = model.selector, copy.deepcopy(model.selector)
+    buffer = fast.replay_buffer
+    assert buffer is not None
+    buffer.step_gamma = reference.replay_buffer.step_gamma = step_gamma  # type: ignore[union-attr]
+    gradient_steps, batch_size = 6, 32
+    data = buffer.sample(gradient_steps * batch_size)
+    assert (data.discounts is None) == (step_gamma is None)
+
+    def minibatch(index: int) -> object:
+        rows = slice(index * batch_size, (index + 1) * batch_size)
+        return type(data)(
+            {key: value[rows] for key, value in data.observations.items()},  # type: ignore[union-attr]
+            data.actions[rows],
+            {key: value[rows] for key, value in data.next_observations.items()},  # type: ignore[union-attr]
+            data.dones[rows],
+            data.rewards[rows],
+            None if data.discounts is None else data.discounts[rows],
+        )
+
+    draws = iter(range(gradient_steps))
+    with (
+        mock.patch.object(type(buffer), "sample", lambda self, size, env=None: data),
+        mock.patch.object(fast, "train", side_effect=AssertionError("dqn_train fell back to DQN.train")),
+    ):
+        dqn_train(fast, gradient_steps, batch_size)
+    with mock.patch.object(type(buffer), "sample", lambda self, size, env=None: minibatch(next(draws))):
+        reference.train(gradient_steps, batch_size)
+    assert fast._n_updates == reference._n_updates == gradient_steps
+    for mine, theirs in zip(fast.policy.parameters(), reference.policy.parameters(), strict=True):
+        th.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-6)
+    mine_state = fast.policy.optimizer.state_dict()["state"]
+    their_state = reference.policy.optimizer.state_dict()["state"]
+    for key in their_state:
+        th.testing.assert_close(mine_state[key]["exp_avg"], their_state[key]["exp_avg"], rtol=1e-5, atol=1e-6)
+
+
+def test_the_selectors_phase_falls_back_to_dqn_train_where_numpy_does_not_compute_it() -> None:
+    """An optimizer numpy's path does not take (here SGD) leaves the phase to ``DQN.train``."""
+    model = _selector_with_options(None)
+    selector = model.selector
+    selector.policy.optimizer = th.optim.SGD(selector.policy.q_net.parameters(), lr=1e-3)
+    with mock.patch.object(selector, "train") as train:
+        dqn_train(selector, 3, 16)
+    train.assert_called_once_with(gradient_steps=3, batch_size=16)

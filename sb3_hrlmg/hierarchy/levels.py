@@ -225,6 +225,16 @@ class GoalLevel:
         self.model = self._make_model(device, seed)
         self.buffer: GoalSequenceBuffer = self.model.replay_buffer  # type: ignore[assignment]
         self._key_order = list(self.view.observation_space.spaces.keys())  # type: ignore[attr-defined]
+        # each entry's width in the network input (encoded or flat)
+        dims = {"observation": state_space.shape[0], "desired_goal": goal_space.shape[0]}
+        self._input_widths = {
+            key: self.encodings[key].output_dim if key in self.encodings else dims[key] for key in dims
+        }
+        # each entry's rows of the first layer, in the features extractor's key order
+        offsets = np.cumsum([0, *(self._input_widths[key] for key in self._key_order)])
+        self._input_entries = {key: slice(offsets[i], offsets[i + 1]) for i, key in enumerate(self._key_order)}
+        # goal_values' cache: (the last goals, the network copy, the goals' side of its first layer)
+        self._goal_part: tuple[np.ndarray, NumpyMLP, np.ndarray] | None = None
         if isinstance(action_space, spaces.Box):
             self._low = action_space.low.astype(np.float64)
             self._half_range = (action_space.high.astype(np.float64) - self._low) / 2.0
@@ -292,20 +302,23 @@ class GoalLevel:
         layer sees the ``m`` states and the ``n`` goals once each)."""
         if not self.discrete:
             raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")
-        goals = np.asarray(goals, dtype=np.float64)
         states = np.asarray(states, dtype=np.float64)
         rows = states.reshape(-1, states.shape[-1])  # (m, state_dim)
-        n_goals = goals.shape[0]
-        parts = {
-            "observation": self._encoded("observation", rows),
-            "desired_goal": self._encoded("desired_goal", goals),
-        }
-        # the network input's entries of each part, in the features extractor's key order
-        offsets = np.cumsum([0, *(parts[key].shape[-1] for key in self._key_order)])
-        entries = {key: slice(offsets[i], offsets[i + 1]) for i, key in enumerate(self._key_order)}
-        values = self._network.max_over_pairs(
-            parts["observation"], entries["observation"], parts["desired_goal"], entries["desired_goal"]
-        )  # (m, n)
+        n_goals = len(goals)
+        entries = self._input_entries
+        network = self._network
+        # the goals' side of the first layer, kept while the network copy and the goals stay the same
+        # (the reachability test passes the level above's subgoal cells on every proposal)
+        goals = np.asarray(goals, dtype=np.float64)
+        cached = self._goal_part
+        if cached is not None and cached[1] is network and np.array_equal(cached[0], goals):
+            goal_part = cached[2]
+        else:
+            encoded = self._encoded("desired_goal", goals)
+            goal_part = network.pair_part(encoded, entries["desired_goal"], with_bias=True)  # (n, hidden)
+            self._goal_part = (goals.copy(), network, goal_part)
+        state_part = network.pair_part(self._encoded("observation", rows), entries["observation"])  # (m, hidden)
+        values = network.max_over_parts(state_part, goal_part)  # (m, n)
         return values.reshape((*states.shape[:-1], n_goals))
 
     def value_of_reaching_in(self, steps: int) -> float:

@@ -17,6 +17,7 @@ from sb3_hrlmg.common.persistence import check_saved_algorithm
 from sb3_hrlmg.hierarchy.actuator import PursuitEnd
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
+from sb3_hrlmg.hierarchy.fast.dqn import dqn_train
 from sb3_hrlmg.hierarchy.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.hierarchy.option_env import SelectorOptionEnv
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, MaskedDQN, MaskedDQNPolicy
@@ -508,7 +509,7 @@ class HRLMG(HierarchicalAlgorithm):
                 self.selector._current_progress_remaining = self._current_progress_remaining
                 # set on every phase: a buffer loaded with load_replay_buffer is a new object
                 selector_buffer.step_gamma = self.selector_step_gamma  # type: ignore[attr-defined]
-                self.selector.train(updates, self.selector_batch_size)
+                dqn_train(self.selector, updates, self.selector_batch_size)
 
     # ------------------------------------------------------------- hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:

@@ -25,13 +25,14 @@ import math
 
 import numpy as np
 import torch as th
+from stable_baselines3 import DQN
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.dqn.policies import QNetwork
 from torch import nn
 
 from sb3_hrlmg.hierarchy.fast.encoding import CellOneHotExtractor
 from sb3_hrlmg.hierarchy.fast.numpy_mlp import single_thread_blas
-from sb3_hrlmg.hierarchy.policies import BoundedQNetwork
+from sb3_hrlmg.hierarchy.policies import MASKED_Q_VALUE, BoundedQNetwork
 
 
 def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
@@ -268,6 +269,49 @@ def numpy_dqn_updates(
     flat_tensors[3].fill_(step)
     _store_adam_state(parameters, states, *flat_tensors)
     return th.from_numpy(losses.astype(np.float32))
+
+
+def dqn_train(model: DQN, gradient_steps: int, batch_size: int) -> None:
+    """``model.train(gradient_steps, batch_size)`` (SB3's ``DQN.train``) with the phase's shared work done
+    once, for a DQN outside the levels (HRL-MG's selector, :class:`~sb3_hrlmg.hierarchy.policies.MaskedDQN`).
+
+    ``DQN.train`` keeps the target network fixed through the call (it is copied in ``_on_step``), so the
+    ``gradient_steps`` minibatches are drawn in one call (the same independent uniform draws), their TD
+    targets (with the buffer's ``discounts`` where it gives them) and features computed once, and the
+    updates run on numpy's path (:func:`numpy_dqn_updates`) where it applies: a features extractor
+    without parameters (SB3's ``CombinedExtractor`` over the selector's dict) and SB3's ReLU MLP under
+    Adam (:func:`supports_numpy_dqn_updates`). Otherwise, or where a row's taken action has a masked
+    Q-value (a masked output has no gradient in SB3's update, the MLP's output would), ``model.train``.
+    On the maze the selector's updates through ``DQN.train`` were a tenth of ``learn``'s time
+    (``benchmarks/bench_maze_learner.py --profile``), a few microseconds of arithmetic per torch call.
+    """
+    policy = model.policy
+    q_net, q_net_target = policy.q_net, policy.q_net_target
+    frozen_features = not any(parameter.requires_grad for parameter in q_net.features_extractor.parameters())
+    buffer = model.replay_buffer
+    if buffer is None or not frozen_features or not supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
+        model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+        return
+    data = buffer.sample(gradient_steps * batch_size, env=model._vec_normalize_env)
+    actions = data.actions.long()  # (k * b, 1)
+    with th.no_grad():
+        q_values = q_net(data.observations)  # (k * b, n_actions), masked where the network masks
+        if bool((q_values.gather(1, actions) <= MASKED_Q_VALUE).any()):
+            model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+            return
+        discounts = data.discounts if data.discounts is not None else model.gamma
+        next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
+        targets = data.rewards + (1 - data.dones) * discounts * next_values  # (k * b, 1)
+        features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, n_features)
+    policy.set_training_mode(True)
+    model._update_learning_rate(policy.optimizer)
+    with single_thread_blas():
+        losses = numpy_dqn_updates(
+            q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
+        )
+    model._n_updates += gradient_steps
+    model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+    model.logger.record("train/loss", float(losses.mean()))
 
 
 def _rows(observations: th.Tensor | dict[str, th.Tensor], rows: slice) -> th.Tensor | dict[str, th.Tensor]:

@@ -38,6 +38,7 @@ class NumpyMLP:
     def __init__(self, module: nn.Sequential) -> None:
         self.layers: list[tuple[np.ndarray, np.ndarray]] = []
         self.activations: list[str] = []
+        self._layers32: list[tuple[np.ndarray, np.ndarray]] | None = None
         for layer in module:
             if isinstance(layer, nn.Linear):
                 weight = layer.weight.detach().cpu().numpy().astype(np.float64).T.copy()  # (in, out)
@@ -74,15 +75,50 @@ class NumpyMLP:
 
         The first layer is linear in the concatenated input, so a pair's pre-activation is the sum of
         the two parts' (the bias added once): ``m + n`` products with the first layer instead of
-        ``m * n``; all pairs then go through the rest as one ``(m * n, hidden)`` batch, on one BLAS thread.
+        ``m * n``; all pairs then go through the rest as one ``(m * n, hidden)`` batch, on one BLAS thread,
+        in float32 (:meth:`pair_part`, :meth:`max_over_parts`).
         """
-        weight, bias = self.layers[0]  # (input_dim, hidden), (hidden,)
+        return self.max_over_parts(self.pair_part(rows, row_inputs), self.pair_part(columns, column_inputs, True))
+
+    def pair_part(self, x: np.ndarray, inputs: slice, with_bias: bool = False) -> np.ndarray:
+        """The first layer's pre-activation from the entries ``inputs`` of its input alone, ``x``
+        ``(n, d)`` -> ``(n, hidden)`` float32, plus its bias if ``with_bias``: one side of
+        :meth:`max_over_pairs`, which a caller may keep while the network and ``x`` stay the same."""
+        weight, bias = self._float32_layers[0]  # (input_dim, hidden), (hidden,)
         with single_thread_blas():
-            from_rows = rows @ weight[row_inputs]  # (m, hidden)
-            from_columns = columns @ weight[column_inputs] + bias  # (n, hidden)
-            first = (from_rows[:, None, :] + from_columns[None, :, :]).reshape(-1, weight.shape[1])  # (m * n, hidden)
-            values = self.after_first_layer(first).max(axis=1)  # (m * n, n_outputs) -> (m * n,)
-        return values.reshape(rows.shape[0], columns.shape[0])
+            part = np.asarray(x, dtype=np.float32) @ weight[inputs]  # (n, hidden)
+        if with_bias:
+            part += bias
+        return part
+
+    def max_over_parts(self, row_part: np.ndarray, column_part: np.ndarray) -> np.ndarray:
+        """:meth:`max_over_pairs` from both sides' :meth:`pair_part` (the columns' with the bias):
+        ``(m, hidden)`` and ``(n, hidden)`` -> ``(m, n)`` float32.
+
+        In float32, the dtype the network trains in: the ``m * n`` pairs are the arithmetic of the
+        maze's reachability test (every free cell as a goal, from each proposing state), and float64
+        took 1.6 times as long on them (``benchmarks/bench_maze_learner.py``)."""
+        with single_thread_blas():
+            hidden = (row_part[:, None, :] + column_part[None, :, :]).reshape(-1, row_part.shape[1])  # (m * n, hidden)
+            for layer, ((weight, bias), activation) in enumerate(
+                zip(self._float32_layers, self.activations, strict=True)
+            ):
+                if layer:
+                    hidden = hidden @ weight
+                    hidden += bias
+                if activation == "relu":
+                    np.maximum(hidden, 0.0, out=hidden)
+                elif activation == "tanh":
+                    np.tanh(hidden, out=hidden)
+            values = hidden.max(axis=1)  # (m * n, n_outputs) -> (m * n,)
+        return values.reshape(row_part.shape[0], column_part.shape[0])
+
+    @property
+    def _float32_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The layers in float32 (made on first use: only the goal values need them)."""
+        if self._layers32 is None:
+            self._layers32 = [(weight.astype(np.float32), bias.astype(np.float32)) for weight, bias in self.layers]
+        return self._layers32
 
 
 def fused_adam_supported(device: th.device | str) -> bool:
