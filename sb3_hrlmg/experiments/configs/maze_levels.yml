@@ -1,0 +1,36 @@
+# Issue 35's screen: three actuator levels on the perfect maze (Maze2DMultiGoal-v0's default layout),
+# against the two-level cells of fig4.yml at the same budgets and protocol (the 2-level rows are fig4's
+# hrlmg_m5 / hrlmg_m10: 0.78 +- 0.16 and 0.03 +- 0.04 over 4 seeds).
+#
+# Why: at m = 10 the shortest two-goal tour is 192 steps, about 9 subgoal hops of the 2-level horizon
+# H = 22, and the 2-level bottom level calls only a third of the cells within H reachable (the results
+# page, "The perfect maze"). A middle level splits the upper level's hop into hops the bottom level can
+# learn: with the default horizon rule (sb3_hrlmg.hierarchy.settings: the smallest H with H ** levels at
+# least the per-goal step limit) H = 7 at m = 5 and 8 at m = 10, so one upper subgoal spans up to H ** 2
+# = 49 / 64 primitive steps. Every other setting is the maze's 2-level default (sb3_hrlmg/defaults.py);
+# each level's updates are capped at 0.1 per primitive step as in fig4 (3 levels: up to 0.3 per step).
+description: >-
+  Three actuator levels on the perfect maze: HRL-MG with actuator_levels 3 on Maze2DMultiGoal-v0 with 2
+  goals at m = 5 and 10, fig4's budgets (500,000 steps per 49 free cells) and protocol, beside fig4's
+  2-level cells.
+defaults:
+  env: Maze2DMultiGoal-v0
+  seeds: [0, 1, 2, 3]
+  protocol: {batch_episodes: 100, test_episodes: 20, max_batches: 100000}
+groups:
+  hrlmg_3levels_m5:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels
+    env_kwargs: {m: 5, n_goals: 2}
+    n_envs: 8
+    hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
+    protocol: {max_steps: 2030612, converged_success: 0.95}
+    paper: {success_rate: 1.0, text: "100% (the 2-level fig4 cell: 0.78)"}
+  hrlmg_3levels_m10:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels
+    env_kwargs: {m: 10, n_goals: 2}
+    n_envs: 8
+    hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
+    protocol: {max_steps: 4581632, converged_success: 0.95}
+    paper: {success_rate: 0.9, text: "about 90% (the 2-level fig4 cell: 0.03)"}
