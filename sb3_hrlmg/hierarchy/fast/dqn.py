@@ -282,8 +282,8 @@ def dqn_train(model: DQN, gradient_steps: int, batch_size: int) -> None:
     without parameters (SB3's ``CombinedExtractor`` over the selector's dict) and SB3's ReLU MLP under
     Adam (:func:`supports_numpy_dqn_updates`). Otherwise, or where a row's taken action has a masked
     Q-value (a masked output has no gradient in SB3's update, the MLP's output would), ``model.train``.
-    On the maze the selector's updates through ``DQN.train`` were a tenth of ``learn``'s time
-    (``benchmarks/bench_maze_learner.py --profile``), a few microseconds of arithmetic per torch call.
+    The selector's network is as small as a maze level's, so through torch its update is per-call
+    overhead, as theirs was (this module's docstring).
     """
     policy = model.policy
     q_net, q_net_target = policy.q_net, policy.q_net_target

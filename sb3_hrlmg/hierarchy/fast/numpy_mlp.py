@@ -95,9 +95,9 @@ class NumpyMLP:
         """:meth:`max_over_pairs` from both sides' :meth:`pair_part` (the columns' with the bias):
         ``(m, hidden)`` and ``(n, hidden)`` -> ``(m, n)`` float32.
 
-        In float32, the dtype the network trains in: the ``m * n`` pairs are the arithmetic of the
-        maze's reachability test (every free cell as a goal, from each proposing state), and float64
-        took 1.6 times as long on them (``benchmarks/bench_maze_learner.py``)."""
+        In float32, the dtype the network trains in (the torch network's values to float32 rounding):
+        the ``m * n`` pairs are the arithmetic of the maze's reachability test (every free cell as a
+        goal, from each proposing state), where float64's products cost more at no gain in accuracy."""
         with single_thread_blas():
             hidden = (row_part[:, None, :] + column_part[None, :, :]).reshape(-1, row_part.shape[1])  # (m * n, hidden)
             for layer, ((weight, bias), activation) in enumerate(
