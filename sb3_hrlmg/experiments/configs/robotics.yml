@@ -45,6 +45,15 @@ groups:
     env_kwargs: {n_goals: 2}
     hyperparams: {max_updates_per_step: 0.1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  hrlmg_pointmaze_medium_n1_test50:
+    algo: hrlmg
+    label: HRL-MG, subgoal test rate 0.5
+    # the first lever of the 1-goal cells' diagnosis (the upper level proposes positions inside walls, and
+    # only tested proposals are penalised for it): half of the proposals tested instead of 30%
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 1}
+    hyperparams: {max_updates_per_step: 0.1, subgoal_test_rate: 0.5}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   hac_pointmaze_medium_n1:
     algo: hac
     env: sb3_hrlmg/PointMaze_Medium-v3
