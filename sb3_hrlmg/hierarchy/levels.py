@@ -298,7 +298,7 @@ class GoalLevel:
     def goal_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """The greedy value ``max_a Q(state, goal, a)`` of pursuing each of ``goals`` ``(n, goal_dim)``
         from each of ``states`` ``(..., state_dim)``, shape ``(..., n)``; a discrete level only (its
-        numpy Q-network, :meth:`~sb3_hrlmg.hierarchy.fast.numpy_mlp.NumpyMLP.max_over_pairs`: the first
+        numpy Q-network, :meth:`~sb3_hrlmg.hierarchy.fast.numpy_mlp.NumpyMLP.max_over_parts`: the first
         layer sees the ``m`` states and the ``n`` goals once each)."""
         if not self.discrete:
             raise TypeError(f"level '{self.name}': goal_values needs a discrete (DQN) level")

@@ -32,7 +32,7 @@ from torch import nn
 
 from sb3_hrlmg.hierarchy.fast.encoding import CellOneHotExtractor
 from sb3_hrlmg.hierarchy.fast.numpy_mlp import single_thread_blas
-from sb3_hrlmg.hierarchy.policies import MASKED_Q_VALUE, BoundedQNetwork
+from sb3_hrlmg.hierarchy.policies import BoundedQNetwork, MaskedQNetwork
 
 
 def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
@@ -294,11 +294,12 @@ def dqn_train(model: DQN, gradient_steps: int, batch_size: int) -> None:
         return
     data = buffer.sample(gradient_steps * batch_size, env=model._vec_normalize_env)
     actions = data.actions.long()  # (k * b, 1)
-    with th.no_grad():
-        q_values = q_net(data.observations)  # (k * b, n_actions), masked where the network masks
-        if bool((q_values.gather(1, actions) <= MASKED_Q_VALUE).any()):
+    if isinstance(q_net, MaskedQNetwork):
+        reached = data.observations["reached"]  # type: ignore[index]  # (k * b, n_actions)
+        if bool((reached.gather(1, actions) > 0.5).any()):
             model.train(gradient_steps=gradient_steps, batch_size=batch_size)
             return
+    with th.no_grad():
         discounts = data.discounts if data.discounts is not None else model.gamma
         next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
         targets = data.rewards + (1 - data.dones) * discounts * next_values  # (k * b, 1)

@@ -66,24 +66,10 @@ class NumpyMLP:
                 x = np.tanh(x)
         return x
 
-    def max_over_pairs(
-        self, rows: np.ndarray, row_inputs: slice, columns: np.ndarray, column_inputs: slice
-    ) -> np.ndarray:
-        """The largest output of the network on the input of every pair of ``rows`` ``(m, d_r)`` and
-        ``columns`` ``(n, d_c)``, shape ``(m, n)``; the network's input is their concatenation, ``rows``
-        at the entries ``row_inputs`` and ``columns`` at ``column_inputs`` (a level's states and goals).
-
-        The first layer is linear in the concatenated input, so a pair's pre-activation is the sum of
-        the two parts' (the bias added once): ``m + n`` products with the first layer instead of
-        ``m * n``; all pairs then go through the rest as one ``(m * n, hidden)`` batch, on one BLAS thread,
-        in float32 (:meth:`pair_part`, :meth:`max_over_parts`).
-        """
-        return self.max_over_parts(self.pair_part(rows, row_inputs), self.pair_part(columns, column_inputs, True))
-
     def pair_part(self, x: np.ndarray, inputs: slice, with_bias: bool = False) -> np.ndarray:
         """The first layer's pre-activation from the entries ``inputs`` of its input alone, ``x``
         ``(n, d)`` -> ``(n, hidden)`` float32, plus its bias if ``with_bias``: one side of
-        :meth:`max_over_pairs`, which a caller may keep while the network and ``x`` stay the same."""
+        :meth:`max_over_parts`, which a caller may keep while the network and ``x`` stay the same."""
         weight, bias = self._float32_layers[0]  # (input_dim, hidden), (hidden,)
         with single_thread_blas():
             part = np.asarray(x, dtype=np.float32) @ weight[inputs]  # (n, hidden)
@@ -92,8 +78,14 @@ class NumpyMLP:
         return part
 
     def max_over_parts(self, row_part: np.ndarray, column_part: np.ndarray) -> np.ndarray:
-        """:meth:`max_over_pairs` from both sides' :meth:`pair_part` (the columns' with the bias):
-        ``(m, hidden)`` and ``(n, hidden)`` -> ``(m, n)`` float32.
+        """The largest output of the network on the input of every pair of ``m`` rows and ``n`` columns
+        (a level's states and goals, each one part of the concatenated input), from both sides'
+        :meth:`pair_part` (the columns' with the bias): ``(m, hidden)`` and ``(n, hidden)`` -> ``(m, n)``
+        float32.
+
+        The first layer is linear in the concatenated input, so a pair's pre-activation is the sum of
+        the two parts' (the bias added once): ``m + n`` products with the first layer instead of
+        ``m * n``; all pairs then go through the rest as one ``(m * n, hidden)`` batch, on one BLAS thread.
 
         In float32, the dtype the network trains in (the torch network's values to float32 rounding):
         the ``m * n`` pairs are the arithmetic of the maze's reachability test (every free cell as a
