@@ -1,0 +1,42 @@
+# Issue 35, "HAC as published": HAC with one goal at 1M primitive steps, today's defaults against the closest
+# faithful configuration of the published code (docs/hac_audit.md, the ranked differences 1, 2 and the
+# pre-training length):
+# * tau 1.0: the published code bootstraps from the current networks (no target networks); with tau 1.0
+#   the target equals the online networks of the previous update.
+# * subgoal_penalty_rule "exhausted": a tested subgoal is penalised only when the level below used all its
+#   H actions and missed it (the published rule), not also when the end goal or the step limit ended the
+#   attempt first.
+# * learning_starts: the published "no updates in the first 25 (reacher) / 30 (four rooms) episodes",
+#   12,500 / 21,000 primitive steps of one-goal episodes.
+# The critic stays bounded by target clipping (the published sigmoid saturated at Q = 0 on the point task,
+# ablation C1 on the results page). Public anchors (hai-h-nguyen's PyTorch reproduction, 4 seeds, 2
+# levels): about 0.9 on the reacher and 0.6 in four rooms at 1M steps.
+description: >-
+  HAC as published: HAC, 2 levels, 1 goal, 1M primitive steps on AntFourRoomsMultiGoal-v0 and
+  AntMultiGoal-v0, today's defaults against the closest faithful configuration (no target networks,
+  the published penalty rule and pre-training); batches of 100 training episodes, 50 deterministic
+  test episodes after each.
+defaults:
+  algo: hac
+  env_kwargs: {n_goals: 1}
+  seeds: [0, 1]
+  protocol: {batch_episodes: 100, test_episodes: 50, max_batches: 100000, max_steps: 1000000}
+groups:
+  hac_fourrooms_n1:
+    env: AntFourRoomsMultiGoal-v0
+    label: HAC, today's defaults
+    paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
+  hac_fourrooms_n1_faithful:
+    env: AntFourRoomsMultiGoal-v0
+    label: HAC, faithful (tau 1, exhausted penalty, 30 pre-training episodes)
+    hyperparams: {tau: 1.0, subgoal_penalty_rule: exhausted, learning_starts: 21000}
+    paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
+  hac_reacher_n1:
+    env: AntMultiGoal-v0
+    label: HAC, today's defaults
+    paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
+  hac_reacher_n1_faithful:
+    env: AntMultiGoal-v0
+    label: HAC, faithful (tau 1, exhausted penalty, 25 pre-training episodes)
+    hyperparams: {tau: 1.0, subgoal_penalty_rule: exhausted, learning_starts: 12500}
+    paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
