@@ -264,12 +264,47 @@ def test_max_updates_per_step_arithmetic() -> None:
     phases = []
     for steps in (25, 25, 1_000, 5):
         model._steps_since_phase = steps
-        phases.append(model._phase_gradient_steps())
+        phases.extend(model._phases_gradient_steps(1))
     # 2.5 -> 2 (0.5 carried), 0.5 + 2.5 -> 3, 100 -> the 40 of gradient_steps (surplus dropped), 0.5 -> 0
     assert phases == [2, 3, 40, 0]
     uncapped = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=math.inf)
     uncapped._steps_since_phase = 1
-    assert uncapped._phase_gradient_steps() == 40
+    assert uncapped._phases_gradient_steps(3) == [40, 40, 40]
+
+
+def test_max_updates_per_step_shares_a_collections_credit_among_its_episodes() -> None:
+    model = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=0.1)
+    # 8 environments whose 960-step episodes end on the same step: 8 x min(40, 96), as on one environment
+    model._steps_since_phase = 8 * 960
+    assert model._phases_gradient_steps(8) == [40] * 8
+    assert model._update_credit == 0.0  # the surplus is dropped
+    # 3 episodes ending together after 50 vector steps of 8 environments (40 updates of credit): shared in order
+    model._steps_since_phase = 400
+    assert model._phases_gradient_steps(3) == [40, 0, 0]
+    model._steps_since_phase = 405  # 40.5: the last phase was cut by the cap, so half an update is carried
+    assert model._phases_gradient_steps(2) == [40, 0]
+    assert model._update_credit == pytest.approx(0.5)
+    model._steps_since_phase = 525  # 0.5 + 52.5 updates: 40, then 13
+    assert model._phases_gradient_steps(2) == [40, 13]
+    assert model._update_credit == pytest.approx(0.0)
+
+
+def test_episodes_that_end_together_on_n_environments_get_their_updates() -> None:
+    # the environments of a maze run start together and, before any success, run to the step limit in
+    # lockstep: every episode must get its min(gradient_steps, cap x length) updates
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=4, env_kwargs={"m": 5, "n_goals": 2}, seed=0)
+    model = HRLMG(env, seed=0, **dict(TINY, gradient_steps=3, learning_starts=0), max_updates_per_step=0.1, **SELECTOR)
+    phases: list[int] = []
+    train = model.train
+
+    def recording_train(gradient_steps: int, batch_size: int) -> None:
+        phases.append(gradient_steps)
+        train(gradient_steps, batch_size)
+
+    model.train = recording_train  # type: ignore[method-assign]
+    model.learn(4 * model._episode_step_limit())
+    assert len(phases) == model._episode_num >= 4
+    assert phases == [3] * len(phases)
 
 
 def test_max_updates_per_step_caps_the_updates_of_short_episodes() -> None:

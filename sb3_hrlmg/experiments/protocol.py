@@ -282,12 +282,17 @@ def make_model(
     return entry.build(env, seed=seed, tensorboard_log=tensorboard_log, **kwargs)
 
 
-def _training_state(model: BaseAlgorithm) -> dict[str, float]:
-    """Schedules worth tracing in a curve row: the progress remaining and HRL-MG's selector epsilon."""
-    state = {"progress_remaining": round(float(model._current_progress_remaining), 4)}
+def _training_state(model: BaseAlgorithm) -> dict[str, Any]:
+    """Schedules worth tracing in a curve row: the progress remaining, HRL-MG's selector epsilon and the
+    updates each goal level has made so far (``level_updates``, by level name: with the row's
+    ``timesteps`` the updates per step that ``max_updates_per_step`` caps)."""
+    state: dict[str, Any] = {"progress_remaining": round(float(model._current_progress_remaining), 4)}
     selector = getattr(model, "selector", None)
     if selector is not None and hasattr(selector, "exploration_rate"):
         state["selector_exploration_rate"] = round(float(selector.exploration_rate), 4)
+    actuator = getattr(model, "actuator", None)
+    if actuator is not None:
+        state["level_updates"] = {level.name: int(level.model._n_updates) for level in actuator.levels}
     return state
 
 

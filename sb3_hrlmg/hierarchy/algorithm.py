@@ -500,20 +500,33 @@ class HierarchicalAlgorithm(SavedHierarchy):
         if self._level_counters:
             self._restore_level_counters()
 
-    def _phase_gradient_steps(self) -> int:
-        """This training phase's updates per goal level: ``gradient_steps``, or fewer where
-        ``max_updates_per_step`` times the steps collected since the last phase allows fewer."""
+    def _phases_gradient_steps(self, n_phases: int) -> list[int]:
+        """The updates per goal level of the ``n_phases`` training phases of one collection (one per
+        episode that ended in it): ``gradient_steps`` each, or fewer where ``max_updates_per_step``
+        times the primitive steps collected since the last phase allows fewer.
+
+        The collection's credit is shared out phase by phase, as the same episodes would get it one
+        after another on one environment: ``n`` episodes of ``L`` steps that end on the same step of
+        ``n`` environments (episodes that all run to their step limit do) get ``n x min(gradient_steps,
+        max_updates_per_step x L)`` updates, not one phase's worth. What is left beyond
+        ``gradient_steps`` for the last phase is dropped: long episodes must not bank updates for short ones."""
         settings = self.actuator_settings
         assert settings.gradient_steps is not None and settings.max_updates_per_step is not None
+        full = settings.gradient_steps
         steps = self._steps_since_phase
         self._steps_since_phase = 0
         if math.isinf(settings.max_updates_per_step):
-            return settings.gradient_steps
+            return [full] * n_phases
         credit = self._update_credit + settings.max_updates_per_step * steps
-        updates = min(settings.gradient_steps, int(credit))
-        # a phase cut by the cap drops its surplus: long episodes must not bank updates for short ones
-        self._update_credit = credit - updates if updates < settings.gradient_steps else 0.0
-        return updates
+        phases = []
+        for _ in range(n_phases):
+            updates = min(full, int(credit))
+            credit -= updates
+            phases.append(updates)
+        # a collection whose last phase the cap cut carries its fraction of an update; one whose last phase
+        # got gradient_steps drops its surplus
+        self._update_credit = credit if phases and phases[-1] < full else 0.0
+        return phases
 
     def _episode_step_limit(self) -> int:
         """The step limit the training environment's episodes really have (a ``TimeLimit``'s when smaller)."""
@@ -666,10 +679,9 @@ class HierarchicalAlgorithm(SavedHierarchy):
         """Run ``n_phases`` training phases (one per finished episode), dumping logs every ``log_interval`` episodes."""
         settings = self.actuator_settings
         assert settings.learning_starts is not None and settings.batch_size is not None
-        for _ in range(n_phases):
+        for gradient_steps in self._phases_gradient_steps(n_phases):
             self._episode_num += 1
             self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-            gradient_steps = self._phase_gradient_steps()
             if self.num_timesteps >= settings.learning_starts:
                 self.train(gradient_steps, settings.batch_size)
             if log_interval and self._episode_num % log_interval == 0:
