@@ -1,6 +1,7 @@
 # Issue 35's screen: three actuator levels on the perfect maze (Maze2DMultiGoal-v0's default layout),
-# against the two-level cells of fig4.yml at the same budgets and protocol (the 2-level rows are fig4's
-# hrlmg_m5 / hrlmg_m10: 0.78 +- 0.16 and 0.03 +- 0.04 over 4 seeds).
+# against two levels (fig4.yml's hrlmg_m5 / hrlmg_m10 settings, trained here at the same code) at the same
+# budgets and protocol. The first cells of this grid and all of fig4's ran before the updates of episodes
+# that end together were shared out (CHANGELOG, Fixed: max_updates_per_step); they are at commit 9182990.
 #
 # Why: at m = 10 the shortest two-goal tour is 192 steps, about 9 subgoal hops of the 2-level horizon
 # H = 22, and the 2-level bottom level calls only a third of the cells within H reachable (the results
@@ -11,8 +12,8 @@
 # each level's updates are capped at 0.1 per primitive step as in fig4 (3 levels: up to 0.3 per step).
 description: >-
   Three actuator levels on the perfect maze: HRL-MG with actuator_levels 3 on Maze2DMultiGoal-v0 with 2
-  goals at m = 5 and 10, fig4's budgets (500,000 steps per 49 free cells) and protocol, beside fig4's
-  2-level cells.
+  goals at m = 5 and 10, fig4's budgets (500,000 steps per 49 free cells) and protocol, beside 2-level
+  cells of fig4's settings.
 defaults:
   env: Maze2DMultiGoal-v0
   seeds: [0, 1, 2, 3]
@@ -25,7 +26,7 @@ groups:
     n_envs: 8
     hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
     protocol: {max_steps: 2030612, converged_success: 0.95}
-    paper: {success_rate: 1.0, text: "100% (the 2-level fig4 cell: 0.78)"}
+    paper: {success_rate: 1.0, text: "100%"}
   hrlmg_3levels_m10:
     algo: hrlmg
     label: HRL-MG, 3 actuator levels
@@ -33,4 +34,20 @@ groups:
     n_envs: 8
     hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
     protocol: {max_steps: 4581632, converged_success: 0.95}
-    paper: {success_rate: 0.9, text: "about 90% (the 2-level fig4 cell: 0.03)"}
+    paper: {success_rate: 0.9, text: "about 90%"}
+  hrlmg_2levels_m5:
+    algo: hrlmg
+    label: HRL-MG, 2 actuator levels (fig4's cell)
+    env_kwargs: {m: 5, n_goals: 2}
+    n_envs: 8
+    hyperparams: {max_updates_per_step: 0.1}
+    protocol: {max_steps: 2030612, converged_success: 0.95}
+    paper: {success_rate: 1.0, text: "100%"}
+  hrlmg_2levels_m10:
+    algo: hrlmg
+    label: HRL-MG, 2 actuator levels (fig4's cell)
+    env_kwargs: {m: 10, n_goals: 2}
+    n_envs: 8
+    hyperparams: {max_updates_per_step: 0.1}
+    protocol: {max_steps: 4581632, converged_success: 0.95}
+    paper: {success_rate: 0.9, text: "about 90%"}
