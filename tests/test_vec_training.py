@@ -263,30 +263,32 @@ def test_max_updates_per_step_arithmetic() -> None:
     model = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=0.1)
     phases = []
     for steps in (25, 25, 1_000, 5):
-        model._steps_since_phase = steps
-        phases.extend(model._phases_gradient_steps(1))
+        phases.extend(model._phases_gradient_steps([steps]))
     # 2.5 -> 2 (0.5 carried), 0.5 + 2.5 -> 3, 100 -> the 40 of gradient_steps (surplus dropped), 0.5 -> 0
     assert phases == [2, 3, 40, 0]
     uncapped = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=math.inf)
-    uncapped._steps_since_phase = 1
-    assert uncapped._phases_gradient_steps(3) == [40, 40, 40]
+    assert uncapped._phases_gradient_steps([1, 1, 1]) == [40, 40, 40]
 
 
-def test_max_updates_per_step_shares_a_collections_credit_among_its_episodes() -> None:
-    model = HRLMG("Maze2DMultiGoal-v0", seed=0, gradient_steps=40, max_updates_per_step=0.1)
-    # 8 environments whose 960-step episodes end on the same step: 8 x min(40, 96), as on one environment
-    model._steps_since_phase = 8 * 960
-    assert model._phases_gradient_steps(8) == [40] * 8
-    assert model._update_credit == 0.0  # the surplus is dropped
-    # 3 episodes ending together after 50 vector steps of 8 environments (40 updates of credit): shared in order
-    model._steps_since_phase = 400
-    assert model._phases_gradient_steps(3) == [40, 0, 0]
-    model._steps_since_phase = 405  # 40.5: the last phase was cut by the cap, so half an update is carried
-    assert model._phases_gradient_steps(2) == [40, 0]
-    assert model._update_credit == pytest.approx(0.5)
-    model._steps_since_phase = 525  # 0.5 + 52.5 updates: 40, then 13
-    assert model._phases_gradient_steps(2) == [40, 13]
-    assert model._update_credit == pytest.approx(0.0)
+def test_max_updates_per_step_counts_each_environments_own_steps() -> None:
+    env = make_vec_env("Maze2DMultiGoal-v0", n_envs=3, env_kwargs={"m": 5, "n_goals": 2}, seed=0)
+    model = HRLMG(env, seed=0, gradient_steps=40, max_updates_per_step=0.1)
+    # environments 0 and 2 end their episodes on the 930th step, environment 1 on the 960th
+    for step in range(1, 961):
+        model._count_collection_step(np.array([step == 930, step == 960, step == 930]), cut=False)
+        if step == 930:
+            assert model._phase_steps == [930, 930]
+    assert model._phase_steps == [960]
+    assert model._env_steps_since_phase.tolist() == [30, 0, 30]
+    # each phase is its own episode's: min(40, 0.1 x 930) twice, then min(40, 0.1 x 960)
+    assert model._phases_gradient_steps([930, 930]) == [40, 40]
+    assert model._phases_gradient_steps([960]) == [40]
+    # a short episode's credit is its own, with the fraction carried: 2.5 -> 2, then 0.5 + 2.5 -> 3
+    assert model._phases_gradient_steps([25, 25]) == [2, 3]
+    # a cut collection with no episode ended: one phase, for the longest unfinished episode
+    model._count_collection_step(np.zeros(3, dtype=bool), cut=True)
+    assert model._phase_steps == [31]
+    assert model._env_steps_since_phase.tolist() == [0, 0, 0]
 
 
 def test_episodes_that_end_together_on_n_environments_get_their_updates() -> None:

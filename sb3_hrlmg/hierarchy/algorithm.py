@@ -292,9 +292,11 @@ class HierarchicalAlgorithm(SavedHierarchy):
         self._level_counters: dict[str, dict[str, Any]] = {}
         self._recent_goals_reached: deque[int] = deque(maxlen=stats_window_size)
         self._recent_subgoal_hits: deque[float] = deque(maxlen=stats_window_size)
-        # max_updates_per_step's bookkeeping: primitive steps since the last training phase, the
-        # fraction of an update carried over, and the last phase's share of gradient_steps
-        self._steps_since_phase = 0
+        # max_updates_per_step's bookkeeping: each environment's primitive steps since its last training
+        # phase (n_envs,), those of the phases the last collection ends with, the fraction of an update
+        # carried over, and the last phase's share of gradient_steps
+        self._env_steps_since_phase = np.zeros(0, dtype=np.int64)
+        self._phase_steps: list[int] = []
         self._update_credit = 0.0
         self._phase_update_share = 1.0
 
@@ -500,33 +502,47 @@ class HierarchicalAlgorithm(SavedHierarchy):
         if self._level_counters:
             self._restore_level_counters()
 
-    def _phases_gradient_steps(self, n_phases: int) -> list[int]:
-        """The updates per goal level of the ``n_phases`` training phases of one collection (one per
-        episode that ended in it): ``gradient_steps`` each, or fewer where ``max_updates_per_step``
-        times the primitive steps collected since the last phase allows fewer.
+    def _phases_gradient_steps(self, phase_steps: Sequence[int]) -> list[int]:
+        """The updates per goal level of the training phases of one collection, one per entry of
+        ``phase_steps``: the primitive steps its environment made since that environment's last phase.
 
-        The collection's credit is shared out phase by phase, as the same episodes would get it one
-        after another on one environment: ``n`` episodes of ``L`` steps that end on the same step of
-        ``n`` environments (episodes that all run to their step limit do) get ``n x min(gradient_steps,
-        max_updates_per_step x L)`` updates, not one phase's worth. What is left beyond
-        ``gradient_steps`` for the last phase is dropped: long episodes must not bank updates for short ones."""
+        A phase runs ``gradient_steps`` updates, or fewer where ``max_updates_per_step`` times its steps
+        allows fewer, the fraction of an update carried to the next phase; a phase that gets
+        ``gradient_steps`` drops its surplus (long episodes must not bank updates for short ones). Each
+        episode so gets what it would on one environment, also when episodes of ``n`` environments end
+        on the same step (all of them do while every episode runs to its step limit)."""
         settings = self.actuator_settings
         assert settings.gradient_steps is not None and settings.max_updates_per_step is not None
         full = settings.gradient_steps
-        steps = self._steps_since_phase
-        self._steps_since_phase = 0
         if math.isinf(settings.max_updates_per_step):
-            return [full] * n_phases
-        credit = self._update_credit + settings.max_updates_per_step * steps
+            return [full] * len(phase_steps)
         phases = []
-        for _ in range(n_phases):
+        for steps in phase_steps:
+            credit = self._update_credit + settings.max_updates_per_step * steps
             updates = min(full, int(credit))
-            credit -= updates
+            self._update_credit = credit - updates if updates < full else 0.0
             phases.append(updates)
-        # a collection whose last phase the cap cut carries its fraction of an update; one whose last phase
-        # got gradient_steps drops its surplus
-        self._update_credit = credit if phases and phases[-1] < full else 0.0
         return phases
+
+    def _count_collection_step(self, dones: np.ndarray, cut: bool) -> None:
+        """Count one vector step of every environment. The episodes that ended on it (``dones``
+        ``(n_envs,)``) get a training phase each, for their environment's steps since its last phase
+        (:attr:`_phase_steps`); a collection ``cut`` with none ended gets one, for its longest
+        unfinished episode's steps (every count restarts)."""
+        n_envs = dones.shape[0]
+        if self._env_steps_since_phase.shape != (n_envs,):  # a new environment count (set_env)
+            self._env_steps_since_phase = np.zeros(n_envs, dtype=np.int64)
+        counts = self._env_steps_since_phase
+        counts += 1
+        ended = np.flatnonzero(dones)
+        if ended.size:
+            self._phase_steps = [int(count) for count in counts[ended]]
+            counts[ended] = 0
+        elif cut:
+            self._phase_steps = [int(counts.max())]
+            counts[:] = 0
+        else:
+            self._phase_steps = []
 
     def _episode_step_limit(self) -> int:
         """The step limit the training environment's episodes really have (a ``TimeLimit``'s when smaller)."""
@@ -666,7 +682,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 while self.num_timesteps < total_timesteps:
                     rollout = self.collect_rollouts(self.env, callback)
                     # one training phase per finished episode; a collection cut short counts as one
-                    self._training_phases(max(rollout.n_episodes, int(not rollout.continue_training)), log_interval)
+                    self._training_phases(self._phase_steps, log_interval)
                     if not rollout.continue_training:
                         break
         finally:
@@ -675,11 +691,12 @@ class HierarchicalAlgorithm(SavedHierarchy):
         callback.on_training_end()
         return self
 
-    def _training_phases(self, n_phases: int, log_interval: int | None) -> None:
-        """Run ``n_phases`` training phases (one per finished episode), dumping logs every ``log_interval`` episodes."""
+    def _training_phases(self, phase_steps: Sequence[int], log_interval: int | None) -> None:
+        """Run a training phase per entry of ``phase_steps`` (one per finished episode, or one for a cut
+        collection: :meth:`_count_collection_step`), dumping logs every ``log_interval`` episodes."""
         settings = self.actuator_settings
         assert settings.learning_starts is not None and settings.batch_size is not None
-        for gradient_steps in self._phases_gradient_steps(n_phases):
+        for gradient_steps in self._phases_gradient_steps(phase_steps):
             self._episode_num += 1
             self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
             if self.num_timesteps >= settings.learning_starts:
@@ -704,7 +721,6 @@ class HierarchicalAlgorithm(SavedHierarchy):
         try:
             for packet in pool.packets_until_done():
                 ingest_packet(self, packet)
-                self._steps_since_phase += packet.steps
                 if stopped:
                     self.num_timesteps += packet.steps  # collected before the actors saw the stop
                 elif not self._replay_steps(packet, callback):
@@ -713,7 +729,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 # publications since the weights the packet was collected with: one per training phase
                 self.logger.record_mean("async/weight_lag", (pool.weights.version - packet.weights_version) // 2)
                 self.logger.record_mean("async/data_age_s", time.time() - (packet.started + packet.ended) / 2)
-                self._training_phases(max(packet.n_episodes, int(not packet.continue_training)), log_interval)
+                self._training_phases(packet.phase_steps, log_interval)
                 pool.publish()
             finished = True
         finally:
@@ -811,7 +827,6 @@ class HierarchicalAlgorithm(SavedHierarchy):
         while not finished and keep_training:
             finished, keep_training = self._collect_step(self._rollout, callback)
             steps += env.num_envs
-            self._steps_since_phase += env.num_envs
         if keep_training or self.num_timesteps >= self._total_timesteps:  # not when a callback stopped training
             callback.on_rollout_end()
         return RolloutReturn(steps, finished, keep_training)
@@ -848,6 +863,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
             self._on_option_end(rollout.option_obs[end.row], final_obs, end, bool(step.terminated[end.row]))
         # episode statistics of the rows whose episode ended (or all, when the collection is cut)
         finished = step.finished
+        self._count_collection_step(step.dones, cut=not step.keep_training)
         for row in np.flatnonzero(step.dones | (not step.keep_training)) if finished or not step.keep_training else ():
             if rollout.attempts[row]:
                 self._recent_subgoal_hits.append(rollout.hits[row] / rollout.attempts[row])

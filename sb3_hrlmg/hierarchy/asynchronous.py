@@ -82,6 +82,9 @@ class ActorPacket:
     :param n_envs: the actor's environments (primitive steps per vector step).
     :param vec_steps: vector steps collected (``steps = vec_steps * n_envs``).
     :param n_episodes: episodes that ended on the last step.
+    :param phase_steps: the training phases it asks for, one per episode ended on the last step (or one
+        for a cut collection): the steps its environment made since its last phase
+        (``HierarchicalAlgorithm._count_collection_step``).
     :param continue_training: False when the budget or the learner stopped the collection.
     :param episode_ends: ``(vector step index, dones (n_envs,), infos)`` of every step on which an
         episode ended, the infos without their ``terminal_observation``.
@@ -99,6 +102,7 @@ class ActorPacket:
     n_envs: int
     vec_steps: int
     n_episodes: int
+    phase_steps: list[int]
     continue_training: bool
     episode_ends: list[tuple[int, np.ndarray, list[dict[str, Any]]]]
     subgoal_hit_rates: list[float]
@@ -330,6 +334,7 @@ def _actor_main(settings: _ActorSettings, weights_block: Any, control_block: Any
                     n_envs=model.env.num_envs,  # type: ignore[union-attr]
                     vec_steps=callback.vec_steps,
                     n_episodes=rollout.n_episodes,
+                    phase_steps=list(model._phase_steps),
                     continue_training=rollout.continue_training,
                     episode_ends=callback.episode_ends,
                     subgoal_hit_rates=list(model._recent_subgoal_hits),

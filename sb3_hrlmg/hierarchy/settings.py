@@ -102,7 +102,7 @@ class ActuatorSettings:
         collected (counted over all environments), a positive number or ``math.inf`` (no cap): a training
         phase runs ``gradient_steps`` updates, or fewer where the steps collected since the last phase
         allow fewer (the fraction carried to the next phase, the surplus of a capped phase dropped; the
-        phases of episodes that end on the same step share their collection's steps in turn). Why:
+        steps are counted per environment, so an episode of ``n`` environments gets what it would on one). Why:
         ``gradient_steps`` counts per episode, so once a policy is good and its episodes are short the
         updates per step, and the cost per step, grow with the success (the maze's 20-step episodes
         of a converged run cost 40 updates each). Long episodes keep ``gradient_steps`` exactly. HRL-MG's
