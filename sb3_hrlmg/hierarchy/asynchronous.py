@@ -81,7 +81,6 @@ class ActorPacket:
     :param options: per other learner with an option buffer (the selector), its options in order.
     :param n_envs: the actor's environments (primitive steps per vector step).
     :param vec_steps: vector steps collected (``steps = vec_steps * n_envs``).
-    :param n_episodes: episodes that ended on the last step.
     :param phase_steps: the training phases it asks for, one per episode ended on the last step (or one
         for a cut collection): the steps its environment made since its last phase
         (``HierarchicalAlgorithm._count_collection_step``).
@@ -101,7 +100,6 @@ class ActorPacket:
     options: dict[str, list[OptionRow]]
     n_envs: int
     vec_steps: int
-    n_episodes: int
     phase_steps: list[int]
     continue_training: bool
     episode_ends: list[tuple[int, np.ndarray, list[dict[str, Any]]]]
@@ -333,7 +331,6 @@ def _actor_main(settings: _ActorSettings, weights_block: Any, control_block: Any
                     options=_drain_options(model),
                     n_envs=model.env.num_envs,  # type: ignore[union-attr]
                     vec_steps=callback.vec_steps,
-                    n_episodes=rollout.n_episodes,
                     phase_steps=list(model._phase_steps),
                     continue_training=rollout.continue_training,
                     episode_ends=callback.episode_ends,

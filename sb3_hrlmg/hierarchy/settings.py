@@ -101,8 +101,8 @@ class ActuatorSettings:
     :param max_updates_per_step: at most this many updates per goal level per primitive step
         collected (counted over all environments), a positive number or ``math.inf`` (no cap): a training
         phase runs ``gradient_steps`` updates, or fewer where the steps collected since the last phase
-        allow fewer (the fraction carried to the next phase, the surplus of a capped phase dropped; the
-        steps are counted per environment, so an episode of ``n`` environments gets what it would on one). Why:
+        allow fewer (the fraction carried to the next phase, the surplus of a capped phase dropped; each
+        phase counts its own environment's steps, so an episode of ``n`` environments gets what it would on one). Why:
         ``gradient_steps`` counts per episode, so once a policy is good and its episodes are short the
         updates per step, and the cost per step, grow with the success (the maze's 20-step episodes
         of a converged run cost 40 updates each). Long episodes keep ``gradient_steps`` exactly. HRL-MG's
