@@ -78,7 +78,9 @@ BAD_VALUES = [
     ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("subgoal_penalty_rule", "always", "one of"),
     ("her_ratio", 1.1, r"in \[0, 1\]"),
-    ("goal_selection_strategy", "episode", r"one of \['future', 'final'\]"),
+    ("goal_selection_strategy", "random", r"one of \['future', 'final', 'episode', 'hac'\]"),
+    ("penalty_replay_weight", 0.0, r"a number in \(0, 1\]"),
+    ("top_buffer_size", 0, "integer >= 1"),
     ("torch_num_threads", 0, "integer >= 1, or None"),
     ("hindsight_across_subgoals", "yes", "True or False"),
 ]

@@ -2,7 +2,8 @@
 
 * :class:`GoalSequenceBuffer` is the buffer of one goal-conditioned level: it stores transitions in
   *sequences* (one bottom-level attempt at a subgoal, or one option of the upper level), relabels
-  goals in hindsight when sampling (HER, "future" or "final" strategy within the sequence) and can
+  goals in hindsight when sampling (HER, a "future", "final", "episode" or "hac" strategy within the
+  sequence, see :class:`GoalSelectionStrategy`) and can
   relabel the open sequence in place, which is how the dynamic goal test rewrites an option's upper
   level transitions to the goal that was actually reached.
 * :class:`OptionReplayBuffer` is the selector's buffer: one transition per option, with the selector's
@@ -34,6 +35,11 @@ class GoalSelectionStrategy(str, Enum):
     FUTURE = "future"
     #: the achieved goal at the end of the sequence
     FINAL = "final"
+    #: an achieved goal of any transition of the sequence, earlier ones included (SB3's "episode")
+    EPISODE = "episode"
+    #: HAC's two hindsight copies of every transition, half each: the sequence's final achieved goal,
+    #: and that of a transition drawn uniformly from the whole sequence
+    HAC = "hac"
 
 
 class OptionOutcome(NamedTuple):
@@ -143,11 +149,16 @@ class GoalSequenceBuffer(DictReplayBuffer):
         are rows of the open sequences (``row`` arguments), not this axis.
     :param her_ratio: share of sampled transitions that get a hindsight goal, in [0, 1]
         (SB3's ``n_sampled_goal=k`` corresponds to ``k / (k + 1)``).
-    :param goal_selection_strategy: "future" or "final".
-    :param future_window: "future" hindsight goals are achieved at most this many transitions
-        later, counting the transition itself; ``None``: anywhere later in its sequence (SB3's
-        "future"). With sequences longer than a level's attempts (a hierarchy's
-        ``hindsight_across_subgoals``) it keeps the relabelled goals within the level's reach.
+    :param goal_selection_strategy: "future", "final", "episode" or "hac" (:class:`GoalSelectionStrategy`).
+    :param future_window: hindsight goals are achieved at most this many transitions from the
+        relabelled one, counting the transition itself (later ones; "episode" and "hac" earlier ones
+        too); ``None``: anywhere in its sequence (SB3's strategies). With sequences longer than a
+        level's attempts (a hierarchy's ``hindsight_across_subgoals``) it keeps the relabelled goals
+        within the level's reach.
+    :param penalty_weight: how often a transition stored with ``relabel=False`` (a penalty) is sampled,
+        relative to any other, in (0, 1]. HAC stores every other transition three times (its original
+        goal and two hindsight goals, the "hac" strategy with ``her_ratio`` 2/3) and a penalty once, so
+        1/3 replays HAC's mix; 1 samples every stored transition alike.
     :param optimize_memory_usage: unsupported, must be False.
     :param handle_timeout_termination: unused; time limits never set ``done`` here.
     """
@@ -166,6 +177,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
         her_ratio: float = 0.8,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         future_window: int | None = None,
+        penalty_weight: float = 1.0,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = False,
     ) -> None:
@@ -180,6 +192,8 @@ class GoalSequenceBuffer(DictReplayBuffer):
         )
         if not window_ok:
             raise ValueError(f"future_window must be an integer >= 1 or None, got {future_window!r}")
+        if isinstance(penalty_weight, bool) or not 0.0 < penalty_weight <= 1.0:
+            raise ValueError(f"penalty_weight must be a number in (0, 1], got {penalty_weight!r}")
         if optimize_memory_usage:
             raise ValueError("GoalSequenceBuffer does not support optimize_memory_usage=True")
         super().__init__(buffer_size, observation_space, action_space, device, n_envs=1)
@@ -187,9 +201,11 @@ class GoalSequenceBuffer(DictReplayBuffer):
         self.her_ratio = float(her_ratio)
         self.goal_selection_strategy = GoalSelectionStrategy(goal_selection_strategy)
         self.future_window = None if future_window is None else int(future_window)
+        self.penalty_weight = float(penalty_weight)
         goal_dim = int(np.prod(observation_space["desired_goal"].shape or (1,)))
         self.next_achieved = np.zeros((self.buffer_size, goal_dim), dtype=np.float32)
         self.seq_end = np.zeros(self.buffer_size, dtype=np.int64)
+        self.seq_start = np.zeros(self.buffer_size, dtype=np.int64)
         self.relabel_allowed = np.zeros(self.buffer_size, dtype=bool)
         #: the open sequence of every row (environment), oldest transition first
         self._open: dict[int, list[StagedTransition]] = {}
@@ -197,14 +213,17 @@ class GoalSequenceBuffer(DictReplayBuffer):
     def __setstate__(self, state: dict[str, Any]) -> None:
         # a buffer pickled before rows existed kept its one open sequence in the ring
         # (positions _seq_start.. of length _seq_len): close it there with the old arithmetic
-        seq_start, seq_len = state.pop("_seq_start", None), state.pop("_seq_len", 0)
+        open_start, open_len = state.pop("_seq_start", None), state.pop("_seq_len", 0)
         self.__dict__.update(state)
         self.__dict__.setdefault("future_window", None)  # pickled before the window existed
+        self.__dict__.setdefault("penalty_weight", 1.0)
         if "_open" not in state:
             self._open = {}
-            if seq_start is not None and seq_len > 0:
-                indices = (seq_start + np.arange(seq_len)) % self.buffer_size
+            if open_start is not None and open_len > 0:
+                indices = (open_start + np.arange(open_len)) % self.buffer_size
                 self.seq_end[indices] = indices[-1]
+        if "seq_start" not in state:
+            self.seq_start = sequence_starts(self.seq_end, wraps=bool(self.full))
 
     def add_transition(
         self,
@@ -288,6 +307,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
         self.dones[indices, 0] = rows.dones
         self.next_achieved[indices] = rows.next_achieved
         self.seq_end[indices] = indices[-1]
+        self.seq_start[indices] = indices[0]
         self.relabel_allowed[indices] = rows.relabel
         if self.pos + n >= self.buffer_size:
             self.full = True
@@ -314,11 +334,11 @@ class GoalSequenceBuffer(DictReplayBuffer):
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
         """``batch_size`` transitions, a share ``her_ratio`` of them with hindsight goals (within
-        ``future_window`` transitions where that is set)."""
+        ``future_window`` transitions where that is set), penalties drawn at ``penalty_weight``."""
         upper = self.buffer_size if self.full else self.pos
         if upper == 0:
             raise ValueError("cannot sample from an empty GoalSequenceBuffer")
-        indices = np.random.randint(0, upper, size=batch_size)
+        indices = self._sample_indices(batch_size, upper)
         goals = self.observations["desired_goal"][indices, 0].copy()  # (batch, goal_dim)
         rewards = self.rewards[indices, 0].copy()  # (batch,)
         dones = self.dones[indices, 0].copy()  # (batch,)
@@ -326,15 +346,7 @@ class GoalSequenceBuffer(DictReplayBuffer):
         relabel = (np.random.random(batch_size) < self.her_ratio) & self.relabel_allowed[indices]
         if relabel.any():
             rows = indices[relabel]
-            # later transitions of the same sequence, counted through the ring
-            remaining = (self.seq_end[rows] - rows) % self.buffer_size
-            if self.future_window is not None:
-                remaining = np.minimum(remaining, self.future_window - 1)
-            if self.goal_selection_strategy is GoalSelectionStrategy.FUTURE:
-                offsets = (np.random.random(rows.size) * (remaining + 1)).astype(np.int64)
-            else:
-                offsets = remaining
-            new_goals = self.next_achieved[(rows + offsets) % self.buffer_size]  # (n_relabel, goal_dim)
+            new_goals = self.next_achieved[self._hindsight_indices(rows)]  # (n_relabel, goal_dim)
             hit = self.goal_test(self.next_achieved[rows], new_goals)
             goals[relabel] = new_goals
             rewards[relabel] = goal_reward(hit)
@@ -355,6 +367,64 @@ class GoalSequenceBuffer(DictReplayBuffer):
             dones=self.to_torch(dones.reshape(-1, 1)),
             rewards=self.to_torch(rewards.reshape(-1, 1)),
         )
+
+    def _sample_indices(self, batch_size: int, upper: int) -> np.ndarray:
+        """``batch_size`` ring positions below ``upper``, uniform, except that a penalty transition
+        (``relabel=False``) is kept with probability ``penalty_weight`` and redrawn otherwise (a
+        rejection draw: the kept ones are uniform over the others and the weighted penalties)."""
+        indices = np.random.randint(0, upper, size=batch_size)  # (batch,)
+        if self.penalty_weight == 1.0:
+            return indices
+        drawn = np.arange(batch_size)  # the positions of ``indices`` drawn last, to be tested
+        while drawn.size:
+            penalties = ~self.relabel_allowed[indices[drawn]]  # (n_drawn,)
+            drawn = drawn[penalties & (np.random.random(drawn.size) >= self.penalty_weight)]  # the rejected
+            indices[drawn] = np.random.randint(0, upper, size=drawn.size)
+        return indices
+
+    def _hindsight_indices(self, rows: np.ndarray) -> np.ndarray:
+        """The ring positions whose achieved goals relabel the transitions at ``rows`` ``(n,)``, by the
+        strategy, within ``future_window`` transitions where that is set: ``(n,)``."""
+        size = self.buffer_size
+        # later transitions of the same sequence, counted through the ring
+        later = (self.seq_end[rows] - rows) % size  # (n,)
+        if self.future_window is not None:
+            later = np.minimum(later, self.future_window - 1)
+        strategy = self.goal_selection_strategy
+        if strategy is GoalSelectionStrategy.FUTURE:
+            return (rows + (np.random.random(rows.size) * (later + 1)).astype(np.int64)) % size
+        if strategy is GoalSelectionStrategy.FINAL:
+            return (rows + later) % size
+        # earlier transitions of the same sequence still in the ring: a full ring has overwritten
+        # the start of its oldest sequence, whose transitions from ``pos`` on are left
+        earlier = (rows - self.seq_start[rows]) % size  # (n,)
+        if self.full:
+            earlier = np.minimum(earlier, (rows - self.pos) % size)
+        if self.future_window is not None:
+            earlier = np.minimum(earlier, self.future_window - 1)
+        offsets = (np.random.random(rows.size) * (earlier + later + 1)).astype(np.int64) - earlier  # (n,)
+        if strategy is GoalSelectionStrategy.HAC:
+            offsets = np.where(np.random.random(rows.size) < 0.5, later, offsets)
+        return (rows + offsets) % size
+
+
+def sequence_starts(seq_end: np.ndarray, wraps: bool) -> np.ndarray:
+    """The first ring position of each position's sequence, ``(size,)``, from the sequences' last
+    positions ``seq_end`` ``(size,)``: a sequence is one run of equal ``seq_end`` (its transitions are
+    written contiguously, each sequence ending at its own position), through the end of the ring to
+    its start only where the ring has been filled (``wraps``). For buffers pickled before the starts
+    were kept; positions never written get their run's start too."""
+    size = seq_end.size
+    positions = np.arange(size)
+    first = seq_end != np.roll(seq_end, 1)  # (size,): a run begins here
+    if not wraps:
+        first[0] = True
+    if not first.any():
+        return np.full(size, (int(seq_end[0]) + 1) % size, dtype=np.int64)
+    # the latest run start at or before each position, through the ring (before the first start: the last one)
+    latest = np.maximum.accumulate(np.where(first, positions, -1))
+    last_start = int(np.flatnonzero(first)[-1])
+    return np.where(latest < 0, last_start, latest).astype(np.int64)
 
 
 class OptionRow(NamedTuple):

@@ -94,7 +94,8 @@ class LevelConfig:
     :param random_action_prob: share of exploratory actions drawn uniformly from the action space.
     :param noise_std: std of the Gaussian exploration noise, as a fraction of the action half-range.
     :param her_ratio: share of sampled transitions relabelled in hindsight.
-    :param goal_selection_strategy: "future" or "final".
+    :param goal_selection_strategy: "future", "final", "episode" or "hac".
+    :param penalty_replay_weight: sampling weight of penalty transitions relative to the others', in (0, 1].
     :param bounded_critic: bound the critic to ``[-q_bound, 0]`` (a DQN level: its target network, with
         pessimistic initial Q-values; see ``sb3_hrlmg.hierarchy.policies``).
     :param q_bound: the critic bound, usually the level's horizon.
@@ -118,6 +119,7 @@ class LevelConfig:
     noise_std: float = 0.2
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
+    penalty_replay_weight: float = 1.0
     bounded_critic: bool = True
     q_bound: float = 25.0
     bound_mode: str = "target"
@@ -253,6 +255,7 @@ class GoalLevel:
                 goal_test=self.goal_test,
                 her_ratio=config.her_ratio,
                 goal_selection_strategy=config.goal_selection_strategy,
+                penalty_weight=config.penalty_replay_weight,
             ),
             device=device,
             seed=seed,
@@ -534,8 +537,10 @@ class GoalLevel:
 
     def adopt_buffer(self, buffer: GoalSequenceBuffer, close_attempts: bool = True) -> None:
         """Replace the level's replay buffer by ``buffer`` (loaded from a file), keeping the level's
-        hindsight window; with ``close_attempts`` the attempts the saved run left open are closed."""
+        hindsight window and penalty weight; with ``close_attempts`` the attempts the saved run left open are
+        closed."""
         buffer.future_window = self.buffer.future_window
+        buffer.penalty_weight = self.buffer.penalty_weight
         self.buffer = buffer
         self.model.replay_buffer = buffer
         if close_attempts:

@@ -93,6 +93,10 @@ class ActuatorSettings:
         levels, 8 with 3, 27 for four rooms' 700.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions.
+    :param top_buffer_size: replay capacity of the top goal level, in transitions; ``None``:
+        ``buffer_size``. HAC's top level kept about its last 500 episodes (about 12,500 of these
+        transitions on the Ant reacher, 15,000 in four rooms), so its early penalties and hindsight
+        goals, recorded while the level below could not walk, leave its memory.
     :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's value in
         ``sb3_hrlmg.defaults`` (1024, HAC's, where none is listed; 256 for HRL-MG on the maze).
     :param gradient_steps: updates per goal level after every training episode; ``None``: the
@@ -214,7 +218,13 @@ class ActuatorSettings:
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (False where none is listed); a model
         saved before the setting existed loads with False.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
-    :param goal_selection_strategy: "future" or "final".
+    :param goal_selection_strategy: "future", "final", "episode" or "hac" (HAC's two hindsight copies of
+        every transition, half each: the attempt's final achieved goal and one drawn from the whole
+        attempt; see :class:`~sb3_hrlmg.hierarchy.buffers.GoalSelectionStrategy`).
+    :param penalty_replay_weight: how often the levels sample a penalty transition (a missed tested
+        subgoal, a fall), relative to any other, in (0, 1]. HAC stores every other transition three
+        times (its goal and two hindsight goals) and a penalty once: ``her_ratio=2/3``,
+        ``goal_selection_strategy="hac"`` and ``penalty_replay_weight=1/3`` replay HAC's mix.
     :param hindsight_across_subgoals: the levels below the top draw their "future" hindsight goals
         from their next H transitions across the subgoals of one option, not from the transitions
         of one subgoal only (beyond the paper; see
@@ -226,6 +236,7 @@ class ActuatorSettings:
     horizon: int | None = None
     learning_rate: float | Schedule = 1e-3
     buffer_size: int = 500_000
+    top_buffer_size: int | None = None
     batch_size: int | None = None
     gradient_steps: int | None = None
     max_updates_per_step: float | None = None
@@ -257,6 +268,7 @@ class ActuatorSettings:
     terminate_on_fall: bool | None = None
     her_ratio: float = 0.8
     goal_selection_strategy: str = "future"
+    penalty_replay_weight: float = 1.0
     hindsight_across_subgoals: bool = False
     torch_num_threads: int | None = 1
 
@@ -277,7 +289,7 @@ class ActuatorSettings:
                 "propose_reachable_goal=True needs reachable_subgoals (None or True): it proposes a goal that "
                 "test passes"
             )
-        for name in ("horizon", "batch_size", "buffer_size"):
+        for name in ("horizon", "batch_size", "buffer_size", "top_buffer_size"):
             value = getattr(self, name)
             if name != "buffer_size" and value is None:
                 continue
@@ -343,6 +355,14 @@ class ActuatorSettings:
         if self.goal_selection_strategy not in strategies:
             raise ValueError(
                 f"goal_selection_strategy must be one of {strategies}, got {self.goal_selection_strategy!r}"
+            )
+        weight = self.penalty_replay_weight
+        if not is_number(weight) or not 0.0 < weight <= 1.0:
+            raise ValueError(f"penalty_replay_weight must be a number in (0, 1], got {weight!r}")
+        if self.hindsight_across_subgoals and self.goal_selection_strategy != "future":
+            raise ValueError(
+                "hindsight_across_subgoals=True draws 'future' hindsight goals across subgoals: it needs "
+                f"goal_selection_strategy='future', got {self.goal_selection_strategy!r}"
             )
         threads = self.torch_num_threads
         if threads is not None and (not is_integer(threads) or threads < 1):
@@ -512,13 +532,14 @@ class ActuatorSettings:
             raise ValueError("these settings are not resolved yet: call resolve() against the environment first")
         return self.horizon, self.subgoal_penalty, self.critic_bound
 
-    def level_config(self, algorithm: str) -> LevelConfig:
-        """The configuration of one goal level learning with ``algorithm`` ("ddpg", "td3" or "dqn")."""
+    def level_config(self, algorithm: str, top: bool = False) -> LevelConfig:
+        """The configuration of one goal level learning with ``algorithm`` ("ddpg", "td3" or "dqn"),
+        the top goal level or one below it."""
         _, _, critic_bound = self._resolved()
         return LevelConfig(
             algorithm=algorithm,
             learning_rate=self.learning_rate,
-            buffer_size=self.buffer_size,
+            buffer_size=self.top_buffer_size if top and self.top_buffer_size is not None else self.buffer_size,
             gamma=self.gamma,
             # a DQN level copies its network to its target once per training phase
             tau=self.tau if algorithm != "dqn" else 1.0,
@@ -527,6 +548,7 @@ class ActuatorSettings:
             noise_std=self.action_noise_std,
             her_ratio=self.her_ratio,
             goal_selection_strategy=self.goal_selection_strategy,
+            penalty_replay_weight=float(self.penalty_replay_weight),
             bounded_critic=self.bounded_critic,
             q_bound=critic_bound,
             bound_mode=self.critic_bound_mode,

@@ -103,6 +103,7 @@ class HRLMG(HierarchicalAlgorithm):
     :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions.
+    :param top_buffer_size: replay capacity of the top goal level; ``None``: ``buffer_size``.
     :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's default.
     :param gradient_steps: updates per goal level after every training episode; ``None``: the environment's default.
     :param max_updates_per_step: most updates per level per primitive step collected; ``None``: the default.
@@ -135,7 +136,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
     :param terminate_on_fall: training episodes end, as failures, when the robot falls; ``None``: the default.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals.
-    :param goal_selection_strategy: "future" or "final".
+    :param goal_selection_strategy: "future", "final", "episode" or "hac" (HAC's hindsight goals).
+    :param penalty_replay_weight: how often a penalty transition is sampled relative to any other, in (0, 1].
     :param hindsight_across_subgoals: draw "future" hindsight goals across the subgoals of one option.
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
     :param n_actors: actor processes that collect experience while this process trains (0: collect
@@ -183,6 +185,7 @@ class HRLMG(HierarchicalAlgorithm):
         horizon: int | None = None,
         learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 500_000,
+        top_buffer_size: int | None = None,
         batch_size: int | None = None,
         gradient_steps: int | None = None,
         max_updates_per_step: float | None = None,
@@ -214,6 +217,7 @@ class HRLMG(HierarchicalAlgorithm):
         terminate_on_fall: bool | None = None,
         her_ratio: float = 0.8,
         goal_selection_strategy: str = "future",
+        penalty_replay_weight: float = 1.0,
         hindsight_across_subgoals: bool = False,
         torch_num_threads: int | None = 1,
         n_actors: int = 0,

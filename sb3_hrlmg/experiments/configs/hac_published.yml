@@ -8,6 +8,11 @@
 #   attempt first.
 # * learning_starts: the published "no updates in the first 25 (reacher) / 30 (four rooms) episodes",
 #   12,500 / 21,000 primitive steps of one-goal episodes.
+# * the "_replay" groups add HAC's replay mix and memory (the audit's items 11 and 27): every transition
+#   with its own goal and two hindsight goals (the attempt's final achieved goal and one drawn from the whole
+#   attempt: her_ratio 2/3, goal_selection_strategy "hac"), a penalty stored once (penalty_replay_weight
+#   1/3), a top level that keeps about its last 500 episodes (12,500 / 15,000 transitions) and a bottom
+#   level of 265k / 365k steps.
 # The critic stays bounded by target clipping (the published sigmoid saturated at Q = 0 on the point task,
 # ablation C1 on the results page). Public anchors (hai-h-nguyen's PyTorch reproduction, 4 seeds, 2
 # levels): about 0.9 on the reacher and 0.6 in four rooms at 1M steps.
@@ -39,4 +44,30 @@ groups:
     env: AntMultiGoal-v0
     label: HAC, faithful (tau 1, exhausted penalty, 25 pre-training episodes)
     hyperparams: {tau: 1.0, subgoal_penalty_rule: exhausted, learning_starts: 12500}
+    paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
+  hac_fourrooms_n1_replay:
+    env: AntFourRoomsMultiGoal-v0
+    label: HAC, faithful with HAC's replay mix and memory
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 21000
+      her_ratio: 0.6667
+      goal_selection_strategy: hac
+      penalty_replay_weight: 0.3333
+      buffer_size: 365000
+      top_buffer_size: 15000
+    paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
+  hac_reacher_n1_replay:
+    env: AntMultiGoal-v0
+    label: HAC, faithful with HAC's replay mix and memory
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 12500
+      her_ratio: 0.6667
+      goal_selection_strategy: hac
+      penalty_replay_weight: 0.3333
+      buffer_size: 265000
+      top_buffer_size: 12500
     paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
