@@ -33,6 +33,14 @@ groups:
     hyperparams: {actuator_levels: 3}
     seeds: [0, 1]
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20 (2 levels)"}
+  hrlmg_3levels_h10:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels, H = 10
+    # beyond the paper: the lever the 3-level cell's diagnosis named (its bottom level learned H = 8
+    # hops slowly); HAC's 3-level ant used H = 10
+    hyperparams: {actuator_levels: 3, horizon: 10}
+    seeds: [0, 1]
+    paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20 (2 levels)"}
   hac:
     algo: hac
     label: HAC
