@@ -72,14 +72,15 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     learned = {g.actuator_from for g in table3.groups if g.hyperparams.get("transfer_selector")}
     assert swapped == learned and swapped
     fig5 = load_experiment("fig5")
-    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg", "hrlmg", "hrlmg"]
+    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg", "hrlmg", "hrlmg", "hrlmg"]
     assert all(g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
     # the paper's three methods with 3 seeds; beside them HRL-MG with one actor (asynchronous) and with three
-    # actuator levels, 2 seeds each
-    beyond = {g.name: g for g in fig5.groups if g.name in ("hrlmg_async", "hrlmg_3levels")}
+    # actuator levels (the horizon rule's H and H = 10), 2 seeds each
+    beyond = {g.name: g for g in fig5.groups if g.name in ("hrlmg_async", "hrlmg_3levels", "hrlmg_3levels_h10")}
     assert all(len(g.seeds) >= 3 for g in fig5.groups if g.name not in beyond)
     assert (beyond["hrlmg_async"].hyperparams, beyond["hrlmg_async"].seeds) == ({"n_actors": 1}, (0, 1))
     assert (beyond["hrlmg_3levels"].hyperparams, beyond["hrlmg_3levels"].seeds) == ({"actuator_levels": 3}, (0, 1))
+    assert beyond["hrlmg_3levels_h10"].hyperparams == {"actuator_levels": 3, "horizon": 10}
     fig4 = load_experiment("fig4")
     assert {g.env_kwargs["m"] for g in fig4.groups} == {0, 5, 10, 15, 19}
     assert {g.algo for g in fig4.groups} == {"hrlmg", "qlearning"}

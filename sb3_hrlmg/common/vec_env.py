@@ -9,10 +9,12 @@ VecEnv: a ``DummyVecEnv``'s environments through :func:`step_env`, any other Vec
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 #: one environment's step: ``(obs, reward, done, info)``, as a VecEnv returns them per row
@@ -35,6 +37,36 @@ def step_env(env: gym.Env, action: Any) -> EnvStep:
         info["TimeLimit.truncated"] = bool(truncated and not terminated)
         obs, _ = env.reset()
     return obs, float(reward), done, info
+
+
+def truncate_episode(env: gym.Env, info: dict[str, Any], obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """End ``env``'s episode now, as a truncation after the step that gave ``obs`` and ``info``; return the
+    next episode's first observation.
+
+    What :func:`step_env` does at a time limit, for an episode the training loop ends itself (HAC's
+    top level out of attempts): ``info`` gets ``terminal_observation`` and ``TimeLimit.truncated``, and
+    the episode's ``Monitor`` (if ``env`` has one) records it as its own episode end does, so that
+    SB3's episode statistics count it (an early reset alone would drop it).
+    """
+    info["terminal_observation"] = obs
+    info["TimeLimit.truncated"] = True
+    monitor = env
+    while not isinstance(monitor, Monitor) and isinstance(monitor, gym.Wrapper):
+        monitor = monitor.env
+    if isinstance(monitor, Monitor):
+        # Monitor.step's bookkeeping at an episode end
+        episode_return, episode_length = sum(monitor.rewards), len(monitor.rewards)
+        elapsed = time.time() - monitor.t_start
+        episode = {"r": round(episode_return, 6), "l": episode_length, "t": round(elapsed, 6)}
+        monitor.episode_returns.append(episode_return)
+        monitor.episode_lengths.append(episode_length)
+        monitor.episode_times.append(elapsed)
+        if monitor.results_writer is not None:
+            monitor.results_writer.write_row(episode)
+        monitor.needs_reset = True
+        info["episode"] = episode
+    next_obs, _ = env.reset()
+    return next_obs
 
 
 def _stack(arrays: list[np.ndarray]) -> np.ndarray:

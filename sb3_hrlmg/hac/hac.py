@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import torch as th
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
@@ -38,6 +39,12 @@ class HAC(HierarchicalAlgorithm):
         env)`` works too).
     :param n_levels: 2 or 3 goal levels; the root of the default ``horizon`` (8 on the Ant reacher
         with 3 levels, where the reference used 10).
+    :param limit_top_level_in_training: in training the top level, too, proposes at most ``horizon``
+        subgoals per goal, and the episode ends (truncated) when they run out: the published code's rule,
+        under which episodes whose subgoals are reached quickly end early and the updates after each
+        episode come more often. Test episodes run to the step limit either way. Needs a
+        ``DummyVecEnv`` (the default). False: the top level proposes until its goal is reached or the
+        episode's step limit.
     :param actuator_settings: the actuator's settings as one object
         (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`, which documents each field in full); the
         keyword arguments below that differ from their defaults replace its fields.
@@ -94,12 +101,16 @@ class HAC(HierarchicalAlgorithm):
     :param _init_setup_model: build the networks at construction (False only for loading).
     """
 
+    #: (a class default: models saved before the setting existed load with the unlimited top level)
+    limit_top_level_in_training: bool = False
+
     def __init__(
         self,
         env: GymEnv | str | None = None,
         policy: str | type = "MultiInputPolicy",
         n_levels: int = 2,
         *,
+        limit_top_level_in_training: bool = False,
         actuator_settings: ActuatorSettings | None = None,
         horizon: int | None = None,
         learning_rate: float | Schedule = 1e-3,
@@ -154,7 +165,10 @@ class HAC(HierarchicalAlgorithm):
         settings_arguments = dict(locals())
         if n_levels not in (2, 3):
             raise ValueError(f"n_levels must be 2 or 3, got {n_levels}")
+        if not isinstance(limit_top_level_in_training, bool | np.bool_):
+            raise ValueError(f"limit_top_level_in_training must be True or False, got {limit_top_level_in_training!r}")
         self.n_levels = n_levels
+        self.limit_top_level_in_training = bool(limit_top_level_in_training)
         super().__init__(
             env,
             policy,
@@ -174,7 +188,12 @@ class HAC(HierarchicalAlgorithm):
     def _setup_model(self) -> None:
         self._prepare_setup()
         names = [f"level{index}" for index in range(self.n_levels)]
-        self._build_actuator(names, seed_offsets=[index + 1 for index in range(self.n_levels)], top_limit=None)
+        self._build_actuator(
+            names,
+            seed_offsets=[index + 1 for index in range(self.n_levels)],
+            top_limit=None,
+            top_horizon_in_training=self.limit_top_level_in_training,
+        )
 
     # ------------------------------------------------------------- hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:

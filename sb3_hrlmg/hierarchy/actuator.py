@@ -179,6 +179,10 @@ class GoalHierarchy:
         they pursued: goals it achieved within its H actions across a change of subgoal. With a
         sequence per subgoal a level that is given near subgoals only ever sees near hindsight goals,
         and its values call the rest of its reach unreachable (beyond the paper; off by default).
+    :param training_top_limit: in training, the top level takes at most this many actions per end goal
+        (prediction keeps ``limits[-1]``): HAC's published rule, under which a training episode ends once
+        the top level's attempts run out. :meth:`top_attempts_run_out` tells the training loop where they
+        do, so that it ends those episodes; ``None``: ``limits[-1]`` in training too.
     :param avoid_repeated_subgoals: with ``reachable_subgoals``, in prediction a level over subgoal
         cells never proposes a cell it already proposed, or stood on when it proposed, in its current
         attempt, while a reachable cell it has not is left (the goal proposed by
@@ -202,6 +206,7 @@ class GoalHierarchy:
         propose_reachable_goal: bool = False,
         hindsight_across_subgoals: bool = False,
         avoid_repeated_subgoals: bool = False,
+        training_top_limit: int | None = None,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -210,6 +215,9 @@ class GoalHierarchy:
         self.levels = list(levels)
         self.goal_spec = goal_spec
         self.limits = list(limits)
+        if training_top_limit is not None and (isinstance(training_top_limit, bool) or training_top_limit < 1):
+            raise ValueError(f"training_top_limit must be an integer >= 1 or None, got {training_top_limit!r}")
+        self.training_top_limit = training_top_limit
         self.subgoal_testing = subgoal_testing
         self.subgoal_test_rate = subgoal_test_rate
         self.subgoal_penalty = subgoal_penalty
@@ -423,6 +431,7 @@ class GoalHierarchy:
         newly_reached: np.ndarray,
         stop: np.ndarray,
         stop_on_new_goal: bool,
+        training: bool = False,
     ) -> AttemptEnds:
         """End the attempts a step ended on every row (training and prediction); return them.
 
@@ -432,6 +441,7 @@ class GoalHierarchy:
         :param stop: ``(n_envs,)`` bool: rows whose pursuit ends whatever happened (their episode
             ended, or training stopped).
         :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
+        :param training: the top level's limit is ``training_top_limit`` where that is set.
 
         A level's attempt ends when its goal or a goal above is reached, when the pursuit stops (its
         end goal reached, ``stop``, or a new goal with ``stop_on_new_goal``), or when it has used up
@@ -462,14 +472,53 @@ class GoalHierarchy:
         for i in range(top - 1, -1, -1):
             released[i] = released[i + 1] | reached[i]
         # rows without a pursuit (prediction's fresh rows) have no attempt to end
-        ended = [self._attempt_over(0, rows, released) & rows.active[0]]
+        ended = [self._attempt_over(0, rows, released, training) & rows.active[0]]
         while np.count_nonzero(ended[-1]):
             rows.active[len(ended) - 1, ended[-1]] = False
             rows.subgoals_needed = True
             if len(ended) == self.n_levels:
                 break
-            ended.append(ended[-1] & self._attempt_over(len(ended), rows, released))
+            ended.append(ended[-1] & self._attempt_over(len(ended), rows, released, training))
         return AttemptEnds(achieved, reached, ended)
+
+    def top_attempts_run_out(
+        self,
+        rows: HierarchyRows,
+        next_states: np.ndarray,
+        newly_reached: np.ndarray,
+        stop: np.ndarray,
+        stop_on_new_goal: bool,
+    ) -> np.ndarray:
+        """Training with ``training_top_limit``: the rows whose top level's last allowed attempt ends on this
+        step while its end goal is not reached and nothing else stops the pursuit, ``(n_envs,)`` bool (all
+        False without the limit). What :meth:`end_attempts` would end there, computed without changing
+        ``rows``, so that the training loop can end those episodes before it stores the step.
+
+        :param next_states: ``(n_envs, state_dim)``: the states the step reached (terminal ones at an episode end).
+        :param newly_reached: ``(n_envs, n_goals)`` bool: end goals reached on the step.
+        :param stop: ``(n_envs,)`` bool: rows whose pursuit stops anyway (their episode ended).
+        :param stop_on_new_goal: reaching any unreached end goal ends the pursuit.
+        """
+        n_envs = len(next_states)
+        top = self.n_levels - 1
+        limit = self.training_top_limit
+        if limit is None:
+            return np.zeros(n_envs, dtype=bool)
+        candidates = rows.active[top] & (rows.taken[top] >= limit) & ~np.asarray(stop, dtype=bool)  # (n_envs,)
+        if not np.count_nonzero(candidates):
+            return candidates
+        reached_goals = rows.newly_reached | newly_reached  # (n_envs, n_goals)
+        candidates &= ~reached_goals[np.arange(n_envs), rows.end_goal_index]
+        if stop_on_new_goal:
+            candidates &= ~np.asarray(newly_reached, dtype=bool).any(axis=1)
+        _, reached = self._goal_tests(rows, next_states)
+        released = list(reached)
+        for i in range(top - 1, -1, -1):
+            released[i] = released[i + 1] | reached[i]
+        ended = self._attempt_over(0, rows, released, True) & rows.active[0]
+        for index in range(1, self.n_levels):
+            ended = ended & self._attempt_over(index, rows, released, True)
+        return candidates & ended
 
     def observe(
         self,
@@ -513,7 +562,9 @@ class GoalHierarchy:
         top = self.n_levels - 1
         n_envs = len(next_states)
         stop = np.asarray(episode_done, dtype=bool) if keep_training else np.ones(n_envs, dtype=bool)  # (n_envs,)
-        achieved, reached, ended = self.end_attempts(rows, next_states, newly_reached, stop, stop_on_new_goal)
+        achieved, reached, ended = self.end_attempts(
+            rows, next_states, newly_reached, stop, stop_on_new_goal, training=True
+        )
         failed = np.zeros(n_envs, dtype=bool) if failed is None else np.asarray(failed, dtype=bool)
         # (n_envs,) bool: rows whose top-level attempt ended (``ended`` stops at the highest level that ended)
         top_ended = ended[top] if len(ended) == self.n_levels else np.zeros(n_envs, dtype=bool)
@@ -593,13 +644,17 @@ class GoalHierarchy:
                 group.append(i)
         return groups
 
-    def _attempt_over(self, index: int, rows: HierarchyRows, released: list[np.ndarray]) -> np.ndarray:
+    def _attempt_over(
+        self, index: int, rows: HierarchyRows, released: list[np.ndarray], training: bool = False
+    ) -> np.ndarray:
         """Whether level ``index``'s attempt ends after its last action, ``(n_envs,)`` bool.
 
-        Its actions used up, or ``released[index]``: the whole pursuit stopped, or its goal or a goal
-        above is reached.
+        Its actions used up (the top level's ``training_top_limit`` in ``training``, where set), or
+        ``released[index]``: the whole pursuit stopped, or its goal or a goal above is reached.
         """
         limit = self.limits[index]
+        if training and index == self.n_levels - 1 and self.training_top_limit is not None:
+            limit = self.training_top_limit
         if limit is None:
             return released[index]
         return released[index] | (rows.taken[index] >= limit)

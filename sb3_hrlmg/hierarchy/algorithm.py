@@ -35,13 +35,13 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, RolloutReturn
 from stable_baselines3.common.utils import safe_mean
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize, unwrap_vec_wrapper
 
 from sb3_hrlmg.common.compat import LEGACY_SETTING_VALUES
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import check_env_set
-from sb3_hrlmg.common.vec_env import step_vec_env
+from sb3_hrlmg.common.vec_env import step_vec_env, truncate_episode
 from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, environment_defaults
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
@@ -473,12 +473,15 @@ class HierarchicalAlgorithm(SavedHierarchy):
         seed_offsets: Sequence[int],
         top_limit: int | None,
         other_policies: Mapping[str, BasePolicy] | None = None,
+        top_horizon_in_training: bool = False,
     ) -> None:
         """The end of every ``_setup_model``: the goal levels (attributes ``names``, bottom first), the
         hierarchy ``actuator`` over them, the policy container and the restored counters.
 
         :param seed_offsets: per level, its seed's offset from the model's.
         :param top_limit: actions per goal of the top level (``None``: until the end goal is reached).
+        :param top_horizon_in_training: in training the top level has ``horizon`` actions per goal, and a
+            training episode ends when they run out (:meth:`_end_episodes_early`).
         :param other_policies: the policies of the learners that are not goal levels, first in the container.
         """
         assert self.goal_spec is not None
@@ -487,7 +490,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
             level = self._goal_level(name, index, len(names), offset)
             setattr(self, name, level)
             levels.append(level)
-        self.actuator = self.actuator_settings.hierarchy(levels, self.goal_spec, top_limit)
+        self.actuator = self.actuator_settings.hierarchy(levels, self.goal_spec, top_limit, top_horizon_in_training)
         level_policies = {name: level.model.policy for name, level in zip(names, levels, strict=True)}
         self.policy = HierarchyPolicy(
             {**(other_policies or {}), **level_policies},
@@ -596,6 +599,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
         if self.env is not None and self.goal_spec is not None:
             self._read_environment()
         self._switch_on_fall_termination()
+        self._check_episode_ends_early()
         total_timesteps, callback = super()._setup_learn(*args, **kwargs)
         self._set_level_loggers()
         return total_timesteps, callback
@@ -897,6 +901,12 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 "docs/extending.md, 'your own environment'"
             ) from None
         self.num_timesteps += n_envs
+        if self.actuator.training_top_limit is not None and self._rollout is not None:
+            out_of_attempts = self.actuator.top_attempts_run_out(
+                self._rollout.rows, new_obs["observation"], newly_reached, dones, self._stop_on_new_goal
+            )
+            if np.count_nonzero(out_of_attempts):
+                new_obs, dones = self._end_episodes_early(np.flatnonzero(out_of_attempts), new_obs, dones, infos)
         next_states = new_obs["observation"]
         terminated = dones
         terminal_obs: dict[int, dict[str, np.ndarray]] = {}
@@ -918,6 +928,34 @@ class HierarchicalAlgorithm(SavedHierarchy):
         return VecStep(
             new_obs, next_states, newly_reached, dones, finished, terminated, terminal_obs, keep_training, failed
         )
+
+    def _end_episodes_early(
+        self, rows: np.ndarray, new_obs: dict[str, np.ndarray], dones: np.ndarray, infos: list[dict[str, Any]]
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """End the episodes of ``rows`` ``(k,)`` on this step, as truncations (the top level's attempts ran
+        out under ``training_top_limit``); return the batched observations with those rows' next episodes'
+        first ones, and ``dones`` with them set. ``infos`` get what an episode end gives them
+        (:func:`~sb3_hrlmg.common.vec_env.truncate_episode`)."""
+        assert isinstance(self.env, DummyVecEnv)  # _check_episode_ends_early at learn's start
+        new_obs = {key: np.array(value) for key, value in new_obs.items()}
+        dones = dones.copy()
+        for row in map(int, rows):
+            step_obs = {key: value[row].copy() for key, value in new_obs.items()}
+            next_obs = truncate_episode(self.env.envs[row], infos[row], step_obs)
+            for key, value in next_obs.items():
+                new_obs[key][row] = value
+            dones[row] = True
+        return new_obs, dones
+
+    def _check_episode_ends_early(self) -> None:
+        """With ``training_top_limit``, the training loop ends episodes itself, which it can do on the
+        environments it steps one by one (a ``DummyVecEnv``'s) only."""
+        if self.actuator.training_top_limit is not None and not isinstance(self.env, DummyVecEnv):
+            raise ValueError(
+                f"{type(self).__name__} with the top level's horizon in training (limit_top_level_in_training=True) "
+                f"ends training episodes when the top level's attempts run out, which needs a DummyVecEnv (the "
+                f"package steps its environments one by one); got {type(self.env).__name__}"
+            )
 
     def _dump_logs(self) -> None:
         """Record the episode statistics and every learner's scalars, then dump the logger."""

@@ -556,9 +556,16 @@ class ActuatorSettings:
             redraw_noise=self.null_subgoal_redraw_noise,
         )
 
-    def hierarchy(self, levels: Sequence[GoalLevel], goal_spec: GoalSpec, top_limit: int | None) -> GoalHierarchy:
+    def hierarchy(
+        self,
+        levels: Sequence[GoalLevel],
+        goal_spec: GoalSpec,
+        top_limit: int | None,
+        top_horizon_in_training: bool = False,
+    ) -> GoalHierarchy:
         """The hierarchy of ``levels`` (bottom first): ``horizon`` actions per goal below the top,
-        ``top_limit`` at the top (``None``: until the end goal is reached or the episode ends)."""
+        ``top_limit`` at the top (``None``: until the end goal is reached or the episode ends), and
+        ``horizon`` at the top in training with ``top_horizon_in_training`` (HAC's published rule)."""
         horizon, penalty, _ = self._resolved()
         return GoalHierarchy(
             levels,
@@ -575,6 +582,7 @@ class ActuatorSettings:
             propose_reachable_goal=bool(self.propose_reachable_goal),
             avoid_repeated_subgoals=bool(self.avoid_repeated_subgoals),
             hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
+            training_top_limit=horizon if top_horizon_in_training else None,
         )
 
 

@@ -13,6 +13,8 @@
 #   attempt: her_ratio 2/3, goal_selection_strategy "hac"), a penalty stored once (penalty_replay_weight
 #   1/3), a top level that keeps about its last 500 episodes (12,500 / 15,000 transitions) and a bottom
 #   level of 265k / 365k steps.
+# * the "_full" groups add, to the "_replay" ones, the top level's H attempts in training (the audit's item 2):
+#   a training episode ends once the top level has proposed H subgoals for its goal.
 # The critic stays bounded by target clipping (the published sigmoid saturated at Q = 0 on the point task,
 # ablation C1 on the results page). Public anchors (hai-h-nguyen's PyTorch reproduction, 4 seeds, 2
 # levels): about 0.9 on the reacher and 0.6 in four rooms at 1M steps.
@@ -70,4 +72,32 @@ groups:
       penalty_replay_weight: 0.3333
       buffer_size: 265000
       top_buffer_size: 12500
+    paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
+  hac_fourrooms_n1_full:
+    env: AntFourRoomsMultiGoal-v0
+    label: HAC, faithful with HAC's replay mix, memory and the top level's H in training
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 21000
+      her_ratio: 0.6667
+      goal_selection_strategy: hac
+      penalty_replay_weight: 0.3333
+      buffer_size: 365000
+      top_buffer_size: 15000
+      limit_top_level_in_training: true
+    paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
+  hac_reacher_n1_full:
+    env: AntMultiGoal-v0
+    label: HAC, faithful with HAC's replay mix, memory and the top level's H in training
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 12500
+      her_ratio: 0.6667
+      goal_selection_strategy: hac
+      penalty_replay_weight: 0.3333
+      buffer_size: 265000
+      top_buffer_size: 12500
+      limit_top_level_in_training: true
     paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
