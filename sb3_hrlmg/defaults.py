@@ -4,14 +4,32 @@ hyperparameters.
 ``HRLMG("AntMultiGoal-v0").learn()`` trains the configuration listed here for that environment
 for the default budget. A constructor argument whose default is ``None`` and that appears in
 :data:`ENVIRONMENT_DEFAULTS` takes the value listed for the environment's id (``env.spec.id``),
-else the value in :data:`GENERIC_DEFAULTS`; an argument given explicitly always wins. The zoo
-configs (``zoo_configs/*.yml``) carry the same values, and a test keeps them in step.
+else the value in :data:`GENERIC_DEFAULTS`; an argument given explicitly always wins. A value
+written :class:`PerGoal` counts per desired goal of the episode (HAC's counts of episodes, kept in
+steps: a 2-goal episode is twice a 1-goal one). The zoo configs (``zoo_configs/*.yml``) carry the
+same values, for their entry's goal count, and a test keeps them in step.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
+
+
+@dataclass(frozen=True)
+class PerGoal:
+    """A default counted per desired goal: ``value`` times the episode's goal count.
+
+    :param value: the count for a one-goal episode (steps or transitions).
+    """
+
+    value: int
+
+    def for_goals(self, n_goals: int) -> int:
+        """The count for episodes of ``n_goals`` desired goals."""
+        return self.value * int(n_goals)
+
 
 #: training episodes of ``learn()`` without ``total_timesteps``: the paper's protocol, 20 batches of
 #: 100 training episodes. Counted as primitive steps at the episode step limit (the most those
@@ -24,7 +42,14 @@ GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
     # baseline keeps every proposal, as published
     # 40 updates of batch 1024 per level after every episode: HAC's values
     "HRLMG": {"learning_starts": 5_000, "null_subgoal_redraws": 10, "gradient_steps": 40, "batch_size": 1024},
-    "HAC": {"learning_starts": 5_000, "null_subgoal_redraws": 0, "gradient_steps": 40, "batch_size": 1024},
+    # HAC's levels keep 500k transitions where the environment lists no published memory
+    "HAC": {
+        "learning_starts": 5_000,
+        "null_subgoal_redraws": 0,
+        "gradient_steps": 40,
+        "batch_size": 1024,
+        "buffer_size": 500_000,
+    },
 }
 
 #: per algorithm class and environment id: the best configuration we have measured (the README's
@@ -67,19 +92,36 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # (the results page, ablation M4); every Fig. 4 room cell of HRL-MG ran with it
         "Maze2DMultiGoal-v0": {"batch_size": 256, "max_updates_per_step": 0.1},
     },
+    # HAC's published ant tasks, per goal (docs/hac_audit.md, items 26 and 27): no updates in the first 25
+    # (reacher) / 30 (four rooms) episodes of 500 / 700 steps, a bottom level that keeps about its last
+    # 500 episodes (265k / 365k steps) and a top level about as many (12,500 / 15,000 of our rows: one per
+    # proposal, where HAC stored three copies and a penalty). With these and HAC's replay mix and top-level
+    # limit (HAC's signature), 1 goal at 1M steps: reacher 0.92, four rooms 0.69 +- 0.03 over 2 seeds
+    # (the results page, "HAC as published")
     "HAC": {
-        "AntMultiGoal-v0": {"learning_starts": 25_000},
-        "AntFourRoomsMultiGoal-v0": {"learning_starts": 40_000},
+        "AntMultiGoal-v0": {
+            "learning_starts": PerGoal(12_500),
+            "buffer_size": PerGoal(265_000),
+            "top_buffer_size": PerGoal(12_500),
+        },
+        "AntFourRoomsMultiGoal-v0": {
+            "learning_starts": PerGoal(21_000),
+            "buffer_size": PerGoal(365_000),
+            "top_buffer_size": PerGoal(15_000),
+        },
     },
 }
 
 
-def environment_defaults(algorithm: str, env_id: str | None) -> dict[str, Any]:
-    """The environment-dependent arguments of ``algorithm`` (a class name) on ``env_id``."""
+def environment_defaults(algorithm: str, env_id: str | None, n_goals: int = 1) -> dict[str, Any]:
+    """The environment-dependent arguments of ``algorithm`` (a class name) on ``env_id``, for
+    episodes of ``n_goals`` desired goals (:class:`PerGoal` values are multiplied out)."""
+    if int(n_goals) < 1:
+        raise ValueError(f"n_goals must be >= 1, got {n_goals!r}")
     values = dict(GENERIC_DEFAULTS.get(algorithm, {}))
     if env_id is not None:
         values.update(ENVIRONMENT_DEFAULTS.get(algorithm, {}).get(env_id, {}))
-    return values
+    return {name: value.for_goals(n_goals) if isinstance(value, PerGoal) else value for name, value in values.items()}
 
 
 def default_total_timesteps(max_episode_steps: int) -> int:

@@ -136,8 +136,10 @@ def _check_learning_starts(
         if default is None:
             return  # the algorithm has no learning_starts (Q-learning learns from the first step)
         starts = default.default
-        if starts is None:  # resolved per environment (sb3_hrlmg.defaults)
-            starts = environment_defaults(algorithm_class.__name__, env_id).get("learning_starts")
+        if starts is None:  # resolved per environment (sb3_hrlmg.defaults), per goal where it says so
+            env_kwargs = entry.get("env_kwargs")
+            n_goals = env_kwargs.get("n_goals", 1) if isinstance(env_kwargs, dict) else 1
+            starts = environment_defaults(algorithm_class.__name__, env_id, n_goals).get("learning_starts")
         if not isinstance(starts, int | float):
             return
         source = f"the default of {algo}"

@@ -118,7 +118,8 @@ class CountingCallback(BaseCallback):
 
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_callbacks_see_every_step_and_episode_and_can_stop_training(algorithm: type) -> None:
-    extra = SELECTOR if algorithm is HRLMG else {}
+    # HAC's top level proposes to the step limit here, so that every episode has 50 steps
+    extra = SELECTOR if algorithm is HRLMG else {"limit_top_level_in_training": False}
     model = algorithm(point_env(), seed=0, n_actors=1, **TINY, **extra)
     counter = CountingCallback()
     model.learn(500, callback=counter)

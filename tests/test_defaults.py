@@ -13,7 +13,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.defaults import DEFAULT_TRAINING_EPISODES, ENVIRONMENT_DEFAULTS, GENERIC_DEFAULTS
+from sb3_hrlmg.defaults import DEFAULT_TRAINING_EPISODES, ENVIRONMENT_DEFAULTS, GENERIC_DEFAULTS, environment_defaults
 from sb3_hrlmg.registry import algorithm_names
 
 CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
@@ -54,16 +54,30 @@ def test_environment_defaults_apply_unless_given() -> None:
     assert HRLMG("Maze2DMultiGoal-v0").batch_size < HRLMG("PointMultiGoal-v0").batch_size
     assert (HAC("Maze2DMultiGoal-v0").gradient_steps, HAC("Maze2DMultiGoal-v0").batch_size) == (40, 1024)
     assert HRLMG("Maze2DMultiGoal-v0", gradient_steps=3).gradient_steps == 3
-    assert (
-        HAC("AntFourRoomsMultiGoal-v0").learning_starts
-        == ENVIRONMENT_DEFAULTS["HAC"]["AntFourRoomsMultiGoal-v0"]["learning_starts"]
-    )
+    assert HAC(gym.make("AntFourRoomsMultiGoal-v0", n_goals=1)).learning_starts == 21_000
 
 
 @pytest.mark.parametrize("algo", algorithm_names(hierarchical=True))
 def test_zoo_configs_are_in_step_with_the_defaults(algo: str) -> None:
     entries = yaml.safe_load((CONFIGS / f"{algo}.yml").read_text())
     cls = {"hrlmg": HRLMG, "hac": HAC}[algo]
-    for env_id, values in ENVIRONMENT_DEFAULTS[cls.__name__].items():
-        for name, value in values.items():
-            assert entries[env_id].get(name) == value, f"zoo_configs/{algo}.yml {env_id}: {name}"
+    for env_id in ENVIRONMENT_DEFAULTS[cls.__name__]:
+        # a per-goal default, written out for the entry's goal count
+        n_goals = entries[env_id]["env_kwargs"]["n_goals"]
+        for name, value in environment_defaults(cls.__name__, env_id, n_goals).items():
+            if name in ENVIRONMENT_DEFAULTS[cls.__name__][env_id]:
+                assert entries[env_id].get(name) == value, f"zoo_configs/{algo}.yml {env_id}: {name}"
+
+
+def test_per_goal_defaults_scale_with_the_goal_count() -> None:
+    # HAC's published pre-training and memory count episodes: twice the steps for twice the goals
+    one, two = (HAC(gym.make("AntMultiGoal-v0", n_goals=n)) for n in (1, 2))
+    assert (one.learning_starts, one.buffer_size, one.top_buffer_size) == (12_500, 265_000, 12_500)
+    assert (two.learning_starts, two.buffer_size, two.top_buffer_size) == (25_000, 530_000, 25_000)
+    assert HAC(gym.make("AntMultiGoal-v0", n_goals=2), buffer_size=1_000, top_buffer_size=None).buffer_size == 1_000
+    # without a listed memory: 500k, and the top level's is the others'
+    point = HAC("PointMultiGoal-v0")
+    assert (point.buffer_size, point.top_buffer_size) == (500_000, None)
+    assert point.actuator_settings.level_config("ddpg", top=True).buffer_size == 500_000
+    with pytest.raises(ValueError, match="n_goals must be >= 1"):
+        environment_defaults("HAC", "AntMultiGoal-v0", 0)

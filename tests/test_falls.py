@@ -110,7 +110,9 @@ def _failing_point_env(step: int) -> DummyVecEnv:
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_a_failed_episode_stores_penalties_at_every_level(algorithm: type) -> None:
     """The failing step's transitions: reward ``subgoal_penalty``, no bootstrap, never relabelled."""
-    model = algorithm(_failing_point_env(30), seed=0, horizon=4, **TINY)
+    # HAC's top level proposes to the step limit here, so that the episode reaches its failing step
+    extra = {} if algorithm is HRLMG else {"limit_top_level_in_training": False}
+    model = algorithm(_failing_point_env(30), seed=0, horizon=4, **TINY, **extra)
     model.learn(30)
     penalty = model.actuator.subgoal_penalty
     for level in model.actuator.levels:

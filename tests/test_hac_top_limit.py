@@ -4,6 +4,8 @@ which a training episode ends once the top level has proposed ``horizon`` subgoa
 from __future__ import annotations
 
 import copy
+import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +40,7 @@ def test_training_episodes_end_when_the_top_levels_attempts_run_out() -> None:
     monitors = env.envs  # type: ignore[attr-defined]
     assert sum(len(monitor.get_episode_lengths()) for monitor in monitors) == model._episode_num
     # every episode got its training phase: the updates follow the episodes, not the step limit
-    unlimited = HAC(_point(), seed=0, **TINY)
+    unlimited = HAC(_point(), seed=0, limit_top_level_in_training=False, **TINY)
     unlimited.learn(2_000)
     assert max(episode["l"] for episode in unlimited.ep_info_buffer) == 400
     assert model.level0.model._n_updates > 5 * unlimited.level0.model._n_updates
@@ -97,6 +99,22 @@ def test_the_setting_is_saved_and_a_wrapped_vec_env_is_refused(tmp_path: Path) -
     model.save(tmp_path / "hac.zip")
     loaded = HAC.load(tmp_path / "hac.zip", env=_point(1))
     assert loaded.limit_top_level_in_training and loaded.actuator.training_top_limit == 5
+    HAC(_point(1), seed=0, limit_top_level_in_training=False, **TINY).save(tmp_path / "unlimited.zip")
+    assert not HAC.load(tmp_path / "unlimited.zip", env=_point(1)).limit_top_level_in_training
+    # a zip saved before the setting existed (the default is True now) loads with the unlimited top level,
+    with zipfile.ZipFile(tmp_path / "hac.zip") as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    # as are the replay settings newer than it: penalties at full weight, every level's capacity the same
+    for name in ("limit_top_level_in_training", "top_buffer_size", "penalty_replay_weight"):
+        del data[name]
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(tmp_path / "old.zip", "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    old = HAC.load(tmp_path / "old.zip", env=_point(1))
+    assert not old.limit_top_level_in_training and old.actuator.training_top_limit is None
+    assert (old.top_buffer_size, old.penalty_replay_weight) == (TINY["buffer_size"], 1.0)
     wrapped = HAC(VecMonitor(_point(1)), seed=0, limit_top_level_in_training=True, **TINY)
     with pytest.raises(ValueError, match=r"limit_top_level_in_training=True.*needs a DummyVecEnv.*VecMonitor"):
         wrapped.learn(10)

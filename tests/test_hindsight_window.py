@@ -62,7 +62,7 @@ def _sequence_count(buffer: GoalSequenceBuffer) -> int:
 
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_the_bottom_levels_sequences_span_the_top_levels_attempts(algorithm: type[HRLMG] | type[HAC]) -> None:
-    kwargs = dict(seed=0, learning_starts=10**9, horizon=4)
+    kwargs = dict(seed=0, learning_starts=10**9, horizon=4, goal_selection_strategy="future")
 
     def run(across: bool) -> tuple[GoalSequenceBuffer, GoalSequenceBuffer]:
         env = gym.make("Maze2DMultiGoal-v0", m=0, n_goals=2)

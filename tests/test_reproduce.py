@@ -61,8 +61,11 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     }
     assert rules == {(n, rule) for n in (5, 10) for rule in ("nearest", "listed")}
     # the adopted runs are the cells' own data (test_the_adopted_runs_are_the_cells_own_data): no shipped
-    # grid names a folder to adopt from
-    assert all(g.adopt is None for name in spec.experiment_names() for g in load_experiment(name).groups)
+    # grid names a folder to adopt from outside its own results (hac_published's defaults groups take
+    # the runs of its "_full" groups, whose settings are HAC's defaults)
+    for name in spec.experiment_names():
+        for group in load_experiment(name).groups:
+            assert group.adopt is None or group.adopt.startswith(f"results/reproduce/{name}/"), group.name
     # four rooms: the seeds of the four-rooms defaults' runs, which every four-rooms group shares (transfer)
     fourrooms_seeds = {tuple(g.seeds) for g in table3.groups if g.env_id == "AntFourRoomsMultiGoal-v0"}
     assert fourrooms_seeds == {(0, 1)}
@@ -72,7 +75,8 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     learned = {g.actuator_from for g in table3.groups if g.hyperparams.get("transfer_selector")}
     assert swapped == learned and swapped
     fig5 = load_experiment("fig5")
-    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hrlmg", "hrlmg", "hrlmg", "hrlmg"]
+    # HAC twice: its published defaults, and the package's earlier ones that the first runs had
+    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hac", "hrlmg", "hrlmg", "hrlmg", "hrlmg"]
     assert all(g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
     # the paper's three methods with 3 seeds; beside them HRL-MG with one actor (asynchronous) and with three
     # actuator levels (the horizon rule's H and H = 10), 2 seeds each
@@ -526,6 +530,21 @@ def test_the_adopted_runs_are_the_cells_own_data() -> None:
             assert record["source_commits"] and isinstance(record["final_model"], bool), cell.name
         table = tables.markdown_table(experiment, tables.summarize_groups(experiment, cells, root))
         assert table.count("adopted: the runs of `results/") == len(groups), name
+
+
+def test_hacs_defaults_groups_are_the_full_groups() -> None:
+    # HAC's defaults are the "_full" configuration, so its defaults cells take those runs: the same resolved
+    # settings, and each seed's cell adopts the same seed's run
+    experiment = load_experiment("hac_published")
+    for task in ("reacher", "fourrooms"):
+        defaults, full = experiment.group(f"hac_{task}_n1"), experiment.group(f"hac_{task}_n1_full")
+        assert adoption.cell_hyperparameters(defaults.cells()[0]) == adoption.cell_hyperparameters(full.cells()[0])
+        assert [cell.adopt for cell in defaults.cells()] == [
+            f"results/reproduce/hac_published/{cell.name}" for cell in full.cells()
+        ]
+        # the runs before the change keep their settings: written out, not HAC's defaults
+        faithful = adoption.cell_hyperparameters(experiment.group(f"hac_{task}_n1_faithful").cells()[0])
+        assert (faithful["her_ratio"], faithful["limit_top_level_in_training"]) == (0.8, False)
 
 
 def test_help_names_every_shipped_experiment(capsys: pytest.CaptureFixture[str]) -> None:

@@ -60,7 +60,8 @@ def _point_env(max_episode_steps: int = 50) -> gym.Env:
 
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_learn_fires_every_sb3_callback_hook(algorithm: type[HierarchicalAlgorithm]) -> None:
-    kwargs = dict(TINY, **SELECTOR) if algorithm is HRLMG else TINY
+    # HAC's top level proposes to the step limit here (its published limit would end episodes earlier)
+    kwargs = dict(TINY, **SELECTOR) if algorithm is HRLMG else dict(TINY, limit_top_level_in_training=False)
     model = algorithm(_point_env(), seed=0, horizon=5, **kwargs)
     counter = HookCounter()
     model.learn(300, callback=counter)
@@ -109,7 +110,8 @@ def test_constructors_list_every_setting(algorithm: type[HierarchicalAlgorithm])
     parameters = inspect.signature(algorithm).parameters
     for item in fields(ActuatorSettings):
         assert item.name in parameters, item.name
-        assert parameters[item.name].default == item.default
+        if algorithm is HRLMG:  # HAC's published defaults differ (tests/test_settings.py lists them)
+            assert parameters[item.name].default == item.default
         assert f":param {item.name}:" in (algorithm.__doc__ or "")
     assert not any(p.kind is p.VAR_KEYWORD for p in parameters.values())  # no **kwargs to guess through
 
@@ -133,7 +135,7 @@ def test_learn_below_learning_starts_warns_once() -> None:
 
 
 def test_callbacks_see_the_run_name(capsys: pytest.CaptureFixture[str]) -> None:
-    model = HAC(_point_env(), seed=0, horizon=5, **TINY)
+    model = HAC(_point_env(), seed=0, horizon=5, limit_top_level_in_training=False, **TINY)
     model.learn(1_000, callback=StopTrainingOnMaxEpisodes(max_episodes=2, verbose=1))
     assert model.num_timesteps == 100  # two 50-step episodes
     assert "because the HAC model reached max_episodes=2" in capsys.readouterr().out

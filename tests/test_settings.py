@@ -196,8 +196,10 @@ def test_hrlmg_and_hac_build_the_same_levels_from_the_same_settings() -> None:
 
 
 def test_keywords_and_the_settings_object_combine() -> None:
-    model = HAC("PointMultiGoal-v0", n_levels=3, actuator_settings=ActuatorSettings(horizon=7), tau=1.0, **TINY)
-    assert (model.horizon, model.tau, model.batch_size) == (7, 1.0, 16)
+    model = HAC("PointMultiGoal-v0", n_levels=3, actuator_settings=ActuatorSettings(horizon=7), tau=0.5, **TINY)
+    assert (model.horizon, model.tau, model.batch_size) == (7, 0.5, 16)
+    # an argument left at HAC's own default (tau 1.0, not the settings' 0.05) keeps the object's field
+    assert HAC("PointMultiGoal-v0", actuator_settings=ActuatorSettings(horizon=7), **TINY).tau == 0.05
     assert model.actuator.limits == [7, 7, None]
 
 
@@ -212,12 +214,24 @@ def test_hac_refuses_hrlmg_only_arguments() -> None:
         HAC("PointMultiGoal-v0", selector_gamma=0.5)
 
 
+#: HAC's published defaults where they differ from the settings' (its signature's; the Ant memory per goal)
+HAC_PUBLISHED = {
+    "tau": 1.0,
+    "subgoal_penalty_rule": "exhausted",
+    "her_ratio": 0.6667,
+    "goal_selection_strategy": "hac",
+    "penalty_replay_weight": 0.3333,
+    "buffer_size": None,
+}
+
+
 @pytest.mark.parametrize("algorithm", [HRLMG, HAC])
 def test_the_signature_lists_every_setting_and_the_record_holds_them(algorithm: type) -> None:
     parameters = inspect.signature(algorithm).parameters
+    published = HAC_PUBLISHED if algorithm is HAC else {}
     for item in dataclasses.fields(ActuatorSettings):
         assert parameters[item.name].kind is inspect.Parameter.KEYWORD_ONLY
-        assert parameters[item.name].default == item.default
+        assert parameters[item.name].default == published.get(item.name, item.default), item.name
     assert "seed" in parameters and not any(p.kind is p.VAR_KEYWORD for p in parameters.values())
     record = resolved_hyperparameters(algorithm("PointMultiGoal-v0", _init_setup_model=False))
     assert record["horizon"] == 15 and record["subgoal_penalty"] == -15.0 and record["net_arch"] == [64, 64, 64]

@@ -31,8 +31,10 @@ def _train(algorithm: type[HierarchicalAlgorithm], env: Any, seed: int = 3) -> H
     kwargs: dict[str, Any] = dict(TINY, learning_starts=300)
     if algorithm is HRLMG:
         kwargs.update(SELECTOR)
+    else:  # HAC's published top-level limit ends episodes itself, on a DummyVecEnv only
+        kwargs.update(limit_top_level_in_training=False)
     model = algorithm(env, seed=seed, **kwargs)  # type: ignore[arg-type]
-    model.learn(1_500)
+    model.learn(2_000)  # the top levels past their 250-transition warm-up
     return model
 
 
@@ -98,6 +100,8 @@ def test_vec_env_with_different_episode_lengths(algorithm: type[HierarchicalAlgo
     kwargs: dict[str, Any] = dict(TINY, learning_starts=100, horizon=5)
     if algorithm is HRLMG:
         kwargs.update(SELECTOR, option_attempts=4)
+    else:  # episodes of the step limits' lengths (HAC's published top-level limit would end them earlier)
+        kwargs.update(limit_top_level_in_training=False)
     model = algorithm(_two_point_envs(), seed=1, **kwargs)  # type: ignore[arg-type]
     phases: list[int] = []
     train = model.train
@@ -240,6 +244,8 @@ def test_subproc_vec_env_smoke(algorithm: type[HierarchicalAlgorithm]) -> None:
         kwargs: dict[str, Any] = dict(TINY, learning_starts=100)
         if algorithm is HRLMG:
             kwargs.update(SELECTOR)
+        else:  # HAC's published top-level limit needs a DummyVecEnv
+            kwargs.update(limit_top_level_in_training=False)
         model = algorithm(env, seed=0, **kwargs)  # type: ignore[arg-type]
         model.learn(320)
         assert model.num_timesteps == 320 and model._episode_num == 4  # 2 episodes of 80 steps per env

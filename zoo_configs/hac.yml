@@ -1,8 +1,10 @@
 # RL-Zoo-style hyperparameters of the HAC baseline, one entry per environment id.
-# Defaults follow the HAC ant tasks (3 x 64 networks, Adam 1e-3, gamma 0.98, 40 updates of batch 1024
-# per level after each episode, 30% random actions, subgoal testing 0.3). The horizon defaults to
-# ceil(step limit per goal ** (1 / n_levels)): 23 for the Ant reacher with 2 levels, 27 four rooms.
-# `env_kwargs` go to gym.make; everything else to the HAC constructor.
+# HAC's defaults are the published code's (3 x 64 networks, Adam 1e-3, gamma 0.98, no target networks,
+# 40 updates of batch 1024 per level after each episode, 30% random actions, subgoal testing 0.3 with the
+# published penalty rule, HAC's replay mix, H top-level subgoals per goal in training). The horizon
+# defaults to ceil(step limit per goal ** (1 / n_levels)): 23 for the Ant reacher with 2 levels, 27 four
+# rooms. On the Ant tasks the pre-training and the levels' memory are HAC's per goal (sb3_hrlmg.defaults),
+# here for the entry's goal count. `env_kwargs` go to gym.make; everything else to the HAC constructor.
 
 AntMultiGoal-v0:
   n_timesteps: !!float 2e6
@@ -11,7 +13,8 @@ AntMultiGoal-v0:
   env_kwargs: {n_goals: 2}
   n_levels: 2
   learning_starts: 25000
-  buffer_size: 1000000
+  buffer_size: 530000
+  top_buffer_size: 25000
 
 AntFourRoomsMultiGoal-v0:
   n_timesteps: !!float 3e6
@@ -19,8 +22,9 @@ AntFourRoomsMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 1}
   n_levels: 2
-  learning_starts: 40000
-  buffer_size: 1000000
+  learning_starts: 21000
+  buffer_size: 365000
+  top_buffer_size: 15000
 
 PointMultiGoal-v0:
   n_timesteps: !!float 3e5

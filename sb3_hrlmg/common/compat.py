@@ -29,7 +29,22 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "propose_reachable_goal": False,
     "avoid_repeated_subgoals": False,
     "subgoal_penalty_rule": "missed",
+    "penalty_replay_weight": 1.0,
 }
+
+
+def legacy_settings(saved: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings fields of a saved model, with each field it predates at its legacy value.
+
+    A model saved before ``top_buffer_size`` existed gave its top level the capacity of every other
+    level, ``buffer_size``; it is written so, since ``None`` now takes the environment's default.
+    """
+    values = dict(saved)
+    for name, value in LEGACY_SETTING_VALUES.items():
+        values.setdefault(name, value)
+    if "top_buffer_size" not in values and values.get("buffer_size") is not None:
+        values["top_buffer_size"] = values["buffer_size"]
+    return values
 
 
 #: former module path -> current module path

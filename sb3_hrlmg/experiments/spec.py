@@ -30,7 +30,8 @@ An experiment is a YAML file shipped with the package (``sb3_hrlmg/experiments/c
         adopt: runs/point2     # finished runs of these settings made outside the runner (one per seed)
 
 A group with ``adopt`` takes, for each seed, the finished run in that folder (a ``python -m
-sb3_hrlmg.learning_curve`` or runner output) instead of training it, once its settings are checked
+sb3_hrlmg.learning_curve`` or runner output; ``{seed}`` in it becomes the cell's seed, so a group can
+take the cells of another group of equal settings) instead of training it, once its settings are checked
 (:mod:`sb3_hrlmg.experiments.adoption`). An adopted cell's folder then holds the run itself and
 ``adopted_seed<seed>.json`` naming its source, so the grid no longer needs the source folder.
 """
@@ -223,7 +224,7 @@ class CellGroup:
     :param n_envs: training environments of every cell.
     :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``.
     :param adopt: a folder of finished runs of this group's settings (one per seed) that its cells take
-        instead of training, or ``None``.
+        instead of training (``{seed}`` in it is each cell's seed), or ``None``.
     """
 
     name: str
@@ -257,7 +258,7 @@ class CellGroup:
                 actuator_from=None if self.actuator_from is None else f"{self.actuator_from}_s{seed}",
                 n_envs=self.n_envs,
                 train_env_kwargs=self.train_env_kwargs,
-                adopt=self.adopt,
+                adopt=None if self.adopt is None else self.adopt.replace("{seed}", str(seed)),
             )
             for seed in self.seeds
         ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -28,11 +29,21 @@ class HAC(HierarchicalAlgorithm):
     (:class:`~sb3_hrlmg.hierarchy.actuator.GoalHierarchy`). On a multi-goal task the end goal is the
     first unreached goal in the environment's listed order; there is no learned goal selection.
 
-    Defaults follow the HAC ant tasks: 3 x 64 networks, Adam 1e-3, gamma 0.98, critics bounded to
-    ``[-horizon, 0]``, 30% random actions else 0.2 Gaussian noise, subgoal testing rate 0.3 with
-    penalty ``-horizon``, 40 updates of batch 1024 per level after every episode. The reference code
-    used HAC's sigmoid-bounded critic and no target networks: ``critic_bound_mode="sigmoid"`` and
-    ``tau=1.0`` reproduce that; the defaults here are this package's (target clipping, tau 0.05).
+    The defaults are the published code's, point by point (``docs/hac_audit.md``): 3 x 64 networks,
+    Adam 1e-3, gamma 0.98, no target networks (``tau=1.0``), 30% random actions else 0.2 Gaussian
+    noise, subgoal testing rate 0.3 with penalty ``-horizon`` for a subgoal the level below missed
+    after all its H actions, every transition replayed with its own goal and two hindsight goals and a
+    penalty once (``her_ratio=0.6667``, ``goal_selection_strategy="hac"``,
+    ``penalty_replay_weight=0.3333``), 40 updates of batch 1024 per level after every episode, and in
+    training at most H top-level subgoals per goal. On the Ant tasks the pre-training and the levels'
+    memory are the published ones per goal (``sb3_hrlmg.defaults``). One difference is kept: the
+    critics are bounded to ``[-horizon, 0]`` by clipping the target, not by HAC's sigmoid output
+    (``critic_bound_mode="sigmoid"``), which saturated at Q = 0 on the point task (the results page,
+    ablation C1). With these defaults, 1 goal and 1M steps: the reacher 0.92, four rooms 0.69 +- 0.03
+    (the results page, "HAC as published"). The package's additions (falls as failures, redraws of
+    null subgoals, test torques) are options, off by default. Models saved before 24 December 2026
+    (tau 0.05, every missed test penalised, 80% "future" relabelling, 500k transitions per level, no
+    top-level limit) load with the settings they were trained with.
 
     :param env: the multi-goal environment (an id or an instance); ``None`` only when loading.
     :param policy: "MultiInputPolicy" (the container of the levels' SB3 policies; ``HAC("MultiInputPolicy",
@@ -43,21 +54,23 @@ class HAC(HierarchicalAlgorithm):
         subgoals per goal, and the episode ends (truncated) when they run out: the published code's rule,
         under which episodes whose subgoals are reached quickly end early and the updates after each
         episode come more often. Test episodes run to the step limit either way. Needs a
-        ``DummyVecEnv`` (the default). False: the top level proposes until its goal is reached or the
-        episode's step limit.
+        ``DummyVecEnv`` (the default); with n environments in subprocesses pass False. False: the top
+        level proposes until its goal is reached or the episode's step limit.
     :param actuator_settings: the actuator's settings as one object
         (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`, which documents each field in full); the
         keyword arguments below that differ from their defaults replace its fields.
     :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
-    :param buffer_size: replay capacity of each goal level, in transitions.
-    :param top_buffer_size: replay capacity of the top goal level; ``None``: ``buffer_size``.
+    :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the environment's
+        default (HAC's last 500 episodes on the Ant tasks: 265k / 365k steps per goal), else 500k.
+    :param top_buffer_size: replay capacity of the top goal level; ``None``: the environment's default
+        (12,500 / 15,000 transitions per goal on the Ant tasks), else ``buffer_size``.
     :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's default.
     :param gradient_steps: updates per goal level after every training episode; ``None``: the environment's default.
     :param max_updates_per_step: most updates per level per primitive step collected; ``None``: the default.
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the environment's default.
     :param gamma: discount factor of the goal levels.
-    :param tau: soft target-update coefficient of continuous levels (1.0: no target network).
+    :param tau: soft target-update coefficient of continuous levels (1.0: no target network, HAC's).
     :param level_algorithm: "ddpg" or "td3" for continuous levels.
     :param net_arch: hidden layers of every goal level's networks.
     :param random_action_prob: share of uniformly random actions of the exploring levels.
@@ -65,9 +78,9 @@ class HAC(HierarchicalAlgorithm):
     :param subgoal_testing: enable HAC's subgoal testing.
     :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
     :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
-    :param subgoal_penalty_rule: ``"missed"``: penalise every missed tested subgoal; ``"exhausted"``: only one
-        the level below missed after all its ``horizon`` actions (HAC's published rule; see
-        ``sb3_hrlmg.hierarchy.settings.ActuatorSettings``).
+    :param subgoal_penalty_rule: ``"exhausted"``: penalise a tested subgoal only when the level below
+        missed it after all its ``horizon`` actions (HAC's published rule); ``"missed"``: every missed
+        tested subgoal (see ``sb3_hrlmg.hierarchy.settings.ActuatorSettings``).
     :param hindsight_action: store the achieved subgoal as the action when the level below missed.
     :param bounded_critic: bound the critics to ``[-critic_bound, 0]``.
     :param critic_bound: the bound; ``None``: ``horizon``.
@@ -83,9 +96,11 @@ class HAC(HierarchicalAlgorithm):
     :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in (0, 1].
     :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
     :param terminate_on_fall: training episodes end, as failures, when the robot falls; ``None``: the default.
-    :param her_ratio: share of the levels' samples relabelled with hindsight goals.
-    :param goal_selection_strategy: "future", "final", "episode" or "hac" (HAC's hindsight goals).
-    :param penalty_replay_weight: how often a penalty transition is sampled relative to any other, in (0, 1].
+    :param her_ratio: share of the levels' samples relabelled with hindsight goals (HAC's 2 of 3 copies).
+    :param goal_selection_strategy: "hac" (HAC's hindsight goals: half the attempt's final achieved
+        goal, half one from anywhere in it), "future", "final" or "episode".
+    :param penalty_replay_weight: how often a penalty transition is sampled relative to any other, in
+        (0, 1] (HAC stored a penalty once and every other transition 3 times).
     :param hindsight_across_subgoals: draw "future" hindsight goals across the subgoals of one option.
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
     :param n_actors: actor processes that collect experience while this process trains (0: collect
@@ -101,7 +116,8 @@ class HAC(HierarchicalAlgorithm):
     :param _init_setup_model: build the networks at construction (False only for loading).
     """
 
-    #: (a class default: models saved before the setting existed load with the unlimited top level)
+    #: (a class default: models saved before the setting existed load with the unlimited top level;
+    #: SB3's ``load`` builds the model with ``_init_setup_model=False``, which leaves it in place)
     limit_top_level_in_training: bool = False
 
     def __init__(
@@ -110,18 +126,18 @@ class HAC(HierarchicalAlgorithm):
         policy: str | type = "MultiInputPolicy",
         n_levels: int = 2,
         *,
-        limit_top_level_in_training: bool = False,
+        limit_top_level_in_training: bool = True,
         actuator_settings: ActuatorSettings | None = None,
         horizon: int | None = None,
         learning_rate: float | Schedule = 1e-3,
-        buffer_size: int = 500_000,
+        buffer_size: int | None = None,
         top_buffer_size: int | None = None,
         batch_size: int | None = None,
         gradient_steps: int | None = None,
         max_updates_per_step: float | None = None,
         learning_starts: int | None = None,
         gamma: float = 0.98,
-        tau: float = 0.05,
+        tau: float = 1.0,
         level_algorithm: str = "ddpg",
         net_arch: Sequence[int] = (64, 64, 64),
         random_action_prob: float = 0.3,
@@ -129,7 +145,7 @@ class HAC(HierarchicalAlgorithm):
         subgoal_testing: bool = True,
         subgoal_test_rate: float = 0.3,
         subgoal_penalty: float | None = None,
-        subgoal_penalty_rule: str = "missed",
+        subgoal_penalty_rule: str = "exhausted",
         hindsight_action: bool = True,
         bounded_critic: bool = True,
         critic_bound: float | None = None,
@@ -145,9 +161,9 @@ class HAC(HierarchicalAlgorithm):
         primitive_action_scale: float = 1.0,
         deterministic_action_scale: float | None = None,
         terminate_on_fall: bool | None = None,
-        her_ratio: float = 0.8,
-        goal_selection_strategy: str = "future",
-        penalty_replay_weight: float = 1.0,
+        her_ratio: float = 0.6667,
+        goal_selection_strategy: str = "hac",
+        penalty_replay_weight: float = 0.3333,
         hindsight_across_subgoals: bool = False,
         torch_num_threads: int | None = 1,
         n_actors: int = 0,
@@ -168,11 +184,15 @@ class HAC(HierarchicalAlgorithm):
         if not isinstance(limit_top_level_in_training, bool | np.bool_):
             raise ValueError(f"limit_top_level_in_training must be True or False, got {limit_top_level_in_training!r}")
         self.n_levels = n_levels
-        self.limit_top_level_in_training = bool(limit_top_level_in_training)
+        if _init_setup_model:
+            # not when loading: a saved model's value is read back, an older one's is the class default
+            self.limit_top_level_in_training = bool(limit_top_level_in_training)
         super().__init__(
             env,
             policy,
-            actuator_settings=ActuatorSettings.from_arguments(settings_arguments, actuator_settings),
+            actuator_settings=ActuatorSettings.from_arguments(
+                settings_arguments, actuator_settings, _SIGNATURE_DEFAULTS
+            ),
             n_actors=n_actors,
             max_actor_lag=max_actor_lag,
             stats_window_size=stats_window_size,
@@ -205,3 +225,11 @@ class HAC(HierarchicalAlgorithm):
     @property
     def _actuator_depth(self) -> int:
         return self.n_levels
+
+
+#: HAC's own defaults, against which ``actuator_settings=`` is overridden only by arguments given
+_SIGNATURE_DEFAULTS: dict[str, Any] = {
+    name: parameter.default
+    for name, parameter in inspect.signature(HAC.__init__).parameters.items()
+    if parameter.default is not inspect.Parameter.empty
+}

@@ -37,7 +37,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Rollout
 from stable_baselines3.common.utils import safe_mean
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize, unwrap_vec_wrapper
 
-from sb3_hrlmg.common.compat import LEGACY_SETTING_VALUES
+from sb3_hrlmg.common.compat import legacy_settings
 from sb3_hrlmg.common.conventions import env_and_policy
 from sb3_hrlmg.common.logger import PrefixedLogger, dump_episode_logs, record_finished_episodes
 from sb3_hrlmg.common.persistence import check_env_set
@@ -386,13 +386,14 @@ class HierarchicalAlgorithm(SavedHierarchy):
         none); a ``None`` put back by a load override is resolved again.
         """
         assert self.goal_spec is not None
-        steps_per_goal, env_id = None, None
+        steps_per_goal, env_id, n_goals = None, None, 1
         if self.env is not None:
             steps_per_goal = self._steps_per_goal()
             env_id = getattr(self.env.get_attr("spec")[0], "id", None)
+            n_goals = int(self.observation_space["reached"].n)  # type: ignore[index]
         algorithm = next((cls.__name__ for cls in type(self).__mro__ if cls.__name__ in GENERIC_DEFAULTS), "")
         self.actuator_settings = self.actuator_settings.resolve(
-            self.goal_spec, steps_per_goal, self._actuator_depth, environment_defaults(algorithm, env_id)
+            self.goal_spec, steps_per_goal, self._actuator_depth, environment_defaults(algorithm, env_id, n_goals)
         )
 
     def _absorb_saved_settings(self) -> None:
@@ -403,10 +404,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
         """
         names = [item.name for item in fields(ActuatorSettings) if item.name in self.__dict__]
         if names:
-            saved = {name: self.__dict__.pop(name) for name in names}
             # a zip saved before a setting existed behaves as it was trained
-            for name, value in LEGACY_SETTING_VALUES.items():
-                saved.setdefault(name, value)
+            saved = legacy_settings({name: self.__dict__.pop(name) for name in names})
             self.actuator_settings = ActuatorSettings.from_keywords(saved, self.actuator_settings)
 
     def _prepare_setup(self) -> spaces.Box:
@@ -954,7 +953,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
             raise ValueError(
                 f"{type(self).__name__} with the top level's horizon in training (limit_top_level_in_training=True) "
                 f"ends training episodes when the top level's attempts run out, which needs a DummyVecEnv (the "
-                f"package steps its environments one by one); got {type(self.env).__name__}"
+                f"package steps its environments one by one); got {type(self.env).__name__}: train on a DummyVecEnv, "
+                "or pass limit_top_level_in_training=False"
             )
 
     def _dump_logs(self) -> None:

@@ -37,6 +37,7 @@ GRID_OPTIONS = (
 #: the fields whose ``None`` :meth:`ActuatorSettings.resolve` replaces by a concrete value
 RESOLVED_FIELDS = (
     "horizon",
+    "buffer_size",
     "batch_size",
     "gradient_steps",
     "max_updates_per_step",
@@ -92,11 +93,13 @@ class ActuatorSettings:
         (``actuator_levels`` of HRL-MG, ``n_levels`` of HAC): 23 for the Ant reacher's 500 with 2
         levels, 8 with 3, 27 for four rooms' 700.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
-    :param buffer_size: replay capacity of each goal level, in transitions.
-    :param top_buffer_size: replay capacity of the top goal level, in transitions; ``None``:
-        ``buffer_size``. HAC's top level kept about its last 500 episodes (about 12,500 of these
-        transitions on the Ant reacher, 15,000 in four rooms), so its early penalties and hindsight
-        goals, recorded while the level below could not walk, leave its memory.
+    :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults`` (HAC's published memory on the Ant tasks).
+    :param top_buffer_size: replay capacity of the top goal level, in transitions; ``None``: the
+        environment's value in ``sb3_hrlmg.defaults``, else ``buffer_size``. HAC's top level kept about
+        its last 500 episodes (about 12,500 of these transitions per goal on the Ant reacher, 15,000 in
+        four rooms), so its early penalties and hindsight goals, recorded while the level below could
+        not walk, leave its memory.
     :param batch_size: minibatch size of the goal levels' updates; ``None``: the environment's value in
         ``sb3_hrlmg.defaults`` (1024, HAC's, where none is listed; 256 for HRL-MG on the maze).
     :param gradient_steps: updates per goal level after every training episode; ``None``: the
@@ -235,7 +238,7 @@ class ActuatorSettings:
 
     horizon: int | None = None
     learning_rate: float | Schedule = 1e-3
-    buffer_size: int = 500_000
+    buffer_size: int | None = 500_000
     top_buffer_size: int | None = None
     batch_size: int | None = None
     gradient_steps: int | None = None
@@ -291,7 +294,7 @@ class ActuatorSettings:
             )
         for name in ("horizon", "batch_size", "buffer_size", "top_buffer_size"):
             value = getattr(self, name)
-            if name != "buffer_size" and value is None:
+            if value is None:
                 continue
             if not is_integer(value) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -389,20 +392,28 @@ class ActuatorSettings:
         return replace(base if base is not None else cls(), **keywords)
 
     @classmethod
-    def from_arguments(cls, arguments: Mapping[str, Any], base: ActuatorSettings | None = None) -> ActuatorSettings:
+    def from_arguments(
+        cls,
+        arguments: Mapping[str, Any],
+        base: ActuatorSettings | None = None,
+        signature_defaults: Mapping[str, Any] | None = None,
+    ) -> ActuatorSettings:
         """The settings an algorithm's constructor was given: its arguments named after the fields.
 
         Without ``base``, the fields are the arguments. With ``base`` (``actuator_settings=``), an
-        argument replaces its field only where it differs from the field's default, so
+        argument replaces its field only where it differs from its default, so
         ``HRLMG(env, actuator_settings=settings, horizon=10)`` is ``settings`` with ``horizon=10``;
         to set a field of ``base`` back to its default use ``dataclasses.replace``.
 
         :param arguments: the constructor's arguments by name (other names are ignored).
+        :param signature_defaults: the constructor's own defaults where they differ from the fields'
+            (HAC's published ones); ``None``: the fields' defaults.
         """
         given = {item.name: arguments[item.name] for item in fields(cls) if item.name in arguments}
         if base is None:
             return cls(**given)
-        changed = {name: value for name, value in given.items() if not _same_value(value, _DEFAULTS[name])}
+        defaults = {**_DEFAULTS, **(signature_defaults or {})}
+        changed = {name: value for name, value in given.items() if not _same_value(value, defaults[name])}
         return replace(base, **changed) if changed else base
 
     def with_policy_kwargs(self, policy_kwargs: Mapping[str, Any] | None, owner: str) -> ActuatorSettings:
@@ -492,7 +503,7 @@ class ActuatorSettings:
             horizon = max(2, math.ceil(steps_per_goal ** (1.0 / depth) - 1e-9))
         if settings.max_updates_per_step is None:
             settings = replace(settings, max_updates_per_step=math.inf)
-        for name in ("batch_size", "gradient_steps", "learning_starts"):
+        for name in ("batch_size", "gradient_steps", "learning_starts", "buffer_size"):
             if getattr(settings, name) is None:
                 raise ValueError(f"{name}=None has no environment default (sb3_hrlmg.defaults): give a value")
         redraws = settings.null_subgoal_redraws
@@ -536,6 +547,7 @@ class ActuatorSettings:
         """The configuration of one goal level learning with ``algorithm`` ("ddpg", "td3" or "dqn"),
         the top goal level or one below it."""
         _, _, critic_bound = self._resolved()
+        assert self.buffer_size is not None, "resolve() gives buffer_size a value"
         return LevelConfig(
             algorithm=algorithm,
             learning_rate=self.learning_rate,

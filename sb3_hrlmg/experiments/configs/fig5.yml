@@ -44,6 +44,15 @@ groups:
   hac:
     algo: hac
     label: HAC
+    # HAC's defaults: the published code's rules (docs/hac_audit.md; 1 goal at 1M steps, the hac_published
+    # experiment), with its pre-training and memory per goal
+    paper: {success_rate: 0.65, text: "60-70%, first successes in batch 4"}
+  hac_package_defaults:
+    algo: hac
+    label: HAC, the package's earlier defaults
+    # HAC's defaults before 24 December 2026 (target networks, every missed test penalised, 80% "future"
+    # relabelling, 500k transitions per level, no top-level limit in training), given explicitly
+    hyperparams: {tau: 0.05, subgoal_penalty_rule: missed, her_ratio: 0.8, goal_selection_strategy: future, penalty_replay_weight: 1.0, buffer_size: 500000, top_buffer_size: 500000, limit_top_level_in_training: false}
     paper: {success_rate: 0.65, text: "60-70%, first successes in batch 4"}
   ddpg_her:
     algo: ddpg_her

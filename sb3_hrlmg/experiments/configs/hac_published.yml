@@ -15,14 +15,17 @@
 #   level of 265k / 365k steps.
 # * the "_full" groups add, to the "_replay" ones, the top level's H attempts in training (the audit's item 2):
 #   a training episode ends once the top level has proposed H subgoals for its goal.
+# Since 24 December 2026 HAC's defaults are the "_full" configuration (with the learning start and the memory per
+# goal, sb3_hrlmg.defaults), so the defaults groups take the "_full" runs (adopt: their resolved settings are
+# checked equal on every row); `--no-adopt` trains them instead.
 # The critic stays bounded by target clipping (the published sigmoid saturated at Q = 0 on the point task,
 # ablation C1 on the results page). Public anchors (hai-h-nguyen's PyTorch reproduction, 4 seeds, 2
 # levels): about 0.9 on the reacher and 0.6 in four rooms at 1M steps.
 description: >-
   HAC as published: HAC, 2 levels, 1 goal, 1M primitive steps on AntFourRoomsMultiGoal-v0 and
-  AntMultiGoal-v0, today's defaults against the closest faithful configuration (no target networks,
-  the published penalty rule and pre-training); batches of 100 training episodes, 50 deterministic
-  test episodes after each.
+  AntMultiGoal-v0, the published code's rules added one group at a time (no target networks, the
+  penalty rule and pre-training; the replay mix and memory; the top level's H in training = HAC's
+  defaults); batches of 100 training episodes, 50 deterministic test episodes after each.
 defaults:
   algo: hac
   env_kwargs: {n_goals: 1}
@@ -31,21 +34,41 @@ defaults:
 groups:
   hac_fourrooms_n1:
     env: AntFourRoomsMultiGoal-v0
-    label: HAC, today's defaults
+    label: HAC, its defaults (the "_full" runs)
+    adopt: results/reproduce/hac_published/hac_fourrooms_n1_full_s{seed}
     paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
   hac_fourrooms_n1_faithful:
     env: AntFourRoomsMultiGoal-v0
     label: HAC, faithful (tau 1, exhausted penalty, 30 pre-training episodes)
-    hyperparams: {tau: 1.0, subgoal_penalty_rule: exhausted, learning_starts: 21000}
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 21000
+      her_ratio: 0.8
+      goal_selection_strategy: future
+      penalty_replay_weight: 1.0
+      buffer_size: 500000
+      top_buffer_size: 500000
+      limit_top_level_in_training: false
     paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
   hac_reacher_n1:
     env: AntMultiGoal-v0
-    label: HAC, today's defaults
+    label: HAC, its defaults (the "_full" runs)
+    adopt: results/reproduce/hac_published/hac_reacher_n1_full_s{seed}
     paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
   hac_reacher_n1_faithful:
     env: AntMultiGoal-v0
     label: HAC, faithful (tau 1, exhausted penalty, 25 pre-training episodes)
-    hyperparams: {tau: 1.0, subgoal_penalty_rule: exhausted, learning_starts: 12500}
+    hyperparams:
+      tau: 1.0
+      subgoal_penalty_rule: exhausted
+      learning_starts: 12500
+      her_ratio: 0.8
+      goal_selection_strategy: future
+      penalty_replay_weight: 1.0
+      buffer_size: 500000
+      top_buffer_size: 500000
+      limit_top_level_in_training: false
     paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
   hac_fourrooms_n1_replay:
     env: AntFourRoomsMultiGoal-v0
@@ -59,6 +82,7 @@ groups:
       penalty_replay_weight: 0.3333
       buffer_size: 365000
       top_buffer_size: 15000
+      limit_top_level_in_training: false
     paper: {success_rate: 0.6, text: "about 0.6 at 1M (public PyTorch reproduction)"}
   hac_reacher_n1_replay:
     env: AntMultiGoal-v0
@@ -72,6 +96,7 @@ groups:
       penalty_replay_weight: 0.3333
       buffer_size: 265000
       top_buffer_size: 12500
+      limit_top_level_in_training: false
     paper: {success_rate: 0.9, text: "about 0.9 at 1M (public PyTorch reproduction)"}
   hac_fourrooms_n1_full:
     env: AntFourRoomsMultiGoal-v0
