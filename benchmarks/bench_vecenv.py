@@ -55,6 +55,9 @@ def rate(vec_env: str, n_envs: int, args: argparse.Namespace) -> dict[str, Any]:
         buffer_size=100_000,
         seed=args.seed,
     )
+    if args.algorithm == "hac":
+        # HAC's published top-level limit ends episodes in the loop, which a SubprocVecEnv cannot
+        kwargs["limit_top_level_in_training"] = False
     model = get_algorithm(args.algorithm).cls(env, **kwargs)
     start = time.perf_counter()
     model.learn(args.steps)

@@ -73,6 +73,7 @@ def prepare_argv(argv: list[str], default_algo: str = DEFAULT_ALGO) -> list[str]
     peek.add_argument("-optimize", "--optimize-hyperparameters", action="store_true")
     peek.add_argument("-n", "--n-timesteps", type=int, default=-1)
     peek.add_argument("-params", "--hyperparams", type=str, nargs="+", action=StoreDict, default=None)
+    peek.add_argument("--env-kwargs", type=str, nargs="+", action=StoreDict, default=None)
     known, _ = peek.parse_known_args(argv)
     if known.optimize_hyperparameters:
         _check_optimize_dependencies()
@@ -137,8 +138,10 @@ def _check_learning_starts(
             return  # the algorithm has no learning_starts (Q-learning learns from the first step)
         starts = default.default
         if starts is None:  # resolved per environment (sb3_hrlmg.defaults), per goal where it says so
-            env_kwargs = entry.get("env_kwargs")
-            n_goals = env_kwargs.get("n_goals", 1) if isinstance(env_kwargs, dict) else 1
+            # the goal count of the command line's --env-kwargs, else the entry's (every shipped entry
+            # names one), else 1: the smallest per-goal value, so no warning where none is due
+            env_kwargs = {**(entry.get("env_kwargs") or {}), **(getattr(known, "env_kwargs", None) or {})}
+            n_goals = int(env_kwargs.get("n_goals", 1))
             starts = environment_defaults(algorithm_class.__name__, env_id, n_goals).get("learning_starts")
         if not isinstance(starts, int | float):
             return

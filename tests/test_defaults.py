@@ -13,7 +13,13 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hrlmg import HAC, HRLMG
-from sb3_hrlmg.defaults import DEFAULT_TRAINING_EPISODES, ENVIRONMENT_DEFAULTS, GENERIC_DEFAULTS, environment_defaults
+from sb3_hrlmg.defaults import (
+    DEFAULT_TRAINING_EPISODES,
+    ENVIRONMENT_DEFAULTS,
+    GENERIC_DEFAULTS,
+    PerGoal,
+    environment_defaults,
+)
 from sb3_hrlmg.registry import algorithm_names
 
 CONFIGS = Path(__file__).resolve().parents[1] / "zoo_configs"
@@ -61,12 +67,13 @@ def test_environment_defaults_apply_unless_given() -> None:
 def test_zoo_configs_are_in_step_with_the_defaults(algo: str) -> None:
     entries = yaml.safe_load((CONFIGS / f"{algo}.yml").read_text())
     cls = {"hrlmg": HRLMG, "hac": HAC}[algo]
-    for env_id in ENVIRONMENT_DEFAULTS[cls.__name__]:
-        # a per-goal default, written out for the entry's goal count
-        n_goals = entries[env_id]["env_kwargs"]["n_goals"]
-        for name, value in environment_defaults(cls.__name__, env_id, n_goals).items():
-            if name in ENVIRONMENT_DEFAULTS[cls.__name__][env_id]:
-                assert entries[env_id].get(name) == value, f"zoo_configs/{algo}.yml {env_id}: {name}"
+    for env_id, values in ENVIRONMENT_DEFAULTS[cls.__name__].items():
+        for name, value in values.items():
+            where = f"zoo_configs/{algo}.yml {env_id}: {name}"
+            if isinstance(value, PerGoal):  # left to the class, so that it follows --env-kwargs n_goals:N
+                assert name not in entries[env_id], where
+            else:
+                assert entries[env_id].get(name) == value, where
 
 
 def test_per_goal_defaults_scale_with_the_goal_count() -> None:
@@ -74,10 +81,13 @@ def test_per_goal_defaults_scale_with_the_goal_count() -> None:
     one, two = (HAC(gym.make("AntMultiGoal-v0", n_goals=n)) for n in (1, 2))
     assert (one.learning_starts, one.buffer_size, one.top_buffer_size) == (12_500, 265_000, 12_500)
     assert (two.learning_starts, two.buffer_size, two.top_buffer_size) == (25_000, 530_000, 25_000)
-    assert HAC(gym.make("AntMultiGoal-v0", n_goals=2), buffer_size=1_000, top_buffer_size=None).buffer_size == 1_000
+    # a capacity given for the levels is the top level's too, unless that is given as well
+    given = HAC(gym.make("AntMultiGoal-v0", n_goals=2), buffer_size=1_000)
+    assert (given.buffer_size, given.top_buffer_size) == (1_000, 1_000)
+    assert HAC(gym.make("AntMultiGoal-v0", n_goals=2), buffer_size=1_000, top_buffer_size=50).top_buffer_size == 50
     # without a listed memory: 500k, and the top level's is the others'
     point = HAC("PointMultiGoal-v0")
-    assert (point.buffer_size, point.top_buffer_size) == (500_000, None)
-    assert point.actuator_settings.level_config("ddpg", top=True).buffer_size == 500_000
+    assert (point.buffer_size, point.top_buffer_size) == (500_000, 500_000)
+    assert HRLMG("AntMultiGoal-v0").top_buffer_size == HRLMG("AntMultiGoal-v0").buffer_size == 500_000
     with pytest.raises(ValueError, match="n_goals must be >= 1"):
         environment_defaults("HAC", "AntMultiGoal-v0", 0)

@@ -123,3 +123,26 @@ def test_the_setting_is_saved_and_a_wrapped_vec_env_is_refused(tmp_path: Path) -
 def test_a_bad_value_is_named() -> None:
     with pytest.raises(ValueError, match="limit_top_level_in_training must be True or False"):
         HAC(_point(1), limit_top_level_in_training="yes")  # type: ignore[arg-type]
+
+
+def test_a_cut_episode_carries_the_monitors_info_keywords() -> None:
+    # the zoo's Monitor(info_keywords=("is_success",)): an episode the loop ends has them as any other does
+    env = make_vec_env(
+        "PointMultiGoal-v0",
+        n_envs=1,
+        env_kwargs={"n_goals": 2},
+        seed=0,
+        monitor_kwargs={"info_keywords": ("is_success",)},
+    )
+    model = HAC(env, seed=0, **TINY)  # the published limit is HAC's default
+    model.learn(300)
+    assert model.limit_top_level_in_training and len(model.ep_info_buffer) >= 10
+    assert all(episode["l"] <= 25 and episode["is_success"] in (0, 1, False, True) for episode in model.ep_info_buffer)
+
+
+def test_actor_processes_keep_the_limit() -> None:
+    # with n_actors the episodes are collected in another process, under the same rule
+    model = HAC(_point(1), seed=0, n_actors=1, **TINY)
+    model.learn(600)
+    lengths = [episode["l"] for episode in model.ep_info_buffer]
+    assert model.num_timesteps == 600 and len(lengths) >= 20 and max(lengths) <= 25

@@ -6,6 +6,7 @@ import dataclasses
 import inspect
 import json
 import math
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -198,8 +199,19 @@ def test_hrlmg_and_hac_build_the_same_levels_from_the_same_settings() -> None:
 def test_keywords_and_the_settings_object_combine() -> None:
     model = HAC("PointMultiGoal-v0", n_levels=3, actuator_settings=ActuatorSettings(horizon=7), tau=0.5, **TINY)
     assert (model.horizon, model.tau, model.batch_size) == (7, 0.5, 16)
-    # an argument left at HAC's own default (tau 1.0, not the settings' 0.05) keeps the object's field
-    assert HAC("PointMultiGoal-v0", actuator_settings=ActuatorSettings(horizon=7), **TINY).tau == 0.05
+    # an argument left at HAC's own default (tau 1.0, not the settings' 0.05) keeps the object's field, with a
+    # warning that names the settings' own defaults where HAC's published ones differ
+    with pytest.warns(UserWarning, match=r"own defaults \(HRL-MG's\) for .*tau=0.05.*HAC.default_settings"):
+        assert HAC("PointMultiGoal-v0", actuator_settings=ActuatorSettings(horizon=7), **TINY).tau == 0.05
+    published = dataclasses.replace(HAC.default_settings(), horizon=7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hac = HAC("PointMultiGoal-v0", actuator_settings=published, **TINY)
+        assert (hac.horizon, hac.tau, hac.her_ratio, hac.limit_top_level_in_training) == (7, 1.0, 0.6667, True)
+        # the settings' defaults given as keywords too: meant, no warning
+        keywords = dict(tau=0.05, her_ratio=0.8, goal_selection_strategy="future", penalty_replay_weight=1.0)
+        keywords.update(subgoal_penalty_rule="missed")
+        HAC("PointMultiGoal-v0", actuator_settings=ActuatorSettings(horizon=7), **TINY, **keywords)
     assert model.actuator.limits == [7, 7, None]
 
 

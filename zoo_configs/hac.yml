@@ -3,8 +3,9 @@
 # 40 updates of batch 1024 per level after each episode, 30% random actions, subgoal testing 0.3 with the
 # published penalty rule, HAC's replay mix, H top-level subgoals per goal in training). The horizon
 # defaults to ceil(step limit per goal ** (1 / n_levels)): 23 for the Ant reacher with 2 levels, 27 four
-# rooms. On the Ant tasks the pre-training and the levels' memory are HAC's per goal (sb3_hrlmg.defaults),
-# here for the entry's goal count. `env_kwargs` go to gym.make; everything else to the HAC constructor.
+# rooms. On the Ant tasks the pre-training and the levels' memory are HAC's per goal (sb3_hrlmg.defaults:
+# reacher 12,500 steps, 265k / 12,500 transitions; four rooms 21,000, 365k / 15,000), left out here so that
+# they follow `--env-kwargs n_goals:N`. `env_kwargs` go to gym.make; everything else to the HAC constructor.
 
 AntMultiGoal-v0:
   n_timesteps: !!float 2e6
@@ -12,9 +13,6 @@ AntMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 2}
   n_levels: 2
-  learning_starts: 25000
-  buffer_size: 530000
-  top_buffer_size: 25000
 
 AntFourRoomsMultiGoal-v0:
   n_timesteps: !!float 3e6
@@ -22,9 +20,6 @@ AntFourRoomsMultiGoal-v0:
   monitor_kwargs: "dict(info_keywords=('is_success',))"
   env_kwargs: {n_goals: 1}
   n_levels: 2
-  learning_starts: 21000
-  buffer_size: 365000
-  top_buffer_size: 15000
 
 PointMultiGoal-v0:
   n_timesteps: !!float 3e5

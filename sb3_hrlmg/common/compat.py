@@ -36,13 +36,14 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
 def legacy_settings(saved: Mapping[str, Any]) -> dict[str, Any]:
     """The settings fields of a saved model, with each field it predates at its legacy value.
 
-    A model saved before ``top_buffer_size`` existed gave its top level the capacity of every other
-    level, ``buffer_size``; it is written so, since ``None`` now takes the environment's default.
+    A model saved before 24 December 2026 without ``top_buffer_size``, or with ``None`` there, gave its
+    top level the capacity of every other level, ``buffer_size``; it is written so, since ``None`` now
+    takes the environment's default (and models saved since hold a number).
     """
     values = dict(saved)
     for name, value in LEGACY_SETTING_VALUES.items():
         values.setdefault(name, value)
-    if "top_buffer_size" not in values and values.get("buffer_size") is not None:
+    if values.get("top_buffer_size") is None and values.get("buffer_size") is not None:
         values["top_buffer_size"] = values["buffer_size"]
     return values
 

@@ -57,7 +57,10 @@ def truncate_episode(env: gym.Env, info: dict[str, Any], obs: dict[str, np.ndarr
         # Monitor.step's bookkeeping at an episode end
         episode_return, episode_length = sum(monitor.rewards), len(monitor.rewards)
         elapsed = time.time() - monitor.t_start
-        episode = {"r": round(episode_return, 6), "l": episode_length, "t": round(elapsed, 6)}
+        episode: dict[str, Any] = {"r": round(episode_return, 6), "l": episode_length, "t": round(elapsed, 6)}
+        for key in monitor.info_keywords:  # e.g. the zoo's is_success: the step's info has it
+            episode[key] = info.get(key)
+        episode.update(monitor.current_reset_info)
         monitor.episode_returns.append(episode_return)
         monitor.episode_lengths.append(episode_length)
         monitor.episode_times.append(elapsed)

@@ -144,9 +144,12 @@ def markdown_table(experiment: Experiment, summaries: Sequence[GroupSummary]) ->
         # the cells' own records name where an adopted run came from (the grid may no longer say)
         sources = sorted({cell.adopted_from for cell in s.cells if cell.adopted_from is not None})
         if sources:
+            # a run of another group of this experiment (equal settings), or one made outside the runner
+            own = all(Path(source).parent.name == experiment.name for source in sources)
+            made = "another group's cells" if own else "trained outside the runner"
             notes = (
                 f"adopted: the runs of {', '.join(f'`{source}`' for source in sources)} (same settings, checked; "
-                "trained outside the runner)"
+                f"{made})"
             )
         if g.actuator_from is not None:
             notes = f"actuator transfer from `{g.actuator_from}`"

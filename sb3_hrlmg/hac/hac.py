@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import inspect
+import warnings
 from collections.abc import Sequence
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -58,7 +60,9 @@ class HAC(HierarchicalAlgorithm):
         level proposes until its goal is reached or the episode's step limit.
     :param actuator_settings: the actuator's settings as one object
         (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`, which documents each field in full); the
-        keyword arguments below that differ from their defaults replace its fields.
+        keyword arguments below that differ from their defaults replace its fields. ``ActuatorSettings()``'s
+        own defaults are HRL-MG's: start from :meth:`default_settings` to keep HAC's published ones (an
+        object that holds the former where they differ gets a warning).
     :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the environment's
@@ -183,6 +187,8 @@ class HAC(HierarchicalAlgorithm):
             raise ValueError(f"n_levels must be 2 or 3, got {n_levels}")
         if not isinstance(limit_top_level_in_training, bool | np.bool_):
             raise ValueError(f"limit_top_level_in_training must be True or False, got {limit_top_level_in_training!r}")
+        if actuator_settings is not None and _init_setup_model:
+            _warn_on_unpublished_defaults(actuator_settings, settings_arguments)
         self.n_levels = n_levels
         if _init_setup_model:
             # not when loading: a saved model's value is read back, an older one's is the class default
@@ -204,6 +210,12 @@ class HAC(HierarchicalAlgorithm):
             device=device,
             _init_setup_model=_init_setup_model,
         )
+
+    @classmethod
+    def default_settings(cls) -> ActuatorSettings:
+        """HAC's defaults as a settings object (the published code's; ``ActuatorSettings()`` holds HRL-MG's):
+        the start for ``HAC(env, actuator_settings=dataclasses.replace(HAC.default_settings(), ...))``."""
+        return ActuatorSettings.from_arguments(_SIGNATURE_DEFAULTS)
 
     def _setup_model(self) -> None:
         self._prepare_setup()
@@ -233,3 +245,25 @@ _SIGNATURE_DEFAULTS: dict[str, Any] = {
     for name, parameter in inspect.signature(HAC.__init__).parameters.items()
     if parameter.default is not inspect.Parameter.empty
 }
+
+
+def _warn_on_unpublished_defaults(settings: ActuatorSettings, arguments: dict[str, Any]) -> None:
+    """Warn where ``settings`` holds ``ActuatorSettings()``'s defaults (HRL-MG's) instead of HAC's published
+    ones and no keyword argument (``arguments``, the constructor's) replaces them."""
+    differing = {
+        item.name: getattr(settings, item.name)
+        for item in fields(ActuatorSettings)
+        if item.name in _SIGNATURE_DEFAULTS
+        and _SIGNATURE_DEFAULTS[item.name] != item.default
+        and getattr(settings, item.name) == item.default
+        and arguments.get(item.name) == _SIGNATURE_DEFAULTS[item.name]
+    }
+    if differing:
+        shown = ", ".join(f"{name}={value!r}" for name, value in differing.items())
+        warnings.warn(
+            f"HAC's actuator_settings hold ActuatorSettings' own defaults (HRL-MG's) for {shown}, not HAC's "
+            "published ones; build them from HAC.default_settings() (dataclasses.replace) to keep those, or "
+            "pass these values as keyword arguments too where they are meant",
+            UserWarning,
+            stacklevel=3,
+        )

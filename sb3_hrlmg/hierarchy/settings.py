@@ -96,7 +96,8 @@ class ActuatorSettings:
     :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (HAC's published memory on the Ant tasks).
     :param top_buffer_size: replay capacity of the top goal level, in transitions; ``None``: the
-        environment's value in ``sb3_hrlmg.defaults``, else ``buffer_size``. HAC's top level kept about
+        environment's value in ``sb3_hrlmg.defaults`` where ``buffer_size`` is the environment's too
+        (``None``), else ``buffer_size``. HAC's top level kept about
         its last 500 episodes (about 12,500 of these transitions per goal on the Ant reacher, 15,000 in
         four rooms), so its early penalties and hindsight goals, recorded while the level below could
         not walk, leave its memory.
@@ -117,7 +118,8 @@ class ActuatorSettings:
         value in ``sb3_hrlmg.defaults`` (0.1 for HRL-MG on the maze), ``math.inf`` where none is listed; a
         model saved before the setting existed loads with ``math.inf``, as it was trained.
     :param learning_starts: primitive steps collected before any learner trains; ``None``: the
-        environment's value in ``sb3_hrlmg.defaults`` (25,000 on the Ant reacher, 5,000 where none is listed).
+        environment's value in ``sb3_hrlmg.defaults`` (HRL-MG: 25,000 on the Ant reacher; HAC: 12,500 per
+        goal there; 5,000 where none is listed).
     :param gamma: discount factor of the goal levels.
     :param tau: soft target-update coefficient of continuous levels (1.0: HAC's "no target
         network"); a DQN level (the maze) copies its network to its target after every training phase.
@@ -130,11 +132,11 @@ class ActuatorSettings:
     :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
     :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
     :param subgoal_penalty_rule: when a tested subgoal the level below missed is penalised: ``"missed"``
-        (today's default: whatever ended the level below's attempt, also the end goal reached first or the
+        (HRL-MG's default: whatever ended the level below's attempt, also the end goal reached first or the
         episode's end) or ``"exhausted"`` (HAC's published rule: only when the level below used all its
-        ``horizon`` actions without reaching it; docs/hac_audit.md, item 9). Under ``"missed"`` the action
-        that reaches the end goal while a tested subgoal is still unmet is stored both as a success and as a
-        penalty. A model saved before the setting existed loads with ``"missed"``.
+        ``horizon`` actions without reaching it; HAC's default; docs/hac_audit.md, item 9). Under
+        ``"missed"`` the action that reaches the end goal while a tested subgoal is still unmet is stored
+        both as a success and as a penalty. A model saved before the setting existed loads with ``"missed"``.
     :param hindsight_action: store the achieved subgoal as a level's action when the level below
         missed the proposed one.
     :param bounded_critic: bound the critics to ``[-critic_bound, 0]``.
@@ -492,6 +494,9 @@ class ActuatorSettings:
         if unknown:
             raise ValueError(f"the environment defaults name {unknown}, which are no actuator settings")
         given = {name: value for name, value in (defaults or {}).items() if getattr(self, name) is None}
+        if self.buffer_size is not None:
+            # a capacity given for the levels is the top level's too, unless that is given as well
+            given.pop("top_buffer_size", None)
         settings = replace(self, **given) if given else self
         horizon = settings.horizon
         if horizon is None:
@@ -506,6 +511,8 @@ class ActuatorSettings:
         for name in ("batch_size", "gradient_steps", "learning_starts", "buffer_size"):
             if getattr(settings, name) is None:
                 raise ValueError(f"{name}=None has no environment default (sb3_hrlmg.defaults): give a value")
+        if settings.top_buffer_size is None:  # resolved to a number, so that a saved model keeps it
+            settings = replace(settings, top_buffer_size=settings.buffer_size)
         redraws = settings.null_subgoal_redraws
         if settings.redraw_without_progress and not redraws:
             # the rule only marks proposals for a redraw; with no redraws allowed it would change nothing

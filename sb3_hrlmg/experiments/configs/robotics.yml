@@ -3,7 +3,9 @@
 # step limit: PointMaze_Medium 600, AntMaze_UMaze 700 steps per goal), so those rows compare with
 # published single-goal results directly.
 #
-# HRL-MG and HAC with their generic defaults (sb3_hrlmg/defaults.py: 40 updates of batch 1,024 per level
+# HRL-MG and HAC with their generic defaults (the point-maze HAC groups ran before HAC's defaults became the
+# published code's on 24 December 2026 and give the earlier ones explicitly; the AntMaze HAC groups, not yet
+# run, take today's) (sb3_hrlmg/defaults.py: 40 updates of batch 1,024 per level
 # after every episode, H = ceil(sqrt(steps per goal)): 25 on PointMaze_Medium, 27 on AntMaze_UMaze), plus:
 # * at most 0.1 updates per level per primitive step (max_updates_per_step), the maze's rule: once the
 #   policy succeeds, episodes are short and 40 updates per episode would cost several times the steps;
