@@ -423,6 +423,26 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
     assert all(cell.adopt is None for cell in spec.without_adoption(experiment.cells()))
 
 
+def test_a_group_adopts_another_groups_cells_once_they_have_run(tmp_path: Path) -> None:
+    # hac_published's defaults groups: "{seed}" in adopt names the same seed's cell of a group of equal
+    # settings, listed after it; that cell trains first in the same call, then its run is adopted
+    root = tmp_path / "out" / "siblings"
+    groups = {"copy": {"adopt": str(root / "trained_s{seed}")}, "trained": {}}
+    experiment = parse_experiment("siblings", {"defaults": {**TINY, "seeds": [0, 1]}, "groups": groups})
+    assert [cell.adopt for cell in experiment.group("copy").cells()] == [str(root / f"trained_s{n}") for n in (0, 1)]
+    cells = experiment.select(["copy_s1", "trained_s1"])
+    results, failed = backends.run_experiment(experiment, cells, root, backend="inline", verbose=False)
+    assert not failed and sorted(result.name for result in results) == ["copy_s1", "trained_s1"]
+    assert (root / "copy_s1" / "curve_seed1.jsonl").read_text() == (
+        root / "trained_s1" / "curve_seed1.jsonl"
+    ).read_text()
+    # a source outside the call that has not run: the adoption says so, and nothing trains
+    _, failed = backends.run_experiment(
+        experiment, experiment.select(["copy_s0"]), root, backend="inline", verbose=False
+    )
+    assert "no curve_seed0.jsonl there" in failed["copy_s0"]
+
+
 def test_adopt_is_a_folder_and_excludes_actuator_transfer() -> None:
     with pytest.raises(ValueError, match=r"group g: field adopt must be a folder"):
         parse_experiment("bad", {"defaults": TINY, "groups": {"g": {"adopt": 3}}})

@@ -204,25 +204,40 @@ def run_experiment(
     done: set[str] = set()
     pending: list[Cell] = []
     failed: dict[str, str] = {}
+    # cells that adopt the run of another cell of this call that is still to run: adopted once it has
+    adopting_later: list[Cell] = []
+
+    def adopt(cell: Cell) -> None:  # cheap: a check and a copy, here rather than in a worker
+        try:
+            results.append(adopt_cell(cell, root))
+            done.add(cell.name)
+            if verbose:
+                print(f"{experiment.name}: {cell.name} adopted from {cell.adopt}", flush=True)
+        except ValueError as error:
+            failed[cell.name] = str(error)
+            if verbose:
+                print(f"{experiment.name}: {cell.name} FAILED: {error}", file=sys.stderr, flush=True)
+
+    unfinished = {
+        cell_folder(root, cell).resolve(): cell
+        for cell in cells
+        if not is_finished(cell_folder(root, cell), cell.seed, cell.protocol)
+    }
     for cell in cells:
         if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
             results.append(cell_result(root, cell, skipped=True))
             done.add(cell.name)
-        elif cell.adopt is not None:  # cheap: a check and a copy, here rather than in a worker
-            try:
-                results.append(adopt_cell(cell, root))
-                done.add(cell.name)
-                if verbose:
-                    print(f"{experiment.name}: {cell.name} adopted from {cell.adopt}", flush=True)
-            except ValueError as error:
-                failed[cell.name] = str(error)
-                if verbose:
-                    print(f"{experiment.name}: {cell.name} FAILED: {error}", file=sys.stderr, flush=True)
+        elif cell.adopt is not None and Path(cell.adopt).resolve() in unfinished:
+            adopting_later.append(cell)
+        elif cell.adopt is not None:
+            adopt(cell)
         else:
             pending.append(cell)
     if verbose:
         print(f"{experiment.name}: {len(cells)} cells, {len(done)} finished, {len(pending)} to run", flush=True)
     if not pending:
+        for cell in adopting_later:
+            adopt(cell)
         return results, failed
     runner: _RayBackend | _ProcessBackend | _InlineBackend
     if backend == "ray":
@@ -287,6 +302,8 @@ def run_experiment(
     finally:
         restore_sigterm()
         runner.close()
+    for cell in adopting_later:  # their sources have run now (or failed, which the adoption then says)
+        adopt(cell)
     return results, failed
 
 
