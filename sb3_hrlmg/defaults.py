@@ -97,9 +97,9 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
     # (reacher) / 30 (four rooms) episodes of 500 / 700 steps, a bottom level that keeps about its last
     # 500 episodes (265k / 365k steps) and a top level about as many (12,500 / 15,000 of our rows: one per
     # proposal, where HAC stored three copies and a penalty). With these and HAC's replay mix and top-level
-    # limit (HAC's signature), 1 goal at 1M steps: reacher 0.89 +- 0.03 over 2 seeds, four rooms 0.54 (1
-    # seed; 0.69 +- 0.03 over 2 without the limit, which hardly binds there) (the results page, "HAC as
-    # published"). Measured with 2 levels; with 3, the middle level takes buffer_size as well
+    # limit (HAC's signature), 1 goal at 1M steps, 2 seeds: reacher 0.89 +- 0.03, four rooms 0.67 +- 0.13
+    # (the results page, "HAC as published"). Measured with 2 levels; with 3, the middle level takes
+    # buffer_size as well
     "HAC": {
         "AntMultiGoal-v0": {
             "learning_starts": PerGoal(12_500),

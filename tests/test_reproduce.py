@@ -532,7 +532,11 @@ def test_untrained_rows_on_one_source_are_compared_paired_by_seed(tmp_path: Path
 
 
 #: the groups of the shipped grids whose cells are runs made outside the runner, adopted
-ADOPTED = {"fig5": ("hrlmg",), "table3": ("ant_reacher_n2", "ant_fourrooms_n2")}
+ADOPTED = {
+    "fig5": ("hrlmg",),
+    "table3": ("ant_reacher_n2", "ant_fourrooms_n2"),
+    "hac_published": ("hac_reacher_n1", "hac_fourrooms_n1"),
+}
 
 
 def test_the_adopted_runs_are_the_cells_own_data() -> None:
