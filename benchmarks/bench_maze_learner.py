@@ -27,7 +27,8 @@ change's speed-up in one run::
 object with the load average beside the numbers: steps per second of wall-clock and of the
 process's CPU time (on a loaded machine the latter is the steadier measure of the code's cost);
 ``--configurations`` picks some of them. ``--profile before`` (or another) instead runs that
-configuration once under cProfile and prints where its time goes; ``--update-ms`` times one
+configuration once under cProfile (its timed window: with ``--warm-steps``, past the first
+successes) and prints where its time goes; ``--update-ms`` times one
 level update alone, each way::
 
     python benchmarks/bench_maze_learner.py --m 5 --steps 20000 --repeats 3
@@ -111,9 +112,10 @@ def learner_as_before() -> Iterator[None]:
 class _TimedWindow(BaseCallback):
     """Times ``learn`` from its ``start``-th primitive step to ``start + steps`` (wall-clock and CPU), then stops it."""
 
-    def __init__(self, start: int, steps: int) -> None:
+    def __init__(self, start: int, steps: int, profiler: cProfile.Profile | None = None) -> None:
         super().__init__()
         self.start, self.steps = start, steps
+        self.profiler = profiler  # runs within the window only (--profile with --warm-steps)
         self.begun: tuple[float, float, int, int] | None = None  # wall, CPU, steps, episodes at the start
         self.result: dict[str, float] = {}
 
@@ -123,6 +125,8 @@ class _TimedWindow(BaseCallback):
 
     def _begin(self) -> None:
         self.begun = (time.perf_counter(), time.process_time(), self.model.num_timesteps, self.model._episode_num)
+        if self.profiler is not None:
+            self.profiler.enable()
 
     def _on_step(self) -> bool:
         if self.begun is None:
@@ -131,6 +135,8 @@ class _TimedWindow(BaseCallback):
             return True
         if self.model.num_timesteps - self.begun[2] < self.steps:
             return True
+        if self.profiler is not None:
+            self.profiler.disable()
         wall, cpu, steps, episodes = self.begun
         self.result = {
             "seconds": time.perf_counter() - wall,
@@ -141,16 +147,16 @@ class _TimedWindow(BaseCallback):
         return False
 
 
-def rate(configuration: str, args: argparse.Namespace) -> dict[str, Any]:
+def rate(configuration: str, args: argparse.Namespace, profiler: cProfile.Profile | None = None) -> dict[str, Any]:
     """Train one ``configuration`` for ``args.warm_steps`` primitive steps untimed, then ``args.steps``
-    timed; return its steps and seconds."""
+    timed (under ``profiler`` where given); return its steps and seconds."""
     before = configuration == "before"
     n_envs = 1 if before else args.n_envs
     env = make_vec_env("Maze2DMultiGoal-v0", n_envs=n_envs, env_kwargs={"n_goals": 2, "m": args.m}, seed=args.seed)
     kwargs: dict[str, Any] = {"learning_starts": args.learning_starts, "seed": args.seed}
     kwargs.update(BEFORE_UPDATES if before else json.loads(args.hyperparams))
     model = HRLMG(env, **kwargs)
-    window = _TimedWindow(args.warm_steps, args.steps)
+    window = _TimedWindow(args.warm_steps, args.steps, profiler)
     with learner_as_before() if before else contextlib.nullcontext():
         # the schedules run over a run of args.planned_steps (at least the steps made here)
         model.learn(max(args.planned_steps, args.warm_steps + args.steps), callback=window)
@@ -430,8 +436,10 @@ def main() -> None:
         print(json.dumps(time_updates(args), indent=2))
         return
     if args.profile:
+        # the timed window only: with --warm-steps, a run past its first successes
         profiler = cProfile.Profile()
-        profiler.runcall(rate, args.profile, args)
+        result = rate(args.profile, args, profiler)
+        print(f"profiled window: {result['steps']} steps in {result['seconds']:.1f} s (under cProfile)")
         pstats.Stats(profiler).sort_stats("cumulative").print_stats(40)
         return
     configurations = list(args.configurations)
