@@ -70,8 +70,8 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         },
         # about HAC's four-rooms learning start (30 episodes, 42,000 steps at 2 goals) with the reacher's
         # three kept factors: not ablated on four rooms for HRL-MG; on HAC's four rooms, 80 updates and
-        # torques at 0.8 gave
-        # 0.66 / 0.38 at 1M steps against 0.20 for HAC's earlier defaults (the results page, ablation R3).
+        # torques at 0.8 gave 0.66 / 0.38 at 1M steps against 0.20 for HAC's earlier defaults (the
+        # results page, ablation R3).
         # Training episodes end on a fall: without it HRL-MG's 2-goal four-rooms tests fell over in
         # 20-50% of episodes (the results page, ablation R1); HAC on the reacher trained
         # so fell in 0-2% (ablation R1). Deterministic torques at 0.6, not the

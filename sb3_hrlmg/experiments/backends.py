@@ -218,13 +218,10 @@ def run_experiment(
             if verbose:
                 print(f"{experiment.name}: {cell.name} FAILED: {error}", file=sys.stderr, flush=True)
 
-    unfinished = {
-        cell_folder(root, cell).resolve(): cell
-        for cell in cells
-        if not is_finished(cell_folder(root, cell), cell.seed, cell.protocol)
-    }
+    finished = {cell.name: is_finished(cell_folder(root, cell), cell.seed, cell.protocol) for cell in cells}
+    unfinished = {cell_folder(root, cell).resolve() for cell in cells if not finished[cell.name]}
     for cell in cells:
-        if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
+        if finished[cell.name]:
             results.append(cell_result(root, cell, skipped=True))
             done.add(cell.name)
         elif cell.adopt is not None and Path(cell.adopt).resolve() in unfinished:

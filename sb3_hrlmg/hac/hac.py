@@ -42,8 +42,8 @@ class HAC(HierarchicalAlgorithm):
     critics are bounded to ``[-horizon, 0]`` by clipping the target, not by HAC's sigmoid output
     (``critic_bound_mode="sigmoid"``), which saturated at Q = 0 on the point task (the results page,
     ablation C1). With these defaults, 1 goal and 1M steps, 2 seeds: the reacher 0.89 +- 0.03, four
-    rooms 0.67 +- 0.13 (the results page, "HAC as published"). The package's additions (falls as failures, redraws of
-    null subgoals, test torques) are options, off by default. Models saved before 24 December 2026
+    rooms 0.67 +- 0.13 (the results page, "HAC as published"). The package's additions (falls as
+    failures, redraws of null subgoals, test torques) are options, off by default. Models saved before 24 December 2026
     (tau 0.05, every missed test penalised, 80% "future" relabelling, 500k transitions per level, no
     top-level limit) load with the settings they were trained with.
 

@@ -62,7 +62,7 @@ groups:
     # run before HAC's defaults became the published code's (24 December 2026): those defaults, given explicitly
     env: sb3_hrlmg/PointMaze_Medium-v3
     env_kwargs: {n_goals: 1}
-    hyperparams: {max_updates_per_step: 0.1, tau: 0.05, subgoal_penalty_rule: missed, her_ratio: 0.8, goal_selection_strategy: future, penalty_replay_weight: 1.0, buffer_size: 500000, top_buffer_size: 500000, limit_top_level_in_training: false}
+    hyperparams: &hac_earlier_defaults {max_updates_per_step: 0.1, tau: 0.05, subgoal_penalty_rule: missed, her_ratio: 0.8, goal_selection_strategy: future, penalty_replay_weight: 1.0, buffer_size: 500000, top_buffer_size: 500000, limit_top_level_in_training: false}
     protocol: {max_steps: 1000000, converged_success: 0.95}
   hac_pointmaze_medium_n2:
     algo: hac
@@ -70,7 +70,7 @@ groups:
     # run before HAC's defaults became the published code's (24 December 2026): those defaults, given explicitly
     env: sb3_hrlmg/PointMaze_Medium-v3
     env_kwargs: {n_goals: 2}
-    hyperparams: {max_updates_per_step: 0.1, tau: 0.05, subgoal_penalty_rule: missed, her_ratio: 0.8, goal_selection_strategy: future, penalty_replay_weight: 1.0, buffer_size: 500000, top_buffer_size: 500000, limit_top_level_in_training: false}
+    hyperparams: *hac_earlier_defaults
     protocol: {max_steps: 1000000, converged_success: 0.95}
   sac_her_pointmaze_medium_n1:
     algo: sac_her
