@@ -14,6 +14,9 @@ side that waits less is the bottleneck)::
     # a many-core machine (16 cores): one learner and up to 14 actors, the learner on 1 or 2 threads
     python benchmarks/bench_async.py --actors 0 1 2 4 8 14 --collect-only --json bench_async_ant_16cores.json
     python benchmarks/bench_async.py --actors 4 8 --learner-threads 2 --json bench_async_ant_16cores_2threads.json
+    # the synchronous loop with its learners one after another and side by side (training_threads)
+    python benchmarks/bench_async.py --actors 0 --training-threads 1 0 \\
+        --json benchmarks/results/bench_training_threads_ant.json
 
 Run it with nothing else on the machine: on 2 cores the actor and the learner take one core each.
 """
@@ -44,9 +47,12 @@ def git_commit() -> str | None:
         return None
 
 
-def measure(args: argparse.Namespace, n_actors: int, gradient_steps: int | None) -> dict[str, Any]:
+def measure(
+    args: argparse.Namespace, n_actors: int, gradient_steps: int | None, training_threads: int | None = None
+) -> dict[str, Any]:
     """Train ``--warmup`` steps untimed, then time ``--steps`` more; the rate and the updates per step."""
     kwargs: dict[str, Any] = {} if gradient_steps is None else {"gradient_steps": gradient_steps}
+    kwargs["training_threads"] = training_threads
     if args.learner_threads is not None:
         kwargs["torch_num_threads"] = args.learner_threads
     model = HRLMG(
@@ -77,6 +83,7 @@ def measure(args: argparse.Namespace, n_actors: int, gradient_steps: int | None)
     return {
         **waits,
         "n_actors": n_actors,
+        "training_threads": model._training_thread_count(),
         "gradient_steps": model.actuator_settings.gradient_steps,
         "timed_steps": steps,
         "seconds": round(elapsed, 2),
@@ -97,15 +104,27 @@ def main() -> None:
     parser.add_argument(
         "--learner-threads", type=int, default=None, help="torch threads of the training process (default: 1)"
     )
+    parser.add_argument(
+        "--training-threads",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="training_threads per run, each with every --actors value (0: the default, one per learner up to the "
+        "free cores; 1: the learners one after another)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None, help="write the results to this JSON file")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-    runs = [measure(args, n_actors, None) for n_actors in args.actors]
+    runs = [
+        measure(args, n_actors, None, threads or None) for threads in args.training_threads for n_actors in args.actors
+    ]
     if args.collect_only:
         runs.append({**measure(args, 0, 0), "collect_only": True})
-    synchronous = next((run for run in runs if run["n_actors"] == 0 and not run.get("collect_only")), None)
+    # the reference: the synchronous loop with its learners one after another where it ran, else the first
+    synchronous_runs = [run for run in runs if run["n_actors"] == 0 and not run.get("collect_only")]
+    synchronous = min(synchronous_runs, key=lambda run: run["training_threads"], default=None)
     for run in runs:
         if synchronous is not None:
             run["speedup"] = round(run["steps_per_s"] / synchronous["steps_per_s"], 2)

@@ -8,10 +8,11 @@ machine's load hits all alike); the rate is the median over the repeats:
   after every episode through SB3's ``DQN.train``, and numpy's BLAS left with all its threads (the
   goal-value batches of ``reachable_subgoals`` then contended with the other processes for the cores);
 * ``after``: ``HRLMG("Maze2DMultiGoal-v0")``'s defaults today (``sb3_hrlmg.defaults``: fewer and
-  smaller updates on the maze), the level's batched DQN update (``GoalLevel._train_dqn``) in numpy
-  (``sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates``), goal values on one BLAS thread, on
+  smaller updates on the maze), the level's batched DQN update (``GoalLevel._dqn_job``) in numpy
+  (``sb3_hrlmg.hierarchy.fast.dqn.numpy_dqn_updates``), the learners of a training phase in threads
+  (``training_threads``: one per learner up to the cores), goal values on one BLAS thread, on
   ``--n-envs`` environments of a ``DummyVecEnv`` stepped together, with ``--hyperparams`` over the
-  defaults (e.g. another ``batch_size``).
+  defaults (e.g. another ``batch_size``, or ``{"training_threads": 1}``).
 
 All train from step ``--learning-starts`` on, so the rate includes learning. A run's first steps are
 not its costliest: until the levels succeed, episodes run to their step limit and the updates per step
@@ -73,6 +74,7 @@ from unittest import mock
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.utils import polyak_update
 
 import sb3_hrlmg  # (registers the environments)
 from sb3_hrlmg import HRLMG
@@ -81,13 +83,24 @@ from sb3_hrlmg.hierarchy import levels
 from sb3_hrlmg.hierarchy.fast import numpy_mlp
 
 #: the learner's update settings before the maze had its own defaults
-BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024}
+BEFORE_UPDATES = {"gradient_steps": 40, "batch_size": 1024, "training_threads": 1}
 
 CONFIGURATIONS = ("before", "after")
 
 
-def _sb3_dqn_update(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> None:
+def _sb3_dqn_job(level: levels.GoalLevel, gradient_steps: int, batch_size: int) -> Any:
+    """A level's phase through SB3's ``DQN.train``, run at once, then the target copy and the refresh."""
+    # imported here: with --against-commit this script also runs on a checkout from before the module
+    from sb3_hrlmg.hierarchy.training_threads import TrainingJob
+
     level.model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+    policy = level.model.policy
+
+    def finish(_: None) -> None:
+        polyak_update(policy.q_net.parameters(), policy.q_net_target.parameters(), level.config.tau)  # type: ignore[union-attr]
+        level.refresh_inference()
+
+    return TrainingJob(compute=lambda: None, finish=finish)
 
 
 def blas_unrestricted() -> contextlib.AbstractContextManager[Any]:
@@ -104,8 +117,9 @@ def autograd_updates() -> contextlib.AbstractContextManager[Any]:
 @contextlib.contextmanager
 def learner_as_before() -> Iterator[None]:
     """The learner's code paths as before: goal values with numpy's BLAS on all its threads (no
-    ``numpy_mlp.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._train_dqn``."""
-    with blas_unrestricted(), mock.patch.object(levels.GoalLevel, "_train_dqn", _sb3_dqn_update):
+    ``numpy_mlp.single_thread_blas``) and SB3's ``DQN.train`` instead of ``GoalLevel._dqn_job``'s
+    batched update (the configuration also trains the learners one after another: ``training_threads=1``)."""
+    with blas_unrestricted(), mock.patch.object(levels.GoalLevel, "_dqn_job", _sb3_dqn_job):
         yield
 
 

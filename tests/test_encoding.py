@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -103,3 +105,23 @@ def test_a_model_with_raw_inputs_loads_with_a_clear_hint(tmp_path) -> None:  # t
     # simulated by overriding the saved value at load
     with pytest.raises(RuntimeError, match="one_hot_cells=False"):
         HRLMG.load(tmp_path / "raw.zip", env=env, one_hot_cells=None)
+
+
+def test_an_encoding_pickled_by_an_earlier_version_loads_and_encodes_the_same() -> None:
+    # before 24 December 2026 the derived fields were the identity matrices of each coordinate
+    encoding = CellOneHot((0, 1), (1, 1), (19, 19), 11)
+    earlier_state = {
+        "coordinate_indices": (0, 1),
+        "low": (1, 1),
+        "sizes": (19, 19),
+        "input_dim": 11,
+        "other_indices": list(range(2, 11)),
+        "_identities": [np.eye(19), np.eye(19)],
+        "_offsets": [0, 19, 38],
+    }
+    loaded = object.__new__(CellOneHot)
+    loaded.__setstate__(earlier_state)
+    values = np.array([[3.0, 19.0, *([1.0, 0.0] * 4), 1.0], [0.0, 25.0, *([0.0] * 9)]])
+    assert loaded == encoding
+    np.testing.assert_array_equal(loaded.numpy(values), encoding.numpy(values))
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(encoding)).numpy(values), encoding.numpy(values))

@@ -110,6 +110,8 @@ class HAC(HierarchicalAlgorithm):
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see ``sb3_hrlmg.hierarchy.asynchronous``).
     :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
+    :param training_threads: threads updating a training phase's learners side by side, with the same
+        numbers as one after another (``None``: one per learner up to the free cores; 1: in turn).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -172,6 +174,7 @@ class HAC(HierarchicalAlgorithm):
         torch_num_threads: int | None = 1,
         n_actors: int = 0,
         max_actor_lag: int = 1,
+        training_threads: int | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -201,6 +204,7 @@ class HAC(HierarchicalAlgorithm):
             ),
             n_actors=n_actors,
             max_actor_lag=max_actor_lag,
+            training_threads=training_threads,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,

@@ -46,11 +46,13 @@ from sb3_hrlmg.defaults import GENERIC_DEFAULTS, default_total_timesteps, enviro
 from sb3_hrlmg.envs.core import GoalSpec, check_multi_goal_space
 from sb3_hrlmg.hierarchy.actuator import GoalHierarchy, HierarchyRows, PursuitEnd
 from sb3_hrlmg.hierarchy.asynchronous import SEED_STRIDE, ActorPacket, ActorPool, ingest_packet
+from sb3_hrlmg.hierarchy.fast.numpy_mlp import single_thread_blas
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, HierarchyPolicy
 from sb3_hrlmg.hierarchy.saving import SavedHierarchy
 from sb3_hrlmg.hierarchy.settings import SETTING_NAMES, ActuatorSettings, check_seed, is_integer
+from sb3_hrlmg.hierarchy.training_threads import TrainingPhase, available_cores
 
 SelfHierarchicalAlgorithm = TypeVar("SelfHierarchicalAlgorithm", bound="HierarchicalAlgorithm")
 
@@ -127,7 +129,12 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
 
 
 def checked_run_arguments(
-    owner: str, seed: Any = None, n_actors: Any = 0, max_actor_lag: Any = 1, stats_window_size: Any = 100
+    owner: str,
+    seed: Any = None,
+    n_actors: Any = 0,
+    max_actor_lag: Any = 1,
+    stats_window_size: Any = 100,
+    training_threads: Any = None,
 ) -> int | None:
     """Check the arguments of a hierarchy's run that are not settings (the constructor's, and ``load``'s
     overrides of them), each named with its accepted values in a ValueError; return the seed as an int."""
@@ -138,6 +145,11 @@ def checked_run_arguments(
     for argument, value, low in (("n_actors", n_actors, 0), ("max_actor_lag", max_actor_lag, 1)):
         if not is_integer(value) or value < low:
             raise ValueError(f"{argument} must be an integer >= {low}, got {value!r}")
+    if training_threads is not None and (not is_integer(training_threads) or training_threads < 1):
+        raise ValueError(
+            "training_threads (threads updating a training phase's learners side by side) must be an integer "
+            f">= 1, or None for one per learner up to the free cores; got {training_threads!r}"
+        )
     # the learners are seeded up to seed + 4, actor k at seed + SEED_STRIDE * k
     return check_seed(seed, owner, headroom=4 + SEED_STRIDE * max(int(n_actors) - 1, 0))
 
@@ -160,6 +172,10 @@ class HierarchicalAlgorithm(SavedHierarchy):
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see :mod:`sb3_hrlmg.hierarchy.asynchronous`).
     :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
+    :param training_threads: threads that update a training phase's learners (the goal levels, a
+        selector) side by side, with the same numbers as one after another
+        (:mod:`sb3_hrlmg.hierarchy.training_threads`); ``None``: one per learner, up to the cores the
+        actor processes leave; 1: one after another in this thread.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -176,6 +192,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
     actuator_settings: ActuatorSettings
     goal_spec: GoalSpec | None
     _rng: np.random.Generator
+    #: a model saved before the setting existed loads with its default
+    training_threads: int | None = None
 
     def __init__(
         self,
@@ -184,6 +202,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
         actuator_settings: ActuatorSettings | None = None,
         n_actors: int = 0,
         max_actor_lag: int = 1,
+        training_threads: int | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -200,9 +219,10 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 "times its action half-range and with random_action_prob uniform actions; pass action_noise_std=... "
                 "(and random_action_prob=0.0 for noise alone)"
             )
-        seed = checked_run_arguments(name, seed, n_actors, max_actor_lag, stats_window_size)
+        seed = checked_run_arguments(name, seed, n_actors, max_actor_lag, stats_window_size, training_threads)
         self.n_actors = int(n_actors)
         self.max_actor_lag = int(max_actor_lag)
+        self.training_threads = None if training_threads is None else int(training_threads)
         self._actor_pool: ActorPool | None = None
         settings = actuator_settings if actuator_settings is not None else ActuatorSettings()
         # set before SB3's constructor, which stores the learning rate it is passed (the settings' own)
@@ -251,7 +271,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
 
     @classmethod
     def _check_run_keywords(cls, kwargs: dict[str, Any]) -> None:
-        names = ("seed", "n_actors", "max_actor_lag", "stats_window_size")
+        names = ("seed", "n_actors", "max_actor_lag", "stats_window_size", "training_threads")
         given = {name: kwargs[name] for name in names if name in kwargs}
         if given:
             seed = checked_run_arguments(cls.__name__, **given)
@@ -677,20 +697,23 @@ class HierarchicalAlgorithm(SavedHierarchy):
         if settings.torch_num_threads is not None:
             th.set_num_threads(settings.torch_num_threads)
         callback.on_training_start(locals(), globals())
-        try:
-            if self.n_actors:
-                self._learn_with_actors(callback, log_interval, reset_num_timesteps)
-            else:
-                self._rollout = self._new_rollout_state()
-                while self.num_timesteps < total_timesteps:
-                    rollout = self.collect_rollouts(self.env, callback)
-                    # one training phase per finished episode; a collection cut short counts as one
-                    self._training_phases(self._phase_steps, log_interval)
-                    if not rollout.continue_training:
-                        break
-        finally:
-            self._rollout = None
-            th.set_num_threads(previous_threads)
+        # numpy's BLAS on one thread for the whole call: every product of learn's is small (acting, the
+        # goal values, the updates) and held so anyway; set once here, the many nested holds cost nothing
+        with single_thread_blas():
+            try:
+                if self.n_actors:
+                    self._learn_with_actors(callback, log_interval, reset_num_timesteps)
+                else:
+                    self._rollout = self._new_rollout_state()
+                    while self.num_timesteps < total_timesteps:
+                        rollout = self.collect_rollouts(self.env, callback)
+                        # one training phase per finished episode; a collection cut short counts as one
+                        self._training_phases(self._phase_steps, log_interval)
+                        if not rollout.continue_training:
+                            break
+            finally:
+                self._rollout = None
+                th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
 
@@ -792,8 +815,23 @@ class HierarchicalAlgorithm(SavedHierarchy):
         full = self.actuator_settings.gradient_steps
         # the share of a full phase, which learners with their own gradient_steps (a selector) follow
         self._phase_update_share = gradient_steps / full if full else 0.0
+        with TrainingPhase(self._training_thread_count()) as phase:
+            self._add_training_jobs(phase, gradient_steps, batch_size)
+
+    def _add_training_jobs(self, phase: TrainingPhase, gradient_steps: int, batch_size: int) -> None:
+        """Hook: add every learner's job of this training phase to ``phase``, in the learners' order
+        (their minibatches are drawn as they are added): here the goal levels'
+        (:meth:`_levels_in_training_order`)."""
         for level in self._levels_in_training_order():
-            level.train(gradient_steps, batch_size, self._current_progress_remaining)
+            phase.add(level.training_job(gradient_steps, batch_size, self._current_progress_remaining))
+
+    def _training_thread_count(self) -> int:
+        """Threads for a training phase's learners: ``training_threads``, or where it is ``None`` one per
+        learner up to the cores this process may use that the actor processes leave (at least 1)."""
+        if self.training_threads is not None:
+            return self.training_threads
+        learners = len(self._goal_levels()) + len(self._other_learners())
+        return max(1, min(learners, available_cores() - self.n_actors))
 
     def _new_rollout_state(self) -> RolloutState:
         """A fresh rollout state for the current environments (every row without a pursuit)."""

@@ -34,7 +34,12 @@ from stable_baselines3.common.utils import polyak_update
 from sb3_hrlmg.common.logger import PrefixedLogger
 from sb3_hrlmg.envs.core import GoalTest, goal_reward
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer
-from sb3_hrlmg.hierarchy.fast.actor_critic import actor_critic_updates, supports_actor_critic_updates
+from sb3_hrlmg.hierarchy.fast.actor_critic import (
+    actor_critic_updates,
+    draws_target_noise,
+    record_actor_critic_losses,
+    supports_actor_critic_updates,
+)
 from sb3_hrlmg.hierarchy.fast.dqn import (
     autograd_dqn_updates,
     numpy_dqn_updates,
@@ -46,6 +51,7 @@ from sb3_hrlmg.hierarchy.fast.encoding import CellOneHot, CellOneHotExtractor
 from sb3_hrlmg.hierarchy.fast.numpy_mlp import NumpyMLP, fused_adam_supported, single_thread_blas
 from sb3_hrlmg.hierarchy.option_env import GoalLevelEnv
 from sb3_hrlmg.hierarchy.policies import BoundedDQNPolicy, BoundedTD3Policy
+from sb3_hrlmg.hierarchy.training_threads import TrainingJob
 
 
 def check_learning_rate(name: str, value: float | Schedule) -> None:
@@ -553,33 +559,50 @@ class GoalLevel:
 
     def train(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> bool:
         """Run ``gradient_steps`` updates if the buffer is warm; return whether it trained."""
-        if gradient_steps <= 0 or self.buffer.size() < max(self.config.learning_starts, 1):
+        job = self.training_job(gradient_steps, batch_size, progress_remaining)
+        if job is None:
             return False
-        self.model._current_progress_remaining = progress_remaining
-        if self.discrete:
-            self._train_dqn(gradient_steps, batch_size)
-            policy = self.model.policy
-            polyak_update(policy.q_net.parameters(), policy.q_net_target.parameters(), self.config.tau)  # type: ignore[union-attr]
-        else:
-            self._train_actor_critic(gradient_steps, batch_size)
-        self.refresh_inference()
+        job.finish(job.compute())
         return True
 
-    def _train_actor_critic(self, gradient_steps: int, batch_size: int) -> None:
+    def training_job(self, gradient_steps: int, batch_size: int, progress_remaining: float) -> TrainingJob | None:
+        """This level's part of a training phase, ``gradient_steps`` updates of ``batch_size`` rows, as a
+        :class:`~sb3_hrlmg.hierarchy.training_threads.TrainingJob` (``None`` while the buffer is not
+        warm): the minibatches are drawn and the learning rate set now; the job's computation runs the
+        updates (in a worker thread, or here), its finish counts and logs them, moves the target
+        network (DQN) and refreshes the acting copy."""
+        if gradient_steps <= 0 or self.buffer.size() < max(self.config.learning_starts, 1):
+            return None
+        self.model._current_progress_remaining = progress_remaining
+        if self.discrete:
+            return self._dqn_job(gradient_steps, batch_size)
+        return self._actor_critic_job(gradient_steps, batch_size)
+
+    def _actor_critic_job(self, gradient_steps: int, batch_size: int) -> TrainingJob:
         """SB3's DDPG/TD3 update (``TD3.train``) ``gradient_steps`` times, with the phase's minibatches
         drawn and encoded once (:func:`~sb3_hrlmg.hierarchy.fast.actor_critic.actor_critic_updates`);
-        models it does not handle take ``TD3.train``."""
+        models it does not handle take ``TD3.train`` (which draws its minibatches itself: then the
+        whole update runs now)."""
         model = self.model
         assert isinstance(model, TD3)
         if not supports_actor_critic_updates(model):
             model.train(gradient_steps=gradient_steps, batch_size=batch_size)
-            return
+            return TrainingJob(compute=lambda: None, finish=lambda _: self.refresh_inference())
         model.policy.set_training_mode(True)
         model._update_learning_rate([model.actor.optimizer, model.critic.optimizer])
         data = self.buffer.sample(gradient_steps * batch_size)
-        actor_critic_updates(model, data, gradient_steps, batch_size)
 
-    def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
+        def finish(losses: tuple[th.Tensor, th.Tensor]) -> None:
+            record_actor_critic_losses(model, *losses)
+            self.refresh_inference()
+
+        return TrainingJob(
+            compute=lambda: actor_critic_updates(model, data, gradient_steps, batch_size),
+            finish=finish,
+            draws_torch_random=draws_target_noise(model),
+        )
+
+    def _dqn_job(self, gradient_steps: int, batch_size: int) -> TrainingJob:
         """SB3's DQN update (``DQN.train``) ``gradient_steps`` times, with the phase's shared work done once.
 
         The target network stays fixed within a training phase (it is copied after it), so the
@@ -602,13 +625,14 @@ class GoalLevel:
         actions = data.actions.long()  # (k * b, 1)
         # a learned features extractor must see the gradient: features encoded once would not
         frozen_features = not any(parameter.requires_grad for parameter in q_net.features_extractor.parameters())
-        if frozen_features and supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
-            features, targets = phase_inputs(q_net, q_net_target, data, model.gamma)
-            with single_thread_blas():
-                losses = numpy_dqn_updates(
-                    q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
-                )
-        else:
+
+        def compute() -> th.Tensor:
+            if frozen_features and supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
+                features, targets = phase_inputs(q_net, q_net_target, data, model.gamma)
+                with single_thread_blas():
+                    return numpy_dqn_updates(
+                        q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
+                    )
             targets = td_targets(q_net_target, data, model.gamma)
             network: th.nn.Module = q_net
             inputs: th.Tensor | dict[str, th.Tensor] = data.observations  # type: ignore[assignment]
@@ -616,7 +640,7 @@ class GoalLevel:
                 # the features once for the phase (as SB3's extractor computes them), then the MLP per update
                 with th.no_grad():
                     network, inputs = q_net.q_net, q_net.extract_features(data.observations, q_net.features_extractor)
-            losses = autograd_dqn_updates(
+            return autograd_dqn_updates(
                 network,
                 policy.optimizer,
                 list(policy.parameters()),  # DQN.train clips the whole policy's gradient
@@ -626,9 +650,36 @@ class GoalLevel:
                 batch_size,
                 model.max_grad_norm,
             )
-        model._n_updates += gradient_steps
-        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
-        model.logger.record("train/loss", float(losses.mean()))
+
+        def finish(losses: th.Tensor) -> None:
+            self._record_dqn_updates(gradient_steps, losses)
+            polyak_update(q_net.parameters(), q_net_target.parameters(), self.config.tau)
+            self.refresh_inference()
+
+        return TrainingJob(compute=compute, finish=finish)
+
+    def _record_dqn_updates(self, gradient_steps: int, losses: th.Tensor) -> None:
+        """Count a DQN phase's updates and log their mean loss, as ``DQN.train`` does."""
+        self.model._n_updates += gradient_steps
+        self.model.logger.record("train/n_updates", self.model._n_updates, exclude="tensorboard")
+        self.model.logger.record("train/loss", float(losses.mean()))
+
+    def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
+        """A DQN phase's updates with their count and log, without what :meth:`train` does after them
+        (the target network's copy, the acting copy's refresh): what ``DQN.train`` does, for the tests
+        and benchmarks that compare the two."""
+        self._record_dqn_updates(gradient_steps, self._dqn_job(gradient_steps, batch_size).compute())
+
+    def _train_actor_critic(self, gradient_steps: int, batch_size: int) -> None:
+        """A DDPG/TD3 phase's updates with their count and logs, without the acting copy's refresh:
+        what ``TD3.train`` does (target networks included), for the tests and benchmarks that compare
+        the two."""
+        model = self.model
+        assert isinstance(model, TD3)
+        if not supports_actor_critic_updates(model):
+            model.train(gradient_steps=gradient_steps, batch_size=batch_size)
+            return
+        record_actor_critic_losses(model, *self._actor_critic_job(gradient_steps, batch_size).compute())
 
     def set_logger(self, logger: Logger) -> None:
         self.model.set_logger(PrefixedLogger(logger, self.name))

@@ -17,12 +17,13 @@ from sb3_hrlmg.common.persistence import check_saved_algorithm
 from sb3_hrlmg.hierarchy.actuator import PursuitEnd
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm, same_goal_spec
 from sb3_hrlmg.hierarchy.buffers import GoalSequenceBuffer, OptionOutcome, OptionReplayBuffer
-from sb3_hrlmg.hierarchy.fast.dqn import dqn_train
+from sb3_hrlmg.hierarchy.fast.dqn import dqn_training_job
 from sb3_hrlmg.hierarchy.levels import GoalLevel, check_learning_rate, check_net_arch
 from sb3_hrlmg.hierarchy.option_env import SelectorOptionEnv
 from sb3_hrlmg.hierarchy.policies import EndGoalChooser, MaskedDQN, MaskedDQNPolicy
 from sb3_hrlmg.hierarchy.selectors import REFERENCE_SELECTORS, RuleChoice
 from sb3_hrlmg.hierarchy.settings import ActuatorSettings, is_integer, is_number
+from sb3_hrlmg.hierarchy.training_threads import TrainingPhase
 from sb3_hrlmg.hrlmg.policies import SelectorChoice
 
 
@@ -143,6 +144,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see ``sb3_hrlmg.hierarchy.asynchronous``).
     :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
+    :param training_threads: threads updating a training phase's learners side by side, with the same
+        numbers as one after another (``None``: one per learner up to the free cores; 1: in turn).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log folder (None: no TensorBoard).
     :param policy_kwargs: SB3's ``dict(net_arch=[...])``: every goal level's ``net_arch`` (no other key).
@@ -222,6 +225,7 @@ class HRLMG(HierarchicalAlgorithm):
         torch_num_threads: int | None = 1,
         n_actors: int = 0,
         max_actor_lag: int = 1,
+        training_threads: int | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -271,6 +275,7 @@ class HRLMG(HierarchicalAlgorithm):
             actuator_settings=ActuatorSettings.from_arguments(settings_arguments, actuator_settings),
             n_actors=n_actors,
             max_actor_lag=max_actor_lag,
+            training_threads=training_threads,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -493,10 +498,10 @@ class HRLMG(HierarchicalAlgorithm):
         # the levels top first, as before the middle level existed
         return reversed(self.actuator.levels)
 
-    def train(self, gradient_steps: int, batch_size: int) -> None:
-        """One training phase: the goal levels (top first), then the learned selector, whose
+    def _add_training_jobs(self, phase: TrainingPhase, gradient_steps: int, batch_size: int) -> None:
+        """A training phase's jobs: the goal levels' (top first), then the learned selector's, whose
         ``selector_gradient_steps`` follow the levels' share of their ``gradient_steps`` this phase."""
-        super().train(gradient_steps, batch_size)
+        super()._add_training_jobs(phase, gradient_steps, batch_size)
         selector_buffer = self.selector.replay_buffer
         assert selector_buffer is not None
         learned = self.selector_rule == "dqn"
@@ -513,7 +518,7 @@ class HRLMG(HierarchicalAlgorithm):
                 self.selector._current_progress_remaining = self._current_progress_remaining
                 # set on every phase: a buffer loaded with load_replay_buffer is a new object
                 selector_buffer.step_gamma = self.selector_step_gamma  # type: ignore[attr-defined]
-                dqn_train(self.selector, updates, self.selector_batch_size)
+                phase.add(dqn_training_job(self.selector, updates, self.selector_batch_size))
 
     # ------------------------------------------------------------- hooks
     def _goal_levels(self) -> dict[str, GoalLevel]:

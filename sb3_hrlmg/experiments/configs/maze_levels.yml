@@ -51,3 +51,13 @@ groups:
     hyperparams: {max_updates_per_step: 0.1}
     protocol: {max_steps: 4581632, converged_success: 0.95}
     paper: {success_rate: 0.9, text: "about 90%"}
+  # the next lever of the 3-level m = 10 cells (0.35 +- 0.05 at fig4's budget, still rising over its last
+  # quarter): twice the budget, the issue's "second row at the budget they need"
+  hrlmg_3levels_m10_2x:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels, twice fig4's budget
+    env_kwargs: {m: 10, n_goals: 2}
+    n_envs: 8
+    hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
+    protocol: {max_steps: 9163264, converged_success: 0.95}
+    paper: {success_rate: 0.9, text: "about 90%"}

@@ -57,8 +57,8 @@ def actor_critic_updates(
     """``TD3.train``'s ``gradient_steps`` updates of ``model`` on the rows of ``data``, ``batch_size``
     rows per update (``data`` holds ``gradient_steps * batch_size`` rows, in update order).
 
-    Counts ``model._n_updates`` and records SB3's logger keys. Returns the critic losses
-    ``(gradient_steps,)`` and the actor losses ``(n_actor_updates,)``.
+    Counts ``model._n_updates``; :func:`record_actor_critic_losses` logs what it returns, the critic
+    losses ``(gradient_steps,)`` and the actor losses ``(n_actor_updates,)``.
     """
     policy = model.policy
     actor, actor_target, critic, critic_target = policy.actor, policy.actor_target, policy.critic, policy.critic_target
@@ -84,7 +84,7 @@ def actor_critic_updates(
         actions = data.actions[rows]  # (b, action_dim)
         with th.no_grad():
             next_actions = actor_target.mu(next_actor_features[rows])  # (b, action_dim)
-            if model.target_policy_noise > 0:
+            if draws_target_noise(model):
                 noise = actions.clone().normal_(0, model.target_policy_noise)
                 next_actions = next_actions + noise.clamp(-model.target_noise_clip, model.target_noise_clip)
             next_actions = next_actions.clamp(-1, 1)
@@ -112,8 +112,21 @@ def actor_critic_updates(
                 for targets_list, sources in pairs:
                     _polyak(targets_list, sources, model.tau)
     actor_loss_values = th.stack(actor_losses) if actor_losses else th.empty(0)
-    model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
-    if actor_losses:
-        model.logger.record("train/actor_loss", float(np.mean(actor_loss_values.numpy().astype(np.float64))))
-    model.logger.record("train/critic_loss", float(np.mean(critic_losses.numpy().astype(np.float64))))
     return critic_losses, actor_loss_values
+
+
+def record_actor_critic_losses(model: TD3, critic_losses: th.Tensor, actor_losses: th.Tensor) -> None:
+    """Log a phase's updates as ``TD3.train`` does: the update count, the mean critic loss and the mean
+    actor loss (where the actor was updated), from :func:`actor_critic_updates`' losses."""
+    model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+    if len(actor_losses):
+        model.logger.record("train/actor_loss", float(np.mean(actor_losses.numpy().astype(np.float64))))
+    model.logger.record("train/critic_loss", float(np.mean(critic_losses.numpy().astype(np.float64))))
+
+
+def draws_target_noise(model: TD3) -> bool:
+    """Whether ``model``'s updates draw target policy noise from torch's generator: TD3's. DDPG (SB3's
+    ``target_noise_clip=0``) clips its noise to zero, so :func:`actor_critic_updates` adds none and
+    draws none: the same parameters as ``TD3.train``, and updates that may run beside another
+    learner's without taking its draws (:mod:`sb3_hrlmg.hierarchy.training_threads`)."""
+    return model.target_policy_noise > 0 and model.target_noise_clip > 0

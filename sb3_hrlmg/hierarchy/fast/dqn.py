@@ -33,6 +33,7 @@ from torch import nn
 from sb3_hrlmg.hierarchy.fast.encoding import CellOneHotExtractor
 from sb3_hrlmg.hierarchy.fast.numpy_mlp import single_thread_blas
 from sb3_hrlmg.hierarchy.policies import BoundedQNetwork, MaskedQNetwork
+from sb3_hrlmg.hierarchy.training_threads import TrainingJob
 
 
 def _mlp_layers(network: nn.Module) -> list[nn.Linear] | None:
@@ -273,15 +274,25 @@ def numpy_dqn_updates(
 
 def dqn_train(model: DQN, gradient_steps: int, batch_size: int) -> None:
     """``model.train(gradient_steps, batch_size)`` (SB3's ``DQN.train``) with the phase's shared work done
-    once, for a DQN outside the levels (HRL-MG's selector, :class:`~sb3_hrlmg.hierarchy.policies.MaskedDQN`).
+    once, for a DQN outside the levels (HRL-MG's selector, :class:`~sb3_hrlmg.hierarchy.policies.MaskedDQN`):
+    :func:`dqn_training_job`'s job, computed and finished here."""
+    job = dqn_training_job(model, gradient_steps, batch_size)
+    job.finish(job.compute())
+
+
+def dqn_training_job(model: DQN, gradient_steps: int, batch_size: int) -> TrainingJob:
+    """``model.train(gradient_steps, batch_size)`` (SB3's ``DQN.train``) with the phase's shared work done
+    once, as a :class:`~sb3_hrlmg.hierarchy.training_threads.TrainingJob`, for a DQN outside the levels
+    (HRL-MG's selector, :class:`~sb3_hrlmg.hierarchy.policies.MaskedDQN`).
 
     ``DQN.train`` keeps the target network fixed through the call (it is copied in ``_on_step``), so the
-    ``gradient_steps`` minibatches are drawn in one call (the same independent uniform draws), their TD
-    targets (with the buffer's ``discounts`` where it gives them) and features computed once, and the
-    updates run on numpy's path (:func:`numpy_dqn_updates`) where it applies: a features extractor
-    without parameters (SB3's ``CombinedExtractor`` over the selector's dict) and SB3's ReLU MLP under
-    Adam (:func:`supports_numpy_dqn_updates`). Otherwise, or where a row's taken action has a masked
-    Q-value (a masked output has no gradient in SB3's update, the MLP's output would), ``model.train``.
+    ``gradient_steps`` minibatches are drawn in one call (the same independent uniform draws; now, in
+    the calling thread), their TD targets (with the buffer's ``discounts`` where it gives them) and
+    features computed once, and the updates run on numpy's path (:func:`numpy_dqn_updates`, the job's
+    computation) where it applies: a features extractor without parameters (SB3's ``CombinedExtractor``
+    over the selector's dict) and SB3's ReLU MLP under Adam (:func:`supports_numpy_dqn_updates`).
+    Otherwise, or where a row's taken action has a masked Q-value (a masked output has no gradient in
+    SB3's update, the MLP's output would), ``model.train`` runs now and the job has nothing left to do.
     The selector's network is as small as a maze level's, so through torch its update is per-call
     overhead, as theirs was (this module's docstring).
     """
@@ -289,30 +300,37 @@ def dqn_train(model: DQN, gradient_steps: int, batch_size: int) -> None:
     q_net, q_net_target = policy.q_net, policy.q_net_target
     frozen_features = not any(parameter.requires_grad for parameter in q_net.features_extractor.parameters())
     buffer = model.replay_buffer
+    done = TrainingJob(compute=lambda: None, finish=lambda _: None)
     if buffer is None or not frozen_features or not supports_numpy_dqn_updates(q_net.q_net, policy.optimizer):
         model.train(gradient_steps=gradient_steps, batch_size=batch_size)
-        return
+        return done
     data = buffer.sample(gradient_steps * batch_size, env=model._vec_normalize_env)
     actions = data.actions.long()  # (k * b, 1)
     if isinstance(q_net, MaskedQNetwork):
         reached = data.observations["reached"]  # type: ignore[index]  # (k * b, n_actions)
         if bool((reached.gather(1, actions) > 0.5).any()):
             model.train(gradient_steps=gradient_steps, batch_size=batch_size)
-            return
-    with th.no_grad():
-        discounts = data.discounts if data.discounts is not None else model.gamma
-        next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
-        targets = data.rewards + (1 - data.dones) * discounts * next_values  # (k * b, 1)
-        features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, n_features)
+            return done
     policy.set_training_mode(True)
     model._update_learning_rate(policy.optimizer)
-    with single_thread_blas():
-        losses = numpy_dqn_updates(
-            q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
-        )
-    model._n_updates += gradient_steps
-    model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
-    model.logger.record("train/loss", float(losses.mean()))
+
+    def compute() -> th.Tensor:
+        with th.no_grad():
+            discounts = data.discounts if data.discounts is not None else model.gamma
+            next_values = q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)  # (k * b, 1)
+            targets = data.rewards + (1 - data.dones) * discounts * next_values  # (k * b, 1)
+            features = q_net.extract_features(data.observations, q_net.features_extractor)  # (k * b, n_features)
+        with single_thread_blas():
+            return numpy_dqn_updates(
+                q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
+            )
+
+    def finish(losses: th.Tensor) -> None:
+        model._n_updates += gradient_steps
+        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+        model.logger.record("train/loss", float(losses.mean()))
+
+    return TrainingJob(compute=compute, finish=finish)
 
 
 def _rows(observations: th.Tensor | dict[str, th.Tensor], rows: slice) -> th.Tensor | dict[str, th.Tensor]:

@@ -42,8 +42,13 @@ class CellOneHot:
     input_dim: int
     #: the input entries that are not coordinates (derived)
     other_indices: list[int] = field(init=False, repr=False, compare=False)
-    _identities: list[np.ndarray] = field(init=False, repr=False, compare=False)
     _offsets: list[int] = field(init=False, repr=False, compare=False)
+    # (n_coordinates,) each: the coordinates' input entries, lows, highest cells and output offsets
+    _coordinates: np.ndarray = field(init=False, repr=False, compare=False)
+    _lows: np.ndarray = field(init=False, repr=False, compare=False)
+    _highest_cells: np.ndarray = field(init=False, repr=False, compare=False)
+    _block_starts: np.ndarray = field(init=False, repr=False, compare=False)
+    _others: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (len(self.coordinate_indices) == len(self.low) == len(self.sizes)):
@@ -57,9 +62,18 @@ class CellOneHot:
         # derived once: `numpy` runs at every primitive step (the levels' acting path)
         coordinates = set(self.coordinate_indices)
         object.__setattr__(self, "other_indices", [i for i in range(self.input_dim) if i not in coordinates])
-        object.__setattr__(self, "_identities", [np.eye(size) for size in self.sizes])
         # where each coordinate's one-hot block starts in the output, then where the other entries start
         object.__setattr__(self, "_offsets", [int(v) for v in np.cumsum([0, *self.sizes])])
+        object.__setattr__(self, "_coordinates", np.array(self.coordinate_indices, dtype=np.intp))
+        object.__setattr__(self, "_lows", np.array(self.low, dtype=np.float64))
+        object.__setattr__(self, "_highest_cells", np.array(self.sizes, dtype=np.float64) - 1.0)
+        object.__setattr__(self, "_block_starts", np.array(self._offsets[:-1], dtype=np.intp))
+        object.__setattr__(self, "_others", np.array(self.other_indices, dtype=np.intp))
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        # an encoding pickled by an earlier version lacks (or has other) derived fields: derive them again
+        self.__dict__.update({name: state[name] for name in ("coordinate_indices", "low", "sizes", "input_dim")})
+        self.__post_init__()
 
     @classmethod
     def from_bounds(
@@ -80,17 +94,28 @@ class CellOneHot:
     def output_dim(self) -> int:
         return sum(self.sizes) + self.input_dim - len(self.coordinate_indices)
 
+    def _hot_columns(self, values: np.ndarray) -> np.ndarray:
+        """The output column of each coordinate's 1 for ``values`` ``(batch, input_dim)``: ``(batch,
+        n_coordinates)``, every coordinate at once (out-of-range ones clipped to their block)."""
+        cells = np.rint(values[:, self._coordinates])  # (batch, n_coordinates)
+        cells -= self._lows
+        np.clip(cells, 0.0, self._highest_cells, out=cells)
+        columns = cells.astype(np.intp)
+        columns += self._block_starts
+        return columns
+
     def numpy(self, values: np.ndarray) -> np.ndarray:
-        """Encode ``(..., input_dim)`` into ``(..., output_dim)``; out-of-range coordinates are clipped."""
+        """Encode ``(..., input_dim)`` into ``(..., output_dim)`` float64; out-of-range coordinates are clipped.
+
+        The acting path's encoding (a few rows per primitive step), so it is a handful of numpy calls
+        whatever the number of coordinates."""
         values = np.asarray(values, dtype=np.float64)
-        parts = []
-        for index, low, size, identity in zip(
-            self.coordinate_indices, self.low, self.sizes, self._identities, strict=True
-        ):
-            cell = np.clip(np.rint(values[..., index]) - low, 0, size - 1).astype(np.int64)  # (...,)
-            parts.append(identity[cell])  # (..., size)
-        parts.append(values[..., self.other_indices])
-        return np.concatenate(parts, axis=-1)
+        rows = values.reshape(-1, self.input_dim)  # (batch, input_dim)
+        encoded = np.zeros((rows.shape[0], self.output_dim))  # (batch, output_dim)
+        encoded[np.arange(rows.shape[0])[:, None], self._hot_columns(rows)] = 1.0
+        if self.other_indices:
+            encoded[:, self._offsets[-1] :] = rows[:, self._others]
+        return encoded.reshape(*values.shape[:-1], self.output_dim)
 
     def numpy_batch(self, values: np.ndarray, dtype: type[np.floating] = np.float32) -> np.ndarray:
         """:meth:`torch`'s encoding in numpy: ``(batch, input_dim)`` into ``(batch, output_dim)`` of ``dtype``.
@@ -112,11 +137,9 @@ class CellOneHot:
             raise ValueError("numpy_into writes through a flat view: out must be C-contiguous")
         flat = out.reshape(-1)  # a view of out
         row_starts = np.arange(values.shape[0]) * out.shape[1] + column  # (batch,)
-        for index, low, size, offset in zip(
-            self.coordinate_indices, self.low, self.sizes, self._offsets[:-1], strict=True
-        ):
-            cell = np.clip(np.rint(values[:, index]) - low, 0, size - 1).astype(np.intp)  # (batch,)
-            flat[row_starts + (offset + cell)] = 1.0
+        columns = self._hot_columns(values)  # (batch, n_coordinates)
+        columns += row_starts[:, None]
+        flat[columns] = 1.0
         if self.other_indices:
             out[:, column + self._offsets[-1] : column + self.output_dim] = values[:, self.other_indices]
 

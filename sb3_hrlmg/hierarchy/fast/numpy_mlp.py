@@ -6,7 +6,9 @@ microseconds of overhead there, a numpy matrix product of a 3 x 64 network a few
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -16,20 +18,50 @@ from threadpoolctl import ThreadpoolController
 from torch import nn
 
 _BLAS_THREADS: ThreadpoolController | None = None
+# the limit of single_thread_blas is the process's, held by one thread at a time: the thread whose
+# outermost context set it (its ident, None while none holds it), and that thread's open contexts
+_BLAS_LIMIT_LOCK = threading.Lock()
+_BLAS_LIMIT_HOLDER: int | None = None
+_BLAS_LIMIT_DEPTH = 0
+_BLAS_LIMITER: Any = None
 
 
-def single_thread_blas() -> AbstractContextManager[Any]:
+@contextmanager
+def single_thread_blas() -> Iterator[None]:
     """A context in which numpy's BLAS runs on one thread.
 
     OpenBLAS splits a large matrix product over every core; on a machine whose cores the simulation
     and the learners already keep busy, those threads wait for each other. The maze's goal-value
     batch (199 cells through a 3 x 64 network) took 0.8-1.0 ms so and 0.3-0.5 ms on one thread, with
     one training job beside it on 2 cores (``benchmarks/bench_maze_learner.py --goal-values``).
+
+    BLAS's thread count is one setting of the process, and OpenBLAS takes a change of it from the
+    thread that made the one before only (a restore from another thread is lost), so the limit
+    belongs to the thread that set it: its contexts nest, and its outermost one restores the count it
+    found. A context entered in another thread while one holds the limit (a training phase's learners
+    in worker threads, :mod:`sb3_hrlmg.hierarchy.training_threads`, whose calling thread holds it
+    throughout) changes nothing.
     """
-    global _BLAS_THREADS
-    if _BLAS_THREADS is None:
-        _BLAS_THREADS = ThreadpoolController()
-    return _BLAS_THREADS.limit(limits=1, user_api="blas")
+    global _BLAS_THREADS, _BLAS_LIMIT_HOLDER, _BLAS_LIMIT_DEPTH, _BLAS_LIMITER
+    me = threading.get_ident()
+    with _BLAS_LIMIT_LOCK:
+        holds = _BLAS_LIMIT_HOLDER in (None, me)
+        if holds:
+            if _BLAS_LIMIT_HOLDER is None:
+                if _BLAS_THREADS is None:
+                    _BLAS_THREADS = ThreadpoolController()
+                _BLAS_LIMITER = _BLAS_THREADS.limit(limits=1, user_api="blas")
+                _BLAS_LIMIT_HOLDER = me
+            _BLAS_LIMIT_DEPTH += 1
+    try:
+        yield
+    finally:
+        if holds:
+            with _BLAS_LIMIT_LOCK:
+                _BLAS_LIMIT_DEPTH -= 1
+                if _BLAS_LIMIT_DEPTH == 0:
+                    _BLAS_LIMITER.restore_original_limits()
+                    _BLAS_LIMITER, _BLAS_LIMIT_HOLDER = None, None
 
 
 class NumpyMLP:
