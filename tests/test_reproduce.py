@@ -637,7 +637,18 @@ def test_the_table_shows_each_cells_curve_at_the_quarters_of_the_protocol(tmp_pa
     rows = [{"batch": b, "success_rate": b / 10, "timesteps": 100 * b, "wall_time_s": 36.0 * b} for b in (1, 2, 3)]
     (folder / f"curve_seed{cell.seed}.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
     lines = tables.milestone_lines(experiment, [cell], tmp_path)
-    assert lines[-1] == f"| {cell.name} | 0.10 | 0.20 | 0.30 | - | 300 | 0.03 h |"
+    # best batch 0.30; fewer than 5 batches so far: the mean of those there are
+    assert lines[-1] == f"| {cell.name} | 0.10 | 0.20 | 0.30 | - | 0.30 | 0.20 | 300 | 0.03 h |"
+    # a curve that fell from its best: the best, and the mean of its last 5 batches only
+    successes = (0.1, 0.9, 0.5, 0.5, 0.5, 0.5, 0.6)
+    rows = [
+        {"batch": b, "success_rate": s, "timesteps": 100 * b, "wall_time_s": 36.0 * b}
+        for b, s in enumerate(successes, start=1)
+    ]
+    (folder / f"curve_seed{cell.seed}.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    lines = tables.milestone_lines(experiment, [cell], tmp_path)
+    assert "| best | last 5 | steps | wall-clock |" in lines[-3]
+    assert lines[-1] == f"| {cell.name} | 0.10 | 0.90 | 0.50 | 0.50 | 0.90 | 0.52 | 700 | 0.07 h |"
 
 
 def test_a_step_bounded_cell_is_shown_at_the_quarters_of_its_budget(tmp_path: Path) -> None:

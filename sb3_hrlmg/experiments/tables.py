@@ -283,6 +283,9 @@ def milestone_batches(max_batches: int) -> list[int]:
     return sorted({round(max_batches * quarter / 4) for quarter in range(1, 5)} - {0}) if max_batches >= 4 else []
 
 
+#: the batches at a curve's end that the tables average (beside its best batch)
+LAST_BATCHES = 5
+
 #: the shares of a step budget a step-bounded cell's curve is shown at
 STEP_QUARTERS = (0.25, 0.5, 0.75, 1.0)
 
@@ -316,16 +319,23 @@ def milestone_lines(experiment: Experiment, cells: Sequence[Cell], root: str | P
             continue
         last = batch_rows[max(batch_rows)]
         values = [f"{batch_rows[batch]['success_rate']:.2f}" if batch in batch_rows else "-" for batch in batches]
+        successes = [float(batch_rows[batch]["success_rate"]) for batch in sorted(batch_rows)]
+        best, recent = max(successes), successes[-LAST_BATCHES:]
         hours = float(last["wall_time_s"]) / 3600
-        batch_lines.append(f"| {cell.name} | {' | '.join(values)} | {int(last['timesteps']):,} | {hours:.2f} h |")
+        batch_lines.append(
+            f"| {cell.name} | {' | '.join(values)} | {best:.2f} | {sum(recent) / len(recent):.2f} | "
+            f"{int(last['timesteps']):,} | {hours:.2f} h |"
+        )
     if batches and batch_lines:
         lines += [
             "",
             f"Test success per cell after batches {', '.join(str(batch) for batch in batches)} (each cell's curve), "
-            "with its steps and wall-clock at its last batch:",
+            f"its best batch and the mean of its last {LAST_BATCHES} batches (the drop from best to final, and how "
+            "steady the end of the curve is), with its steps and wall-clock at its last batch:",
             "",
-            f"| cell | {' | '.join(f'batch {batch}' for batch in batches)} | steps | wall-clock |",
-            f"|---|{'---:|' * (len(batches) + 2)}",
+            f"| cell | {' | '.join(f'batch {batch}' for batch in batches)} | best | last {LAST_BATCHES} | steps | "
+            "wall-clock |",
+            f"|---|{'---:|' * (len(batches) + 4)}",
             *batch_lines,
         ]
     step_lines: list[str] = []
