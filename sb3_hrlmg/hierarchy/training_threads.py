@@ -62,16 +62,18 @@ def available_cores() -> int:
     return os.cpu_count() or 1
 
 
-_EXECUTORS: dict[int, ThreadPoolExecutor] = {}
+# (process id, workers) -> pool: a forked child, which inherits the dict but none of its threads, makes its own
+_EXECUTORS: dict[tuple[int, int], ThreadPoolExecutor] = {}
 _EXECUTORS_LOCK = threading.Lock()
 
 
 def _executor(workers: int) -> ThreadPoolExecutor:
-    """A process-wide pool of ``workers`` threads (made on first use; its idle threads cost nothing)."""
+    """This process's pool of ``workers`` threads (made on first use; its idle threads cost nothing)."""
+    key = (os.getpid(), workers)
     with _EXECUTORS_LOCK:
-        executor = _EXECUTORS.get(workers)
+        executor = _EXECUTORS.get(key)
         if executor is None:
-            executor = _EXECUTORS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="sb3_hrlmg-training")
+            executor = _EXECUTORS[key] = ThreadPoolExecutor(workers, thread_name_prefix="sb3_hrlmg-training")
         return executor
 
 
