@@ -44,6 +44,7 @@ from sb3_hrlmg.hierarchy.fast.dqn import (
     autograd_dqn_updates,
     numpy_dqn_updates,
     phase_inputs,
+    record_dqn_updates,
     supports_numpy_dqn_updates,
     td_targets,
 )
@@ -652,23 +653,17 @@ class GoalLevel:
             )
 
         def finish(losses: th.Tensor) -> None:
-            self._record_dqn_updates(gradient_steps, losses)
+            record_dqn_updates(self.model, gradient_steps, losses)
             polyak_update(q_net.parameters(), q_net_target.parameters(), self.config.tau)
             self.refresh_inference()
 
         return TrainingJob(compute=compute, finish=finish)
 
-    def _record_dqn_updates(self, gradient_steps: int, losses: th.Tensor) -> None:
-        """Count a DQN phase's updates and log their mean loss, as ``DQN.train`` does."""
-        self.model._n_updates += gradient_steps
-        self.model.logger.record("train/n_updates", self.model._n_updates, exclude="tensorboard")
-        self.model.logger.record("train/loss", float(losses.mean()))
-
     def _train_dqn(self, gradient_steps: int, batch_size: int) -> None:
         """A DQN phase's updates with their count and log, without what :meth:`train` does after them
         (the target network's copy, the acting copy's refresh): what ``DQN.train`` does, for the tests
         and benchmarks that compare the two."""
-        self._record_dqn_updates(gradient_steps, self._dqn_job(gradient_steps, batch_size).compute())
+        record_dqn_updates(self.model, gradient_steps, self._dqn_job(gradient_steps, batch_size).compute())
 
     def _train_actor_critic(self, gradient_steps: int, batch_size: int) -> None:
         """A DDPG/TD3 phase's updates with their count and logs, without the acting copy's refresh:

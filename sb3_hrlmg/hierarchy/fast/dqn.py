@@ -26,6 +26,7 @@ import math
 import numpy as np
 import torch as th
 from stable_baselines3 import DQN
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.dqn.policies import QNetwork
 from torch import nn
@@ -325,12 +326,14 @@ def dqn_training_job(model: DQN, gradient_steps: int, batch_size: int) -> Traini
                 q_net.q_net, policy.optimizer, features, actions, targets, batch_size, model.max_grad_norm
             )
 
-    def finish(losses: th.Tensor) -> None:
-        model._n_updates += gradient_steps
-        model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
-        model.logger.record("train/loss", float(losses.mean()))
+    return TrainingJob(compute=compute, finish=lambda losses: record_dqn_updates(model, gradient_steps, losses))
 
-    return TrainingJob(compute=compute, finish=finish)
+
+def record_dqn_updates(model: OffPolicyAlgorithm, gradient_steps: int, losses: th.Tensor) -> None:
+    """Count a phase's ``gradient_steps`` updates of ``model`` and log their mean loss, as ``DQN.train`` does."""
+    model._n_updates += gradient_steps
+    model.logger.record("train/n_updates", model._n_updates, exclude="tensorboard")
+    model.logger.record("train/loss", float(losses.mean()))
 
 
 def _rows(observations: th.Tensor | dict[str, th.Tensor], rows: slice) -> th.Tensor | dict[str, th.Tensor]:
