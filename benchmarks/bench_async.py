@@ -48,11 +48,17 @@ def git_commit() -> str | None:
 
 
 def measure(
-    args: argparse.Namespace, n_actors: int, gradient_steps: int | None, training_threads: int | None = None
+    args: argparse.Namespace,
+    n_actors: int,
+    gradient_steps: int | None,
+    training_threads: int | None = None,
+    max_actor_lag: int = 1,
 ) -> dict[str, Any]:
     """Train ``--warmup`` steps untimed, then time ``--steps`` more; the rate and the updates per step."""
     kwargs: dict[str, Any] = {} if gradient_steps is None else {"gradient_steps": gradient_steps}
     kwargs["training_threads"] = training_threads
+    if n_actors:
+        kwargs["max_actor_lag"] = max_actor_lag
     if args.learner_threads is not None:
         kwargs["torch_num_threads"] = args.learner_threads
     model = HRLMG(
@@ -83,6 +89,7 @@ def measure(
     return {
         **waits,
         "n_actors": n_actors,
+        **({"max_actor_lag": max_actor_lag} if n_actors else {}),
         "training_threads": model._training_thread_count(),
         "gradient_steps": model.actuator_settings.gradient_steps,
         "timed_steps": steps,
@@ -112,13 +119,23 @@ def main() -> None:
         help="training_threads per run, each with every --actors value (0: the default, one per learner up to the "
         "free cores; 1: the learners one after another)",
     )
+    parser.add_argument(
+        "--max-actor-lag",
+        type=int,
+        nargs="+",
+        default=[1],
+        help="max_actor_lag per asynchronous run, each with every --actors value above 0",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=None, help="write the results to this JSON file")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
 
     runs = [
-        measure(args, n_actors, None, threads or None) for threads in args.training_threads for n_actors in args.actors
+        measure(args, n_actors, None, threads or None, lag)
+        for threads in args.training_threads
+        for n_actors in args.actors
+        for lag in (args.max_actor_lag if n_actors else [1])
     ]
     if args.collect_only:
         runs.append({**measure(args, 0, 0), "collect_only": True})

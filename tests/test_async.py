@@ -165,6 +165,30 @@ def test_lag_and_staleness_are_logged(tmp_path: Path) -> None:
         assert key in header, key
 
 
+@pytest.mark.parametrize("max_actor_lag", [1, 2])
+def test_an_episode_is_collected_at_most_max_actor_lag_phases_behind(
+    max_actor_lag: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sb3_hrlmg.hierarchy.algorithm as algorithm_module
+
+    lags: list[int] = []
+    ingest = algorithm_module.ingest_packet
+
+    def recording_ingest(model: Any, packet: Any) -> None:
+        # training phases published since the weights the packet was collected with
+        lags.append((model._actor_pool.weights.version - packet.weights_version) // 2)
+        ingest(model, packet)
+
+    monkeypatch.setattr(algorithm_module, "ingest_packet", recording_ingest)
+    # a slow learner (many updates per short episode), so an unbounded actor would run ahead
+    slow = {**TINY, "gradient_steps": 200, "learning_starts": 0}
+    model = HRLMG(point_env(max_episode_steps=20), seed=0, n_actors=1, max_actor_lag=max_actor_lag, **slow, **SELECTOR)
+    model.learn(600)
+    model.close_actors()
+    assert len(lags) >= 20
+    assert max(lags) == max_actor_lag  # bounded, and the bound is reached: the actor overlaps the learner
+
+
 def test_a_killed_actor_stops_learn_with_an_error_that_names_it() -> None:
     model = HRLMG(point_env(), seed=0, n_actors=1, **TINY, **SELECTOR)
     model.learn(200)

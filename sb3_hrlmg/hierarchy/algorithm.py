@@ -171,7 +171,8 @@ class HierarchicalAlgorithm(SavedHierarchy):
     :param actuator_settings: the goal levels' settings (``None``: the defaults of :class:`ActuatorSettings`).
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see :mod:`sb3_hrlmg.hierarchy.asynchronous`).
-    :param max_actor_lag: episodes each actor may collect ahead of the training (with ``n_actors``).
+    :param max_actor_lag: episodes each actor may have collected that the learner has not yet trained on (with
+        ``n_actors``); 1 collects each episode with the weights of every training phase but the previous episode's.
     :param training_threads: threads that update a training phase's learners (the goal levels, a
         selector) side by side, with the same numbers as one after another
         (:mod:`sb3_hrlmg.hierarchy.training_threads`); ``None``: one per learner, up to the cores the
@@ -756,7 +757,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
                 self.logger.record_mean("async/weight_lag", (pool.weights.version - packet.weights_version) // 2)
                 self.logger.record_mean("async/data_age_s", time.time() - (packet.started + packet.ended) / 2)
                 self._training_phases(packet.phase_steps, log_interval)
-                pool.publish()
+                pool.publish(trained_actor=packet.actor)
             finished = True
         finally:
             if not finished:  # an error or Ctrl-C: the actors may be mid-episode

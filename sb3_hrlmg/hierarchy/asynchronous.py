@@ -17,11 +17,14 @@ runs the environments in actor processes and keeps only the updates in its own p
   episode, ``gradient_steps`` updates each), so the updates per environment step are unchanged.
   After each phase it publishes every network's weights (:class:`SharedWeights`, shared memory
   under a sequence lock); an actor takes the newest before each episode.
-* **The lag is bounded**: the queue holds at most ``max_actor_lag`` episodes per actor, so an actor
-  that gets ahead of the learner waits. The lag (training phases between the weights an episode was
-  collected with and the learner's when it is stored) and the age of the data when it becomes
-  sampleable are logged (``async/weight_lag``, ``async/data_age_s``), with the share of time each
-  side waited for the other (``async/learner_wait``, ``async/actor_wait``).
+* **The lag is bounded**: before each episode an actor waits until the learner has trained on all but
+  ``max_actor_lag`` of the episodes it sent (a count in shared memory, raised after each episode's
+  training phases), so with one actor and ``max_actor_lag=1`` an episode is collected with the
+  weights of every phase but the one of the episode before it, which is still being collected.
+  The lag (training phases between the weights an episode was collected with and the learner's
+  when it is stored) and the age of the data when it becomes sampleable are logged
+  (``async/weight_lag``, ``async/data_age_s``), with the share of time each side waited for the
+  other (``async/learner_wait``, ``async/actor_wait``).
 
 Actors live as long as the model (kept across ``learn`` calls, as the environments' episodes are in
 synchronous training): ``model.close_actors()``, ``set_env``, the model's deletion, the end of the
@@ -92,7 +95,7 @@ class ActorPacket:
     :param weights_version: the version of the weights it was collected with.
     :param started: ``time.time()`` when its collection began.
     :param ended: ``time.time()`` when it ended.
-    :param actor_wait_s: seconds the actor waited for room in the queue before this packet (the lag bound).
+    :param actor_wait_s: seconds the actor waited for the learner before this packet (the lag bound, room in the queue).
     """
 
     actor: int
@@ -186,15 +189,18 @@ class SharedWeights:
 
 
 class _Control:
-    """A small shared block: the learner's stop flag and each actor's step count in the current ``learn``.
+    """A small shared block: the learner's stop flag, each actor's step count in the current ``learn``
+    and how many of each actor's episodes the learner has trained on.
 
-    Each actor writes only its own slot, so no lock is needed; an actor's view of the run's steps is
-    the learner's count when the call began plus the sum of the slots.
+    Layout (``int64``): ``[stop, steps of actor 0 .. n-1, episodes trained of actor 0 .. n-1]``. Each
+    slot has one writer (an actor its steps, the learner the rest), so no lock is needed; an actor's
+    view of the run's steps is the learner's count when the call began plus the sum of the step slots.
     """
 
     def __init__(self, n_actors: int, block: Any = None) -> None:
-        self.block = shared_block(8 * (1 + n_actors)) if block is None else block
-        self.values = np.frombuffer(self.block, dtype=np.int64, count=1 + n_actors)
+        self.n_actors = n_actors
+        self.block = shared_block(8 * (1 + 2 * n_actors)) if block is None else block
+        self.values = np.frombuffer(self.block, dtype=np.int64, count=1 + 2 * n_actors)
 
     @property
     def stop(self) -> bool:
@@ -204,13 +210,32 @@ class _Control:
         self.values[0] = int(stop)
 
     def steps(self) -> int:
-        return int(self.values[1:].sum())
+        return int(self.values[1 : 1 + self.n_actors].sum())
 
     def set_actor_steps(self, actor: int, steps: int) -> None:
         self.values[1 + actor] = steps
 
     def reset_steps(self) -> None:
+        """Zero the step and trained-episode counts (a new ``learn`` call)."""
         self.values[1:] = 0
+
+    def trained(self, actor: int) -> int:
+        """Episodes (packets) of ``actor`` the learner has trained on and published weights after."""
+        return int(self.values[1 + self.n_actors + actor])
+
+    def count_trained(self, actor: int) -> None:
+        self.values[1 + self.n_actors + actor] += 1
+
+    def wait_until_trained(self, actor: int, episodes: int) -> float:
+        """Block until the learner has trained on ``episodes`` of ``actor``'s packets, or the stop
+        flag is set; return the seconds waited. (Polling: a wait ends within half a millisecond of
+        the publication, against episodes of hundreds of milliseconds.)"""
+        if self.trained(actor) >= episodes or self.stop:
+            return 0.0
+        started = time.time()
+        while self.trained(actor) < episodes and not self.stop:
+            time.sleep(0.0005)
+        return time.time() - started
 
 
 @dataclass
@@ -223,6 +248,7 @@ class _ActorSettings:
     env_specs: list[Any]
     seed: int | None
     n_actors: int
+    max_actor_lag: int
 
 
 class _ActorStepCallback(BaseCallback):
@@ -314,8 +340,10 @@ def _actor_main(settings: _ActorSettings, weights_block: Any, control_block: Any
             callback.init_callback(model)
             callback.start_steps, callback.own_steps = start_steps, 0
             model._rollout = model._new_rollout_state()
-            waited = 0.0
+            waited, sent = 0.0, 0
             while True:
+                # the lag bound: the learner has trained on all but max_actor_lag of this actor's episodes
+                waited += control.wait_until_trained(settings.index, sent - settings.max_actor_lag)
                 newest = weights.read_into(version)
                 if newest != version:  # the numpy copies only when the weights changed
                     version = newest
@@ -346,7 +374,8 @@ def _actor_main(settings: _ActorSettings, weights_block: Any, control_block: Any
                 )
                 model._recent_subgoal_hits.clear()
                 before_put = time.time()
-                packets.put(("packet", settings.index, packet))  # blocks while the learner is max_actor_lag behind
+                packets.put(("packet", settings.index, packet))
+                sent += 1
                 waited = time.time() - before_put
                 if not rollout.continue_training:
                     break
@@ -458,6 +487,7 @@ class ActorPool:
                     env_specs=specs,
                     seed=None if model.seed is None else model.seed + SEED_STRIDE * index,
                     n_actors=n_actors,
+                    max_actor_lag=max_actor_lag,
                 )
                 process = context.Process(  # type: ignore[attr-defined]
                     target=_actor_main,
@@ -496,9 +526,12 @@ class ActorPool:
             commands.put(("learn", start_steps, total_timesteps, reset_num_timesteps))
         self.running = self.n_actors
 
-    def publish(self) -> None:
-        """Share the learner's current weights with the actors."""
+    def publish(self, trained_actor: int | None = None) -> None:
+        """Share the learner's current weights with the actors, after training on a packet of
+        ``trained_actor`` (counted for its lag bound)."""
         self.weights.publish()
+        if trained_actor is not None:
+            self.control.count_trained(trained_actor)
 
     def stop(self) -> None:
         """Tell the actors to end their collection at the next step (a callback stopped training)."""

@@ -19,10 +19,20 @@ groups:
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
   hrlmg_async:
     algo: hrlmg
-    label: HRL-MG, asynchronous (1 actor)
+    label: HRL-MG, asynchronous (1 actor, lag up to 2 phases)
     # beyond the paper: the same defaults, collected by one actor process while this one trains
-    # (sb3_hrlmg.hierarchy.asynchronous); the same updates per step, weights at most 2 phases old
-    hyperparams: {n_actors: 1}
+    # (sb3_hrlmg.hierarchy.asynchronous); the same updates per step, weights at most 2 phases old.
+    # Its seeds ran (a904223, 5455d00) when the lag bound was the queue's room, which is
+    # today's max_actor_lag=2
+    hyperparams: {n_actors: 1, max_actor_lag: 2}
+    seeds: [0, 1]
+    paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
+  hrlmg_async_lag1:
+    algo: hrlmg
+    label: HRL-MG, asynchronous (1 actor, lag of 1 phase)
+    # the default bound: an episode is collected with the weights of every phase but the
+    # previous episode's (the one being collected beside it)
+    hyperparams: {n_actors: 1, max_actor_lag: 1}
     seeds: [0, 1]
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
   hrlmg_3levels:
