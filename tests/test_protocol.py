@@ -105,6 +105,23 @@ def test_a_run_on_two_environments_counts_the_episodes_of_both_and_resumes(tmp_p
         train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path / "bad", n_envs=0)
 
 
+def test_the_runners_share_of_the_cores_sets_training_threads_and_a_resume_takes_the_new_one(tmp_path: Path) -> None:
+    from sb3_hrlmg.experiments.backends import cell_training_threads
+
+    assert [cell_training_threads(workers, 2) for workers in (1, 2, 3)] == [None, 1, 1]
+    assert [cell_training_threads(workers, 16) for workers in (1, 2, 4, 32)] == [None, 8, 4, 1]
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=1, max_batches=1)
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path, resume=True, training_threads=1)
+    assert read_rows(tmp_path)[-1]["hyperparams"]["training_threads"] == 1
+    # resumed alone: the algorithm's default, not the checkpoint's value
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, BatchProtocol(2, 1, 2), tmp_path, resume=True)
+    assert read_rows(tmp_path)[-1]["hyperparams"]["training_threads"] is None
+    # a cell that gives its own value keeps it
+    own, out = {**HYPER, "training_threads": 2}, tmp_path / "own"
+    train_cell("hrlmg", "PointMultiGoal-v0", POINT, own, 0, protocol, out, resume=True, training_threads=1)
+    assert read_rows(out)[-1]["hyperparams"]["training_threads"] == 2
+
+
 def test_training_environment_kwargs_leave_the_test_episodes_alone(tmp_path: Path) -> None:
     protocol = BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1)
     train_cell(

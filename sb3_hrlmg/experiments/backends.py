@@ -31,6 +31,18 @@ from sb3_hrlmg.experiments.spec import Cell, CellResult, Experiment, cell_folder
 BACKENDS = ("ray", "processes", "inline")
 
 
+def cell_training_threads(workers: int, cores: int) -> int | None:
+    """The ``training_threads`` of a hierarchical cell that runs beside ``workers - 1`` others on ``cores``
+    cores: its share of them (at least 1), or ``None`` (the algorithm's default) for a cell alone.
+
+    A learner's thread overlaps the others' only on a free core, and where every core is busy the
+    threads cost without paying (on the maze 16% more CPU per step: results/README.md, "The learners
+    of a phase side by side"); two cells at once on two cores each get one."""
+    if workers <= 1:
+        return None
+    return max(1, cores // workers)
+
+
 class _RayBackend:
     """Cells as Ray tasks, one worker process each (``num_cpus=1``, ``max_calls=1``)."""
 
@@ -57,7 +69,8 @@ class _RayBackend:
         return max(1, int(self.ray.cluster_resources().get("CPU", 1)))
 
     def submit(self, cell: Cell, root: str, source_model: str | None) -> Any:
-        return self.remote.remote(cell, root, source_model)  # type: ignore[call-arg]
+        # a task holds one of Ray's CPUs, so its learners update one after another
+        return self.remote.remote(cell, root, source_model, 1)  # type: ignore[call-arg]
 
     def wait(self, handles: list[Any]) -> list[Any]:
         ready, _ = self.ray.wait(handles, num_returns=1)
@@ -80,6 +93,7 @@ class _ProcessBackend:
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers = workers
+        self.training_threads = cell_training_threads(workers, os.cpu_count() or 1)
         self.pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
@@ -92,7 +106,7 @@ class _ProcessBackend:
         return self.workers
 
     def submit(self, cell: Cell, root: str, source_model: str | None) -> Any:
-        return self.pool.submit(run_cell, cell, root, source_model)
+        return self.pool.submit(run_cell, cell, root, source_model, self.training_threads)
 
     def wait(self, handles: list[Any]) -> list[Any]:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -304,4 +318,4 @@ def run_experiment(
     return results, failed
 
 
-__all__ = ["BACKENDS", "run_experiment"]
+__all__ = ["BACKENDS", "cell_training_threads", "run_experiment"]

@@ -312,6 +312,7 @@ def train_cell(
     fault: Callable[[str], None] | None = None,
     n_envs: int = 1,
     train_env_kwargs: Mapping[str, Any] | None = None,
+    training_threads: int | None = None,
 ) -> Path:
     """Train one seed of one cell in batches with the evaluation after each; returns the curve file.
 
@@ -338,6 +339,10 @@ def train_cell(
     :param train_env_kwargs: keyword arguments of the training environments only, over ``env_kwargs``
         (e.g. ``{"terminate_on_fall": True}`` on the Ant); the test episodes play the task as
         ``env_kwargs`` gives it.
+    :param training_threads: a hierarchy's ``training_threads`` where ``hyperparams`` give none: the
+        runner's share of the cores when it trains cells side by side (``None``: the algorithm's default,
+        one thread per learner up to the machine's cores). It changes no number, only the speed, so a
+        resumed run takes this call's value, not its checkpoint's.
     :raises SystemExit: when ``resume`` finds a checkpoint of the old layout.
     :raises ValueError: for an unknown algorithm, or ``actuator_from`` with an algorithm that takes none.
     """
@@ -404,6 +409,8 @@ def train_cell(
                 n_envs=n_envs,
             )
             curve_path.write_text("")
+        if "training_threads" not in hyperparams and hasattr(model, "training_threads"):
+            model.training_threads = training_threads
         planned = None if legacy else protocol.step_bound(model_step_limit(model), n_envs)
 
         # every row names the code and the settings it came from
@@ -509,12 +516,16 @@ def cell_result(root: str | Path, cell: Cell, skipped: bool = False) -> CellResu
     )
 
 
-def run_cell(cell: Cell, root: str, source_model: str | None = None) -> CellResult:
+def run_cell(
+    cell: Cell, root: str, source_model: str | None = None, training_threads: int | None = None
+) -> CellResult:
     """Train a cell into ``ROOT/<cell name>``, resuming its checkpoint; a finished cell is left as it is.
 
     :param cell: the cell.
     :param root: the experiment's folder, ``OUT/EXPERIMENT``.
     :param source_model: the model whose actuator a cell with ``actuator_from`` starts from.
+    :param training_threads: a hierarchy's ``training_threads`` where the cell's hyperparams give none
+        (:func:`train_cell`).
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
     folder = cell_folder(root, cell)
@@ -534,6 +545,7 @@ def run_cell(cell: Cell, root: str, source_model: str | None = None) -> CellResu
         run_args=json.loads(json.dumps(run_args, default=str)),
         n_envs=cell.n_envs,
         train_env_kwargs=dict(cell.train_env_kwargs) or None,
+        training_threads=training_threads,
     )
     return cell_result(root, cell)
 
