@@ -516,9 +516,7 @@ def cell_result(root: str | Path, cell: Cell, skipped: bool = False) -> CellResu
     )
 
 
-def run_cell(
-    cell: Cell, root: str, source_model: str | None = None, training_threads: int | None = None
-) -> CellResult:
+def run_cell(cell: Cell, root: str, source_model: str | None = None, training_threads: int | None = None) -> CellResult:
     """Train a cell into ``ROOT/<cell name>``, resuming its checkpoint; a finished cell is left as it is.
 
     :param cell: the cell.
