@@ -199,6 +199,9 @@ def numpy_dqn_updates(
     last = len(weights) - 1
     n_actions = weights[last].shape[0]
     rows_index = np.arange(batch_size)
+    # (b,): a bias's gradient as a product, ones @ g, a fraction of np.sum(g, axis=0)'s time on (b, hidden)
+    ones = np.ones(batch_size, dtype=dtype)
+    new_action = np.ones(batch_size, dtype=bool)  # (b,): where the action-sorted rows start an action's run
     # the output layer by the taken actions' rows where it is wider than the layer below it (a maze
     # level's cells); a few actions (the bottom level's four moves) are cheaper as one product
     by_action = n_actions > weights[last].shape[1]
@@ -232,7 +235,8 @@ def numpy_dqn_updates(
             # the rows sorted by action, then one sum per action present
             order = np.argsort(taken_actions, kind="stable")
             sorted_actions = taken_actions[order]
-            starts = np.flatnonzero(np.r_[True, sorted_actions[1:] != sorted_actions[:-1]])
+            np.not_equal(sorted_actions[1:], sorted_actions[:-1], out=new_action[1:])
+            starts = np.flatnonzero(new_action)
             products = taken_gradient[order, None] * inputs[last][order]  # (b, hidden)
             weight_grads[last][sorted_actions[starts]] = np.add.reduceat(products, starts, axis=0)
             gradient = taken_gradient[:, None] * taken_weights  # (b, hidden)
@@ -245,7 +249,7 @@ def numpy_dqn_updates(
         for layer in range(last - 1, -1, -1):
             # a linear layer's backward: weight (out, in) = g^T x, bias (out,) = sum_b g, input (b, in) = g W
             np.matmul(gradient.T, inputs[layer], out=weight_grads[layer])
-            np.sum(gradient, axis=0, out=bias_grads[layer])
+            np.matmul(ones, gradient, out=bias_grads[layer])
             if layer > 0:
                 gradient = gradient @ weights[layer]
                 gradient *= inputs[layer] > 0  # ReLU's backward, on its output
@@ -256,9 +260,14 @@ def numpy_dqn_updates(
             flat_gradient += weight_decay * flat_parameters
         # Adam's step (torch's single-tensor Adam: lerp of the first moment, bias-corrected denominator)
         step += 1.0
-        flat_exp_avg += (1.0 - beta1) * (flat_gradient - flat_exp_avg)
+        # in place through the scratch buffer (no (n_params,) temporaries), each operation in its order
+        np.subtract(flat_gradient, flat_exp_avg, out=scratch)
+        scratch *= 1.0 - beta1
+        flat_exp_avg += scratch
         flat_exp_avg_sq *= beta2
-        flat_exp_avg_sq += (1.0 - beta2) * flat_gradient * flat_gradient
+        np.multiply(flat_gradient, 1.0 - beta2, out=scratch)
+        scratch *= flat_gradient
+        flat_exp_avg_sq += scratch
         np.sqrt(flat_exp_avg_sq, out=scratch)
         scratch /= math.sqrt(1.0 - beta2**step)
         scratch += eps
