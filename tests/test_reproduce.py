@@ -27,6 +27,7 @@ from sb3_hrlmg.experiments import adoption, backends, estimate, protocol, spec, 
 from sb3_hrlmg.experiments.checkpoints import STATE_FILE, checkpoint_dir
 from sb3_hrlmg.experiments.protocol import train_cell
 from sb3_hrlmg.experiments.spec import BatchProtocol, load_experiment, maze_step_budget, parse_experiment
+from sb3_hrlmg.hierarchy.training_threads import available_cores
 from sb3_hrlmg.registry import ALGORITHMS
 from sb3_hrlmg.reproduce import main
 
@@ -402,10 +403,13 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
         "train_env_kwargs": "{}", "batch_episodes": 2, "test_episodes": 2, "max_batches": 1,
         "max_steps": 10**9, "n_envs": 1,
     }  # fmt: skip
+    # trained beside another run (the runner's share of the cores): a speed-only setting, adopted all the same
     train_cell(
         "hrlmg", "PointMultiGoal-v0", TINY["env_kwargs"], TINY["hyperparams"], 0,
         BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1), made, run_args=run_args,
+        training_threads=1,
     )  # fmt: skip
+    assert json.loads((made / "curve_seed0.jsonl").read_text().splitlines()[0])["hyperparams"]["training_threads"] == 1
     monkeypatch.setattr(protocol, "train_cell", lambda *args, **kwargs: pytest.fail("an adopted cell trained"))
     groups = {
         "same": {"adopt": str(made)},
@@ -429,6 +433,45 @@ def test_adopted_runs_are_checked_and_copied_not_trained(tmp_path: Path, monkeyp
     # --dry-run costs an adopted cell nothing; --no-adopt trains it
     assert f"| adopt from {made} |" in estimate.dry_run_text(experiment, experiment.cells(), tmp_path / "x", 1)
     assert all(cell.adopt is None for cell in spec.without_adoption(experiment.cells()))
+
+
+def test_cells_side_by_side_get_their_share_of_the_cores_and_a_cell_alone_the_default(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    submitted: list[tuple[str, int | None]] = []
+
+    class RecordingPool:  # the processes backend's interface, training inline
+        def __init__(self, workers: int) -> None:
+            self.workers = workers
+
+        def parallel(self) -> int:
+            return self.workers
+
+        def submit(self, cell: Any, root: str, source_model: str | None, training_threads: int | None) -> Any:
+            submitted.append((cell.name, training_threads))
+            return backends._InlineBackend().submit(cell, root, source_model, training_threads)
+
+        def wait(self, handles: list[Any]) -> list[Any]:
+            return list(handles)
+
+        def result(self, handle: Any) -> Any:
+            return handle.result()
+
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(backends, "_ProcessBackend", RecordingPool)
+    experiment = parse_experiment("share", {"defaults": {**TINY, "seeds": [0, 1, 2]}, "groups": {"g": {}}})
+    root = tmp_path / "share"
+    first = experiment.select(["g_s0"])
+    _, failed = backends.run_experiment(experiment, first, root, backend="processes", max_parallel=2, verbose=False)
+    rest = experiment.select(["g_s1", "g_s2"])
+    _, failed_rest = backends.run_experiment(experiment, rest, root, backend="processes", max_parallel=2, verbose=False)
+    assert not failed and not failed_rest
+    share = backends.cell_training_threads(2, available_cores())
+    assert submitted == [("g_s0", None), ("g_s1", share), ("g_s2", share)]
+    rows = [json.loads(line) for line in (root / "g_s1" / "curve_seed1.jsonl").read_text().splitlines()]
+    assert rows[-1]["hyperparams"]["training_threads"] == share
 
 
 def test_a_group_adopts_another_groups_cells_once_they_have_run(tmp_path: Path) -> None:

@@ -35,6 +35,11 @@ PROTOCOL_ARGUMENTS = (
 )  # fmt: skip
 
 
+#: settings that change a run's speed and none of its numbers (tested bit for bit): a run made with any value
+#: is the cell's (the runner sets ``training_threads`` by the cells it trains at once)
+SPEED_ONLY_SETTINGS = frozenset({"training_threads"})
+
+
 def recorded_settings(row: Mapping[str, Any]) -> dict[str, Any]:
     """What a curve row says its run was asked for: algorithm, environment, kwargs, environments and
     protocol, from its ``run_args`` as the runner (a cell's fields) or ``python -m sb3_hrlmg.learning_curve``
@@ -115,6 +120,8 @@ def adoption_mismatches(cell: Cell, rows: Sequence[Mapping[str, Any]]) -> list[s
                 mismatches.append(f"batch {batch}: {key} is {settings[key]!r}, the cell's {value!r}")
         recorded = row.get("hyperparams") or {}
         for key in sorted(set(expected_hyperparams) | set(recorded)):
+            if key in SPEED_ONLY_SETTINGS:
+                continue
             # a setting newer than the row: the run had its legacy behaviour (LEGACY_SETTING_VALUES)
             legacy = LEGACY_SETTING_VALUES.get(key, "<not recorded>")
             ours, theirs = expected_hyperparams.get(key, "<absent>"), recorded.get(key, legacy)

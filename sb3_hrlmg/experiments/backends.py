@@ -24,6 +24,7 @@ from sb3_hrlmg.experiments.adoption import adopt_cell
 from sb3_hrlmg.experiments.checkpoints import find_checkpoint_model, is_finished
 from sb3_hrlmg.experiments.protocol import cell_result, run_cell
 from sb3_hrlmg.experiments.spec import Cell, CellResult, Experiment, cell_folder
+from sb3_hrlmg.hierarchy.training_threads import available_cores
 
 #: how the cells run: "ray" (Ray tasks, the default), "processes" (a local process pool, one process per
 #: cell, for machines without Ray or where its local instance cannot start) or "inline" (one cell after
@@ -34,6 +35,9 @@ BACKENDS = ("ray", "processes", "inline")
 def cell_training_threads(workers: int, cores: int) -> int | None:
     """The ``training_threads`` of a hierarchical cell that runs beside ``workers - 1`` others on ``cores``
     cores: its share of them (at least 1), or ``None`` (the algorithm's default) for a cell alone.
+    ``run_experiment`` takes ``workers`` as the cells that will train at once: ``--max-parallel`` (or the
+    backend's workers), at most the cells to run; a grid's last cell, once the others have ended, keeps
+    the share it started with.
 
     A learner's thread overlaps the others' only on a free core, and where every core is busy the
     threads cost without paying (on the maze 16% more CPU per step: results/README.md, "The learners
@@ -68,7 +72,7 @@ class _RayBackend:
     def parallel(self) -> int:
         return max(1, int(self.ray.cluster_resources().get("CPU", 1)))
 
-    def submit(self, cell: Cell, root: str, source_model: str | None) -> Any:
+    def submit(self, cell: Cell, root: str, source_model: str | None, training_threads: int | None) -> Any:
         # a task holds one of Ray's CPUs, so its learners update one after another
         return self.remote.remote(cell, root, source_model, 1)  # type: ignore[call-arg]
 
@@ -93,7 +97,6 @@ class _ProcessBackend:
         from concurrent.futures import ProcessPoolExecutor
 
         self.workers = workers
-        self.training_threads = cell_training_threads(workers, os.cpu_count() or 1)
         self.pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
@@ -105,8 +108,8 @@ class _ProcessBackend:
     def parallel(self) -> int:
         return self.workers
 
-    def submit(self, cell: Cell, root: str, source_model: str | None) -> Any:
-        return self.pool.submit(run_cell, cell, root, source_model, self.training_threads)
+    def submit(self, cell: Cell, root: str, source_model: str | None, training_threads: int | None) -> Any:
+        return self.pool.submit(run_cell, cell, root, source_model, training_threads)
 
     def wait(self, handles: list[Any]) -> list[Any]:
         from concurrent.futures import FIRST_COMPLETED, wait
@@ -159,11 +162,13 @@ class _InlineBackend:
     def parallel(self) -> int:
         return 1
 
-    def submit(self, cell: Cell, root: str, source_model: str | None) -> Future[CellResult]:
+    def submit(
+        self, cell: Cell, root: str, source_model: str | None, training_threads: int | None
+    ) -> Future[CellResult]:
         # a finished future, so that run_experiment's loop treats it as the pool's
         future: Future[CellResult] = Future()
         try:
-            future.set_result(run_cell(cell, root, source_model))
+            future.set_result(run_cell(cell, root, source_model, training_threads))
         except (Exception, SystemExit) as error:  # reported by result(), as a worker's failure is
             future.set_exception(error)
         return future
@@ -260,6 +265,8 @@ def run_experiment(
     restore_sigterm = _raise_on_sigterm()
     try:
         parallel = 1 if backend == "inline" else max_parallel or runner.parallel()
+        # the cells' share of the cores, by how many will train at once (one alone: the algorithm's default)
+        training_threads = cell_training_threads(min(parallel, len(pending)), available_cores())
         in_flight: dict[Any, Cell] = {}
         begun: dict[str, float] = {}
         while pending or in_flight:
@@ -282,7 +289,7 @@ def run_experiment(
                 begun[cell.name] = time.time()
                 if verbose:
                     print(f"{experiment.name}: started {cell.name}", flush=True)
-                in_flight[runner.submit(cell, str(root), source_model)] = cell
+                in_flight[runner.submit(cell, str(root), source_model, training_threads)] = cell
             if not in_flight:
                 for cell in pending:  # sources that never finished
                     failed[cell.name] = f"not run: its source cell {cell.actuator_from} is not finished"

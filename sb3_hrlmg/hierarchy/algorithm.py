@@ -171,8 +171,9 @@ class HierarchicalAlgorithm(SavedHierarchy):
     :param actuator_settings: the goal levels' settings (``None``: the defaults of :class:`ActuatorSettings`).
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see :mod:`sb3_hrlmg.hierarchy.asynchronous`).
-    :param max_actor_lag: episodes each actor may have collected that the learner has not yet trained on (with
-        ``n_actors``); 1 collects each episode with the weights of every training phase but the previous episode's.
+    :param max_actor_lag: collections (episodes, on one environment) each actor may have sent that the learner
+        has not yet trained on (with ``n_actors``); 1: each episode is collected with the weights of every
+        training phase but the previous episode's.
     :param training_threads: threads that update a training phase's learners (the goal levels, a
         selector) side by side, with the same numbers as one after another
         (:mod:`sb3_hrlmg.hierarchy.training_threads`); ``None``: one per learner, up to the cores the

@@ -17,10 +17,12 @@ runs the environments in actor processes and keeps only the updates in its own p
   episode, ``gradient_steps`` updates each), so the updates per environment step are unchanged.
   After each phase it publishes every network's weights (:class:`SharedWeights`, shared memory
   under a sequence lock); an actor takes the newest before each episode.
-* **The lag is bounded**: before each episode an actor waits until the learner has trained on all but
-  ``max_actor_lag`` of the episodes it sent (a count in shared memory, raised after each episode's
-  training phases), so with one actor and ``max_actor_lag=1`` an episode is collected with the
-  weights of every phase but the one of the episode before it, which is still being collected.
+* **The lag is bounded**: before each collection an actor waits until the learner has trained on all
+  but ``max_actor_lag`` of the packets it sent (a count in shared memory, raised after each packet's
+  training phases). A packet is one ``collect_rollouts`` call, one episode on one environment, so with
+  one actor on one environment and ``max_actor_lag=1`` an episode is collected with the weights of every
+  phase but the one of the episode before it, which the learner trains on meanwhile (with more actors,
+  the others' packets come between, and the lag in phases grows with their number).
   The lag (training phases between the weights an episode was collected with and the learner's
   when it is stored) and the age of the data when it becomes sampleable are logged
   (``async/weight_lag``, ``async/data_age_s``), with the share of time each side waited for the
@@ -583,7 +585,8 @@ class ActorPool:
                 )
 
     def take_timers(self) -> tuple[float, float]:
-        """The shares of time since the last call the learner waited for packets and the actors for room."""
+        """The shares of time since the last call the learner waited for packets and the actors for the
+        learner (the lag bound)."""
         elapsed = max(time.time() - self.timers.since, 1e-9)
         shares = self.timers.learner_wait / elapsed, self.timers.actor_wait / (elapsed * self.n_actors)
         self.timers = _Timers()

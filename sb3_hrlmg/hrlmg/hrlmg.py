@@ -143,8 +143,9 @@ class HRLMG(HierarchicalAlgorithm):
     :param torch_num_threads: torch intra-op threads while learning; ``None`` leaves torch's.
     :param n_actors: actor processes that collect experience while this process trains (0: collect
         and train in turn, bit-exact reproducible; see ``sb3_hrlmg.hierarchy.asynchronous``).
-    :param max_actor_lag: episodes each actor may have collected that the learner has not yet trained on (with
-        ``n_actors``); 1 collects each episode with the weights of every training phase but the previous episode's.
+    :param max_actor_lag: collections (episodes, on one environment) each actor may have sent that the learner
+        has not yet trained on (with ``n_actors``); 1: each episode is collected with the weights of every
+        training phase but the previous episode's.
     :param training_threads: threads updating a training phase's learners side by side, with the same
         numbers as one after another (``None``: one per learner up to the free cores; 1: in turn).
     :param stats_window_size: episodes averaged in the rollout logs.

@@ -31,7 +31,7 @@ groups:
     algo: hrlmg
     label: HRL-MG, asynchronous (1 actor, lag of 1 phase)
     # the default bound: an episode is collected with the weights of every phase but the
-    # previous episode's (the one being collected beside it)
+    # previous episode's (which the learner trains on while it is collected)
     hyperparams: {n_actors: 1, max_actor_lag: 1}
     seeds: [0, 1]
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20"}
