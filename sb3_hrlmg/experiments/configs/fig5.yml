@@ -51,6 +51,15 @@ groups:
     hyperparams: {actuator_levels: 3, horizon: 10}
     seeds: [0, 1]
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20 (2 levels)"}
+  hrlmg_3levels_h10_async:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels, H = 10, one actor
+    # the 3-level H = 10 cell in the asynchronous mode (one actor, lag of one phase), whose 2-level
+    # curve matched the synchronous one (hrlmg_async_lag1) at about half the wall-clock: a screen of
+    # the first batches that a session can afford (--max-batches)
+    hyperparams: {actuator_levels: 3, horizon: 10, n_actors: 1}
+    seeds: [0, 1]
+    paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20 (2 levels)"}
   hac:
     algo: hac
     label: HAC

@@ -61,3 +61,14 @@ groups:
     hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1}
     protocol: {max_steps: 9163264, converged_success: 0.95}
     paper: {success_rate: 0.9, text: "about 90%"}
+  # a cheaper lever than twice the steps: the 1x cells trained 0.042 updates per level per primitive
+  # step (HAC's 40 per episode of up to about 1,000 steps, under the 0.1 cap), and twice the budget
+  # doubled both steps and updates; this doubles only the updates (80 per episode, still under the cap)
+  hrlmg_3levels_m10_g80:
+    algo: hrlmg
+    label: HRL-MG, 3 actuator levels, 80 updates per episode
+    env_kwargs: {m: 10, n_goals: 2}
+    n_envs: 8
+    hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1, gradient_steps: 80}
+    protocol: {max_steps: 4581632, converged_success: 0.95}
+    paper: {success_rate: 0.9, text: "about 90%"}
