@@ -24,6 +24,13 @@ change's speed-up in one run::
 
     python benchmarks/bench_maze_learner.py --m 5 --warm-steps 300000 --steps 50000 \\
         --planned-steps 2000000 --repeats 3 --against-commit eb37e49
+
+``--against-hyperparams JSON`` times the 'after' configuration with ``--hyperparams`` and with these
+instead, alternately, each repeat in its own process: a setting's speed-up, such as the asynchronous
+mode's (one actor process collecting while the learner trains)::
+
+    python benchmarks/bench_maze_learner.py --m 5 --warm-steps 300000 --steps 50000 \\
+        --planned-steps 2000000 --repeats 2 --hyperparams '{"n_actors": 1}' --against-hyperparams '{}'
  Prints one JSON
 object with the load average beside the numbers: steps per second of wall-clock and of the
 process's CPU time (on a loaded machine the latter is the steadier measure of the code's cost);
@@ -257,15 +264,60 @@ def time_from_checkpoint(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _rate_in(tree: Path, args: argparse.Namespace) -> dict[str, Any]:
-    """One repeat of the 'after' configuration in a subprocess that imports the package from ``tree``."""
+def _rate_in(tree: Path, args: argparse.Namespace, hyperparams: str | None = None) -> dict[str, Any]:
+    """One repeat of the 'after' configuration in a subprocess that imports the package from ``tree``,
+    with ``hyperparams`` (JSON) instead of ``args.hyperparams`` where given."""
     command = [sys.executable, str(Path(__file__).resolve()), "--configurations", "after", "--repeats", "1"]
-    for option in ("m", "n_envs", "steps", "learning_starts", "seed", "warm_steps", "planned_steps", "hyperparams"):
+    for option in ("m", "n_envs", "steps", "learning_starts", "seed", "warm_steps", "planned_steps"):
         command += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
+    command += ["--hyperparams", args.hyperparams if hyperparams is None else hyperparams]
     environment = {**os.environ, "PYTHONPATH": str(tree)}
     done = subprocess.run(command, cwd=tree, env=environment, capture_output=True, text=True, check=True)
     result = json.loads(done.stdout)
     return {**result["runs"]["after"], "commit": result["commit"], "package": result["package"]}
+
+
+def _alternate(variants: dict[str, tuple[Path, str]], args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """Time each variant (``name -> (tree, hyperparams JSON)``) ``args.repeats`` times in rotated order,
+    each repeat in its own process (:func:`_rate_in`); the medians per variant."""
+    timings: dict[str, list[dict[str, Any]]] = {name: [] for name in variants}
+    order = list(variants)
+    for repeat in range(args.repeats):
+        shift = repeat % len(order)
+        for name in order[shift:] + order[:shift]:
+            tree, hyperparams = variants[name]
+            timings[name].append(_rate_in(tree, args, hyperparams))
+    return {
+        name: {
+            "commit": results[0]["commit"],
+            "package": results[0]["package"],
+            "hyperparams": json.loads(variants[name][1]),
+            "steps_per_second": round(statistics.median(r["steps_per_second"] for r in results), 1),
+            "steps_per_second_per_repeat": [r["steps_per_second"] for r in results],
+            "steps_per_cpu_second": round(statistics.median(r["steps_per_cpu_second"] for r in results), 1),
+            "steps_per_cpu_second_per_repeat": [r["steps_per_cpu_second"] for r in results],
+        }
+        for name, results in timings.items()
+    }
+
+
+def _comparison(kind: str, runs: dict[str, dict[str, Any]], args: argparse.Namespace) -> dict[str, Any]:
+    """The JSON record of two variants timed by :func:`_alternate`: the first's speed-up over the second."""
+    first, second = list(runs)
+    return {
+        "benchmark": f"bench_maze_learner {kind}",
+        "arguments": vars(args),
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "runs": runs,
+        "speedup": {
+            "wall": round(runs[first]["steps_per_second"] / runs[second]["steps_per_second"], 2),
+            "cpu": round(runs[first]["steps_per_cpu_second"] / runs[second]["steps_per_cpu_second"], 2),
+        },
+        # with n_actors the actors' CPU is not the timing process's: its CPU rate then counts the learner's only
+        "cpu_note": "steps_per_cpu_second counts the timing process's CPU only (not its actor processes')",
+        "note": args.note,
+    }
 
 
 def compare_commit(args: argparse.Namespace) -> dict[str, Any]:
@@ -283,38 +335,19 @@ def compare_commit(args: argparse.Namespace) -> dict[str, Any]:
                 link = tree / "sb3_hrlmg" / name
                 if not link.exists():
                     link.symlink_to(Path("..") / name)
-            trees = {"working_tree": here, "against": tree}
-            timings: dict[str, list[dict[str, Any]]] = {name: [] for name in trees}
-            order = list(trees)
-            for repeat in range(args.repeats):
-                shift = repeat % len(order)
-                for name in order[shift:] + order[:shift]:
-                    timings[name].append(_rate_in(trees[name], args))
+            runs = _alternate({"working_tree": (here, args.hyperparams), "against": (tree, args.hyperparams)}, args)
         finally:
             subprocess.run([*git, "remove", "--force", str(tree)], check=False, capture_output=True)
-    runs = {
-        name: {
-            "commit": results[0]["commit"],
-            "package": results[0]["package"],
-            "steps_per_second": round(statistics.median(r["steps_per_second"] for r in results), 1),
-            "steps_per_second_per_repeat": [r["steps_per_second"] for r in results],
-            "steps_per_cpu_second": round(statistics.median(r["steps_per_cpu_second"] for r in results), 1),
-            "steps_per_cpu_second_per_repeat": [r["steps_per_cpu_second"] for r in results],
-        }
-        for name, results in timings.items()
-    }
-    return {
-        "benchmark": "bench_maze_learner --against-commit",
-        "arguments": vars(args),
-        "cpu_count": os.cpu_count(),
-        "load_average_1min": round(os.getloadavg()[0], 2),
-        "runs": runs,
-        "speedup": {
-            "wall": round(runs["working_tree"]["steps_per_second"] / runs["against"]["steps_per_second"], 2),
-            "cpu": round(runs["working_tree"]["steps_per_cpu_second"] / runs["against"]["steps_per_cpu_second"], 2),
-        },
-        "note": args.note,
-    }
+    return _comparison("--against-commit", runs, args)
+
+
+def compare_hyperparams(args: argparse.Namespace) -> dict[str, Any]:
+    """The 'after' configuration of this working tree with ``--hyperparams`` against the same with
+    ``--against-hyperparams``, ``args.repeats`` times each in rotated order, each repeat in its own
+    process: one setting's speed-up (the asynchronous mode's, ``{"n_actors": 1}``) in one run."""
+    here = Path(__file__).resolve().parents[1]
+    variants = {"hyperparams": (here, args.hyperparams), "against_hyperparams": (here, args.against_hyperparams)}
+    return _comparison("--against-hyperparams", _alternate(variants, args), args)
 
 
 def time_updates(args: argparse.Namespace) -> dict[str, Any]:
@@ -410,6 +443,12 @@ def main() -> None:
         help="instead: the 'after' configuration of this working tree and of a checkout of this commit, "
         "alternately in subprocesses (the same script, the other package): the learner before and after a change",
     )
+    parser.add_argument(
+        "--against-hyperparams",
+        default=None,
+        help="instead: the 'after' configuration with --hyperparams and with these (JSON), alternately in "
+        "subprocesses: a setting's speed-up, e.g. --hyperparams '{\"n_actors\": 1}' --against-hyperparams '{}'",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="runs of every configuration, in rotated order")
     parser.add_argument("--note", default="", help="free text stored with the result (e.g. the machine's state)")
@@ -439,6 +478,9 @@ def main() -> None:
 
     if args.against_commit is not None:
         print(json.dumps(compare_commit(args), indent=2))
+        return
+    if args.against_hyperparams is not None:
+        print(json.dumps(compare_hyperparams(args), indent=2))
         return
     if args.from_checkpoint is not None:
         print(json.dumps(time_from_checkpoint(args), indent=2))

@@ -72,3 +72,14 @@ groups:
     hyperparams: {actuator_levels: 3, max_updates_per_step: 0.1, gradient_steps: 80}
     protocol: {max_steps: 4581632, converged_success: 0.95}
     paper: {success_rate: 0.9, text: "about 90%"}
+  # the asynchronous mode on the maze (one actor process collecting while this process trains, each episode
+  # collected with the weights of every phase but the previous one's): the maze learner's speed lever,
+  # checked against the 2-level m = 5 curve of the same settings (hrlmg_2levels_m5)
+  hrlmg_2levels_m5_async:
+    algo: hrlmg
+    label: HRL-MG, 2 actuator levels, one actor
+    env_kwargs: {m: 5, n_goals: 2}
+    n_envs: 8
+    hyperparams: {max_updates_per_step: 0.1, n_actors: 1}
+    protocol: {max_steps: 2030612, converged_success: 0.95}
+    paper: {success_rate: 1.0, text: "100%"}
