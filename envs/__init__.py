@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from sb3_hrlmg.envs.core import GoalSpec, GoalTest, GoalTestMode, MultiGoalTracker, Projection
+from sb3_hrlmg.envs.core import FreeSpace, GoalSpec, GoalTest, GoalTestMode, MultiGoalTracker, Projection
 
 #: Environment id -> entry point. Every id is versioned.
 ENV_ENTRY_POINTS: dict[str, str] = {
@@ -45,6 +45,7 @@ def register_envs() -> None:
 __all__ = [
     "ENV_ENTRY_POINTS",
     "ROBOTICS_ENV_IDS",
+    "FreeSpace",
     "GoalSpec",
     "GoalTest",
     "GoalTestMode",

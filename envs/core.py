@@ -170,6 +170,70 @@ class Projection:
         return np.clip(np.asarray(state)[..., list(self.indices)], self.low, self.high)
 
 
+@dataclass(frozen=True, eq=False)
+class FreeSpace:
+    """Where a subgoal may lie in a world with obstacles: a union of axis-aligned boxes over some of the
+    subgoal's entries (a maze's free cells in (x, y)).
+
+    :meth:`nearest` moves a subgoal whose entries lie outside every box to the nearest point of the
+    nearest box (the other entries unchanged), what ``free_space_subgoals=True`` of the hierarchies does
+    with each proposal before the level below pursues it. Declarative, so that it pickles and compares.
+
+    :param indices: the subgoal entries the boxes bound, in order (e.g. ``(0, 1)``: x and y).
+    :param low: ``(n_boxes, len(indices))``: each box's lower corner.
+    :param high: ``(n_boxes, len(indices))``: each box's upper corner (at least ``low``).
+    """
+
+    indices: tuple[int, ...]
+    low: np.ndarray
+    high: np.ndarray
+
+    def __post_init__(self) -> None:
+        indices = tuple(int(i) for i in self.indices)
+        low = np.array(self.low, dtype=np.float64, ndmin=2)
+        high = np.array(self.high, dtype=np.float64, ndmin=2)
+        if not indices or len(set(indices)) != len(indices) or min(indices) < 0:
+            raise ValueError(f"FreeSpace indices must be distinct subgoal entries >= 0, got {self.indices!r}")
+        if low.shape != high.shape or low.shape[0] < 1 or low.shape[1] != len(indices):
+            raise ValueError(
+                f"FreeSpace low and high must both be (n_boxes >= 1, {len(indices)}), got {low.shape} and {high.shape}"
+            )
+        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)):
+            raise ValueError("FreeSpace boxes must be finite with low <= high in every entry")
+        low.setflags(write=False)
+        high.setflags(write=False)
+        object.__setattr__(self, "indices", indices)
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, FreeSpace):
+            return NotImplemented
+        same_boxes = np.array_equal(self.low, other.low) and np.array_equal(self.high, other.high)
+        return self.indices == other.indices and same_boxes
+
+    def __hash__(self) -> int:
+        return hash((self.indices, self.low.tobytes(), self.high.tobytes()))
+
+    def contains(self, subgoals: np.ndarray) -> np.ndarray:
+        """Whether each of ``subgoals`` ``(..., subgoal_dim)`` lies in some box: ``(...)`` bool."""
+        points = np.asarray(subgoals, dtype=np.float64)[..., list(self.indices)][..., None, :]  # (..., 1, k)
+        return np.any(np.all((points >= self.low) & (points <= self.high), axis=-1), axis=-1)
+
+    def nearest(self, subgoals: np.ndarray) -> np.ndarray:
+        """``subgoals`` ``(..., subgoal_dim)`` with the bounded entries moved to the nearest point of the
+        nearest box (Euclidean over those entries): a subgoal inside a box is returned unchanged."""
+        subgoals = np.asarray(subgoals, dtype=np.float64)
+        columns = list(self.indices)
+        points = subgoals[..., columns]  # (..., k)
+        candidates = np.clip(points[..., None, :], self.low, self.high)  # (..., n_boxes, k): each box's nearest point
+        distances = np.sum((candidates - points[..., None, :]) ** 2, axis=-1)  # (..., n_boxes)
+        best = np.argmin(distances, axis=-1)[..., None, None]  # (..., 1, 1)
+        moved = subgoals.copy()
+        moved[..., columns] = np.take_along_axis(candidates, best, axis=-2)[..., 0, :]
+        return moved
+
+
 @dataclass(frozen=True)
 class GoalSpec:
     """Everything a goal-conditioned learner needs to know about an environment.
@@ -183,6 +247,9 @@ class GoalSpec:
     :param subgoal_cells: for a grid world, the subgoals a higher level may propose as a finite set,
         ``(n_cells, subgoal_dim)`` (the maze's free cells); ``None`` for a continuous subgoal space.
         Algorithms may then propose subgoals with a discrete (DQN) level over these cells.
+    :param subgoal_free_space: for a continuous subgoal space with obstacles, where a subgoal may lie
+        (:class:`FreeSpace`: the Gymnasium-Robotics mazes' free cells); ``None``: anywhere in
+        ``subgoal_space``. The hierarchies' ``free_space_subgoals=True`` moves proposals into it.
     """
 
     goal_space: spaces.Box
@@ -192,6 +259,7 @@ class GoalSpec:
     subgoal_projection: Projection
     subgoal_test: GoalTest
     subgoal_cells: np.ndarray | None = field(default=None, compare=False)
+    subgoal_free_space: FreeSpace | None = field(default=None, compare=False)
 
     @property
     def goal_dim(self) -> int:

@@ -109,6 +109,8 @@ class MultiGoalAdapter(gym.Env):
         ``subgoal_indices``).
     :param check_threshold: check ``goal_threshold`` against the environment's ``compute_reward`` after the
         first reset (a sparse reward is needed for that); False skips the check.
+    :param subgoal_free_space: where a subgoal may lie (a :class:`~sb3_hrlmg.envs.core.FreeSpace` over
+        subgoal entries, e.g. a maze's free cells), for ``free_space_subgoals=True``; ``None``: anywhere.
     """
 
     def __init__(
@@ -125,6 +127,7 @@ class MultiGoalAdapter(gym.Env):
         subgoal_space: spaces.Box | None = None,
         subgoal_threshold: Sequence[float] | None = None,
         check_threshold: bool = True,
+        subgoal_free_space: core.FreeSpace | None = None,
     ) -> None:
         if not isinstance(env, gym.Env):
             raise ValueError(f"env must be a gymnasium.Env (a goal environment), got {env!r}")
@@ -177,7 +180,25 @@ class MultiGoalAdapter(gym.Env):
                     f"got {subgoal_threshold!r}"
                 )
             sub_test = core.GoalTest(sub_threshold)
-        self.goal_spec = core.GoalSpec(goal_space, goal_projection, goal_check, sub_space, sub_projection, sub_test)
+        if subgoal_free_space is not None:
+            if not isinstance(subgoal_free_space, core.FreeSpace):
+                raise ValueError(
+                    f"subgoal_free_space must be a sb3_hrlmg.envs.FreeSpace or None, got {subgoal_free_space!r}"
+                )
+            if max(subgoal_free_space.indices) >= sub_space.shape[0]:
+                raise ValueError(
+                    f"subgoal_free_space bounds subgoal entries {subgoal_free_space.indices}, but subgoals have "
+                    f"{sub_space.shape[0]} entries"
+                )
+        self.goal_spec = core.GoalSpec(
+            goal_space,
+            goal_projection,
+            goal_check,
+            sub_space,
+            sub_projection,
+            sub_test,
+            subgoal_free_space=subgoal_free_space,
+        )
 
         state_space = spaces.Box(-np.inf, np.inf, shape=(state_dim,), dtype=np.float64)
         self.observation_space = core.multi_goal_observation_space(state_space, goal_space, self.n_goals)

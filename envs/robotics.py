@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sb3_hrlmg.envs.core import FreeSpace
 from sb3_hrlmg.envs.goal_adapter import MultiGoalAdapter
 
 #: How to get the mazes.
@@ -32,6 +33,35 @@ _ANT_QUATERNION_X, _ANT_QUATERNION_Y = 4, 5
 _ANT_SUBGOAL_EXTRA_THRESHOLD = (0.2, 0.5, 0.5)
 _ANT_Z_RANGE = (0.0, 1.0)
 _ANT_SPEED_BOUND = 3.0
+#: how far the free space of a subgoal stays from a wall, in cells: an eighth (0.125 on the point maze's
+#: cells of 1, 0.5 on the ant maze's of 4, about the ant's torso and legs)
+FREE_SPACE_MARGIN = 0.125
+
+
+def maze_free_space(maze: Any, margin: float = FREE_SPACE_MARGIN) -> FreeSpace:
+    """The free cells of a Gymnasium-Robotics ``maze`` (its ``maze_map``: 1 a wall, anything else free) as
+    boxes in (x, y), each shrunk by ``margin`` cells on the sides where a wall adjoins it (so that
+    neighbouring free cells' boxes touch and a corridor's free space has no seams)."""
+    scaling = float(maze.maze_size_scaling)
+    cells = [[entry != 1 for entry in row] for row in maze.maze_map]  # True where free
+    n_rows, n_columns = len(cells), len(cells[0])
+
+    def free(row: int, column: int) -> bool:
+        return 0 <= row < n_rows and 0 <= column < n_columns and cells[row][column]
+
+    half, inset = scaling / 2.0, margin * scaling
+    lows, highs = [], []
+    for row in range(n_rows):
+        for column in range(n_columns):
+            if not cells[row][column]:
+                continue
+            x, y = (float(v) for v in maze.cell_rowcol_to_xy(np.array([row, column])))
+            # x grows with the column, y shrinks with the row: walls left, below, right and above
+            left, below = inset * (not free(row, column - 1)), inset * (not free(row + 1, column))
+            right, above = inset * (not free(row, column + 1)), inset * (not free(row - 1, column))
+            lows.append((x - half + left, y - half + below))
+            highs.append((x + half - right, y + half - above))
+    return FreeSpace((0, 1), np.array(lows), np.array(highs))
 
 
 def make_goal_maze(maze_id: str, **kwargs: Any) -> gym.Env:
@@ -59,7 +89,9 @@ class MazeMultiGoalEnv(MultiGoalAdapter):
     * Step limit: the maze's registered limit (PointMaze: UMaze 300, Medium 600, Large 800; AntMaze:
       UMaze 700, Medium and Large 1,000) per goal.
     * State (``observation``): the maze's achieved goal (x, y) followed by its observation.
-    * Subgoals: positions with the goal test (the point's), or see :class:`AntMazeMultiGoalEnv`.
+    * Subgoals: positions with the goal test (the point's), or see :class:`AntMazeMultiGoalEnv`; their free
+      space (``goal_spec.subgoal_free_space``, for ``free_space_subgoals=True``) is the maze's free cells,
+      an eighth of a cell away from the walls (:func:`maze_free_space`).
     * ``reset(options=...)``: ``"goals"`` ``(n_goals, 2)`` and ``"start_cell"`` ``(row, column)`` pin
       the episode.
 
@@ -110,6 +142,7 @@ class MazeMultiGoalEnv(MultiGoalAdapter):
             goal_space=goal_space,
             max_steps_per_goal=max_steps_per_goal,
             max_episode_steps=max_episode_steps,
+            subgoal_free_space=maze_free_space(self.maze),
             **self._subgoal_arguments(goal_space),
         )
         self.metadata = {**self.metadata, "render_fps": made.metadata.get("render_fps", 50)}

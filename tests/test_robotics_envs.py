@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env as gymnasium_check_env
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_hrlmg
 from sb3_hrlmg import HRLMG
 from sb3_hrlmg.analysis.evaluation import run_episodes, summarize
+from sb3_hrlmg.envs.core import FreeSpace
 from sb3_hrlmg.envs.goal_adapter import MultiGoalAdapter
 from sb3_hrlmg.envs.robotics import make_goal_maze
 
@@ -216,3 +218,74 @@ def test_the_walls_diagnosis_counts_proposals_inside_walls() -> None:
     report = wall_report([record], maze, top_level=0, tail=5)
     assert report["top_proposals_in_walls"] == 0.5 and report["failures_stuck_in_1_or_2_cells"] == 1
     assert report["failures"] == [{"cells_in_tail": 1, "distance_to_next_goal": round(float(np.hypot(2, 2)), 2)}]
+
+
+def test_the_mazes_free_space_is_their_free_cells_kept_off_the_walls() -> None:
+    env = gym.make(POINT_MEDIUM).unwrapped
+    maze, free_space = env.maze, env.goal_spec.subgoal_free_space
+    centres = {
+        (row, column): maze.cell_rowcol_to_xy(np.array([row, column]))
+        for row in range(maze.map_length)
+        for column in range(maze.map_width)
+    }
+    is_free = {cell: maze.maze_map[cell[0]][cell[1]] != 1 for cell in centres}
+    assert all(free_space.contains(xy) == is_free[cell] for cell, xy in centres.items())
+    # (1, 1) is free with walls above and left and free cells right and below: an eighth of a cell off the walls
+    corner = centres[(1, 1)]
+    inside, near_wall = corner + np.array([0.4, -0.45]), corner + np.array([-0.45, 0.0])
+    assert free_space.contains(inside) and not free_space.contains(near_wall)
+    np.testing.assert_allclose(free_space.nearest(near_wall), corner + np.array([-0.375, 0.0]))
+    np.testing.assert_array_equal(free_space.nearest(inside), inside)
+    # a point inside a wall goes to the nearest free point: (1, 3) is a wall between (1, 2) and (1, 4)
+    moved = free_space.nearest(centres[(1, 3)] + np.array([-0.2, 0.0]))
+    np.testing.assert_allclose(moved, centres[(1, 2)] + np.array([0.375, 0.0]))
+    # the ant maze's subgoals are 5-D: only (x, y) move
+    ant = gym.make(ANT_UMAZE).unwrapped
+    subgoal = np.array([0.0, 0.0, 0.5, 1.0, -1.0])  # the U's inner wall
+    repaired = ant.goal_spec.subgoal_free_space.nearest(subgoal)
+    assert not ant.goal_spec.subgoal_free_space.contains(subgoal) and ant.goal_spec.subgoal_free_space.contains(
+        repaired
+    )
+    np.testing.assert_array_equal(repaired[2:], subgoal[2:])
+
+
+def test_a_free_space_refuses_bad_boxes_and_pickles_equal() -> None:
+    import pickle
+
+    with pytest.raises(ValueError, match="low <= high"):
+        FreeSpace((0, 1), np.array([[0.0, 1.0]]), np.array([[1.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"\(n_boxes >= 1, 2\)"):
+        FreeSpace((0, 1), np.zeros((2, 3)), np.ones((2, 3)))
+    free_space = gym.make(POINT_MEDIUM).unwrapped.goal_spec.subgoal_free_space
+    assert pickle.loads(pickle.dumps(free_space)) == free_space
+
+
+class _ChildGoals(BaseCallback):
+    """Records the bottom level's goal of every row after each step."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.goals: list[np.ndarray] = []
+
+    def _on_step(self) -> bool:
+        self.goals.append(self.model._rollout.rows.goals[0].copy())
+        return True
+
+
+@pytest.mark.filterwarnings("ignore:.*before learning_starts")
+@pytest.mark.parametrize("free_space_subgoals", [False, True])
+def test_free_space_subgoals_give_the_level_below_free_goals_only(free_space_subgoals: bool) -> None:
+    # uniform proposals over the maze's interior, no training: about a third of the interior is wall
+    model = HRLMG(
+        POINT_MEDIUM, seed=0, random_action_prob=1.0, learning_starts=10**6, free_space_subgoals=free_space_subgoals
+    )
+    assert model.actuator_settings.free_space_subgoals is free_space_subgoals
+    recorder = _ChildGoals()
+    model.learn(600, callback=recorder)
+    inside = model.goal_spec.subgoal_free_space.contains(np.concatenate(recorder.goals))
+    assert inside.all() if free_space_subgoals else not inside.all()
+
+
+def test_free_space_subgoals_need_an_environment_with_a_free_space() -> None:
+    with pytest.raises(ValueError, match="free_space_subgoals=True needs an environment whose goal_spec has"):
+        HRLMG("PointMultiGoal-v0", free_space_subgoals=True)

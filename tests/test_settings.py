@@ -75,6 +75,7 @@ BAD_VALUES = [
     ("reachable_subgoals", 1, "None, True or False"),
     ("propose_reachable_goal", "yes", "None, True or False"),
     ("avoid_repeated_subgoals", 2, "None, True or False"),
+    ("free_space_subgoals", "yes", "None, True or False"),
     ("null_subgoal_redraws", -1, "integer >= 0"),
     ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("subgoal_penalty_rule", "always", "one of"),

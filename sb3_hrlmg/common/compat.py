@@ -30,6 +30,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "avoid_repeated_subgoals": False,
     "subgoal_penalty_rule": "missed",
     "penalty_replay_weight": 1.0,
+    "free_space_subgoals": False,
 }
 
 

@@ -97,6 +97,8 @@ class HAC(HierarchicalAlgorithm):
     :param null_subgoal_redraws: redraws of a proposal the level below has already achieved; ``None``: the default.
     :param null_subgoal_redraw_noise: how a null proposal is drawn again ("exploration", ...).
     :param redraw_without_progress: redraw when the level below made no progress; ``None``: the default.
+    :param free_space_subgoals: move each continuous proposal to the nearest point of the environment's
+        free space (``goal_spec.subgoal_free_space``); ``None``: the environment's default.
     :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in (0, 1].
     :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
     :param terminate_on_fall: training episodes end, as failures, when the robot falls; ``None``: the default.
@@ -166,6 +168,7 @@ class HAC(HierarchicalAlgorithm):
         null_subgoal_redraws: int | None = None,
         null_subgoal_redraw_noise: str = "exploration",
         redraw_without_progress: bool | None = None,
+        free_space_subgoals: bool | None = None,
         primitive_action_scale: float = 1.0,
         deterministic_action_scale: float | None = None,
         terminate_on_fall: bool | None = None,

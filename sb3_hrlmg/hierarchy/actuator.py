@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from sb3_hrlmg.envs.core import GoalSpec, GoalTest, Projection
+from sb3_hrlmg.envs.core import FreeSpace, GoalSpec, GoalTest, Projection
 from sb3_hrlmg.hierarchy.levels import GoalLevel
 
 #: when a missed tested subgoal is penalised (``GoalHierarchy(subgoal_penalty_rule=...)``): "missed", whatever
@@ -188,6 +188,11 @@ class GoalHierarchy:
         attempt, while a reachable cell it has not is left (the goal proposed by
         ``propose_reachable_goal`` excepted): a deterministic upper level whose values are flat far from
         its goal otherwise cycles between two or three cells to the step limit. Training is unchanged.
+    :param free_space_subgoals: a level over a continuous subgoal space gives the level below, as its goal,
+        the point of ``goal_spec.subgoal_free_space`` nearest to its proposal (a proposal already there is
+        kept): a subgoal inside a wall can never be reached, and only a tested one is penalised. The
+        level's own transition keeps the proposed action (hindsight's achieved subgoal where the child
+        missed), as from an environment that moves its subgoals; in training and prediction alike.
     """
 
     def __init__(
@@ -207,6 +212,7 @@ class GoalHierarchy:
         hindsight_across_subgoals: bool = False,
         avoid_repeated_subgoals: bool = False,
         training_top_limit: int | None = None,
+        free_space_subgoals: bool = False,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -239,6 +245,13 @@ class GoalHierarchy:
                 "avoid_repeated_subgoals=True needs reachable_subgoals=True: it narrows the cells that test passes"
             )
         self.avoid_repeated_subgoals = avoid_repeated_subgoals
+        if free_space_subgoals and goal_spec.subgoal_free_space is None:
+            raise ValueError(
+                "free_space_subgoals=True needs an environment whose goal_spec has a subgoal_free_space (the "
+                "Gymnasium-Robotics mazes' sb3_hrlmg/PointMaze_* and sb3_hrlmg/AntMaze_* ids)"
+            )
+        #: where proposals of continuous levels are moved to (``free_space_subgoals``), or None
+        self.free_space: FreeSpace | None = goal_spec.subgoal_free_space if free_space_subgoals else None
         for level, limit in zip(self.levels[:-1], self.limits[:-1], strict=True):
             level.set_hindsight_window(limit if hindsight_across_subgoals else None)
         if reachable_subgoals:
@@ -393,6 +406,8 @@ class GoalHierarchy:
                 stuck=stuck,
                 greedy_cells=greedy_cells,
             )
+            if self.free_space is not None and level.subgoal_cells is None:
+                subgoals = self.free_space.nearest(subgoals)  # (m, subgoal_dim): the child's goals
             if proposed is not None:
                 here = level.subgoal_actions(achieved)  # (m,): the cell the child stands on
                 proposed[proposing, here] = True

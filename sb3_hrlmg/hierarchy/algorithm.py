@@ -110,7 +110,8 @@ class RolloutState:
 
 
 def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
-    """Whether two environments declare the same goal and subgoal spaces, projections and tests."""
+    """Whether two environments declare the same goal and subgoal spaces, projections, tests, subgoal cells
+    and subgoal free space (a hierarchy keeps the free space it was built with)."""
     cells_a, cells_b = a.subgoal_cells, b.subgoal_cells
     same_cells = (
         cells_a is None and cells_b is None
@@ -125,6 +126,7 @@ def same_goal_spec(a: GoalSpec, b: GoalSpec) -> bool:
         and a.goal_projection == b.goal_projection
         and a.subgoal_projection == b.subgoal_projection
         and same_cells
+        and a.subgoal_free_space == b.subgoal_free_space
     )
 
 

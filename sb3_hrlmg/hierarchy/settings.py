@@ -46,6 +46,7 @@ RESOLVED_FIELDS = (
     "critic_bound",
     "null_subgoal_redraws",
     "redraw_without_progress",
+    "free_space_subgoals",
     "deterministic_action_scale",
     "terminate_on_fall",
     *GRID_OPTIONS,
@@ -197,6 +198,12 @@ class ActuatorSettings:
         proposal is kept.
         ``None``: the environment's value in ``sb3_hrlmg.defaults`` (HRL-MG on the Ant reacher True;
         False where none is listed); a model saved before the setting existed loads with False.
+    :param free_space_subgoals: a level over a continuous subgoal space gives the level below the point of
+        the environment's free space (``goal_spec.subgoal_free_space``: the Gymnasium-Robotics mazes' free
+        cells) nearest to its proposal, in training and prediction (beyond the paper): on the point maze
+        10-20% of the upper level's proposals lay inside walls, where no subgoal can be reached and only a
+        tested one is penalised (the results page, the robotics mazes). ``None``: the environment's value in
+        ``sb3_hrlmg.defaults`` (False where none is listed); True needs a ``subgoal_free_space``.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
@@ -268,6 +275,7 @@ class ActuatorSettings:
     null_subgoal_redraws: int | None = None
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool | None = None
+    free_space_subgoals: bool | None = None
     primitive_action_scale: float = 1.0
     deterministic_action_scale: float | None = None
     terminate_on_fall: bool | None = None
@@ -325,6 +333,8 @@ class ActuatorSettings:
             raise ValueError(
                 f"redraw_without_progress must be None, True or False, got {self.redraw_without_progress!r}"
             )
+        if self.free_space_subgoals is not None and not isinstance(self.free_space_subgoals, bool | np.bool_):
+            raise ValueError(f"free_space_subgoals must be None, True or False, got {self.free_space_subgoals!r}")
         if not isinstance(self.hindsight_across_subgoals, bool | np.bool_):
             raise ValueError(f"hindsight_across_subgoals must be True or False, got {self.hindsight_across_subgoals!r}")
         if self.terminate_on_fall is not None and not isinstance(self.terminate_on_fall, bool | np.bool_):
@@ -489,6 +499,11 @@ class ActuatorSettings:
                     f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
                     "such as Maze2DMultiGoal-v0); use None or False here"
                 )
+        if self.free_space_subgoals and goal_spec.subgoal_free_space is None:
+            raise ValueError(
+                "free_space_subgoals=True needs an environment whose goal_spec has a subgoal_free_space (the "
+                "Gymnasium-Robotics mazes' sb3_hrlmg/PointMaze_* and sb3_hrlmg/AntMaze_* ids); use None or False"
+            )
         known = {item.name for item in fields(self)}
         unknown = sorted(set(defaults or {}) - known)
         if unknown:
@@ -537,6 +552,8 @@ class ActuatorSettings:
             # as they are (the paper's behaviour)
             null_subgoal_redraws=redraws if redraws is not None else 0,
             redraw_without_progress=bool(settings.redraw_without_progress),
+            # a listed default needs the environment's free space too; without one the setting means nothing
+            free_space_subgoals=bool(settings.free_space_subgoals) and goal_spec.subgoal_free_space is not None,
             deterministic_action_scale=(
                 1.0 if settings.deterministic_action_scale is None else float(settings.deterministic_action_scale)
             ),
@@ -602,6 +619,7 @@ class ActuatorSettings:
             avoid_repeated_subgoals=bool(self.avoid_repeated_subgoals),
             hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
             training_top_limit=horizon if top_horizon_in_training else None,
+            free_space_subgoals=bool(self.free_space_subgoals),
         )
 
 

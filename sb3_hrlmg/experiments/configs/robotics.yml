@@ -21,8 +21,10 @@
 #   `python -m sb3_hrlmg.diagnose falls proxy --env sb3_hrlmg/AntMaze_UMaze-v5 --n-goals 1 --action-scale
 #   1.0 0.6`, results/reproduce/robotics/antmaze_test_torques.json).
 # * the ant cells collect in one actor process while this one trains (n_actors 1, the asynchronous mode of
-#   sb3_hrlmg.hierarchy.asynchronous: the same updates per step, weights at most 2 phases old), so a 3M-step
-#   cell takes both cores for about an hour instead of one core for about 2.5 h.
+#   sb3_hrlmg.hierarchy.asynchronous: the same updates per step, each episode collected with the weights of
+#   every phase but the previous one's; the AntMaze cell of commit 1c437e7 ran before that bound, with
+#   weights up to 2 phases old), so a 3M-step cell takes both cores for about an hour instead of one core
+#   for about 2.5 h.
 # Stock SB3: SAC + HER with SB3's SAC defaults and the package's update schedule, 40 updates after every
 # episode (make_sac_her), the same steps and test protocol.
 # A cell of the hierarchies ends once 5 test batches in a row reach 0.95 (converged_success); the
@@ -55,6 +57,22 @@ groups:
     env: sb3_hrlmg/PointMaze_Medium-v3
     env_kwargs: {n_goals: 1}
     hyperparams: {max_updates_per_step: 0.1, subgoal_test_rate: 0.5}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the second lever (the next one the walls diagnosis named): every proposal moved to the nearest point of
+  # the maze's free cells before the bottom level pursues it (free_space_subgoals), 1 and 2 goals
+  hrlmg_pointmaze_medium_n1_free:
+    algo: hrlmg
+    label: HRL-MG, subgoals kept to free space
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 1}
+    hyperparams: {max_updates_per_step: 0.1, free_space_subgoals: true}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  hrlmg_pointmaze_medium_n2_free:
+    algo: hrlmg
+    label: HRL-MG, subgoals kept to free space
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 2}
+    hyperparams: {max_updates_per_step: 0.1, free_space_subgoals: true}
     protocol: {max_steps: 1000000, converged_success: 0.95}
   hac_pointmaze_medium_n1:
     algo: hac
