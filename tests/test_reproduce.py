@@ -77,12 +77,19 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     assert swapped == learned and swapped
     fig5 = load_experiment("fig5")
     # HAC twice: its published defaults, and the package's earlier ones that the first runs had
-    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hac"] + ["hrlmg"] * 6
+    assert sorted(g.algo for g in fig5.groups) == ["ddpg_her", "hac", "hac"] + ["hrlmg"] * 7
     assert all(g.env_kwargs == {"n_goals": 2} for g in fig5.groups)
     # the paper's three methods with 3 seeds; beside them HRL-MG with one actor (asynchronous, the lag bound
     # of its first runs and today's) and with three actuator levels (the horizon rule's H and H = 10, the latter
-    # also with one actor), 2 seeds each
-    beyond_names = ("hrlmg_async", "hrlmg_async_lag1", "hrlmg_3levels", "hrlmg_3levels_h10", "hrlmg_3levels_h10_async")
+    # also with one actor, and bottom H = 23 under a middle H = 5), 2 seeds each
+    beyond_names = (
+        "hrlmg_async",
+        "hrlmg_async_lag1",
+        "hrlmg_3levels",
+        "hrlmg_3levels_h10",
+        "hrlmg_3levels_h10_async",
+        "hrlmg_3levels_mh5_async",
+    )
     beyond = {g.name: g for g in fig5.groups if g.name in beyond_names}
     assert all(len(g.seeds) >= 3 for g in fig5.groups if g.name not in beyond)
     assert (beyond["hrlmg_async"].hyperparams, beyond["hrlmg_async"].seeds) == (
@@ -96,6 +103,7 @@ def test_the_paper_grids_hold_the_papers_cells() -> None:
     assert (beyond["hrlmg_3levels"].hyperparams, beyond["hrlmg_3levels"].seeds) == ({"actuator_levels": 3}, (0, 1))
     assert beyond["hrlmg_3levels_h10"].hyperparams == {"actuator_levels": 3, "horizon": 10}
     assert beyond["hrlmg_3levels_h10_async"].hyperparams == {"actuator_levels": 3, "horizon": 10, "n_actors": 1}
+    assert beyond["hrlmg_3levels_mh5_async"].hyperparams["middle_horizon"] == 5
     fig4 = load_experiment("fig4")
     assert {g.env_kwargs["m"] for g in fig4.groups} == {0, 5, 10, 15, 19}
     assert {g.algo for g in fig4.groups} == {"hrlmg", "qlearning"}

@@ -76,6 +76,7 @@ BAD_VALUES = [
     ("propose_reachable_goal", "yes", "None, True or False"),
     ("avoid_repeated_subgoals", 2, "None, True or False"),
     ("free_space_subgoals", "yes", "None, True or False"),
+    ("middle_horizon", 0, "integer >= 1"),
     ("null_subgoal_redraws", -1, "integer >= 0"),
     ("null_subgoal_redraw_noise", "uniform", "one of"),
     ("subgoal_penalty_rule", "always", "one of"),
@@ -158,6 +159,21 @@ def test_what_cannot_be_resolved_says_what_to_give() -> None:
         ActuatorSettings(horizon=5).resolve(point_spec(), None, 2)
     with pytest.raises(ValueError, match="not resolved"):
         ActuatorSettings().level_config("ddpg")
+
+
+def test_the_middle_horizon_sets_the_middle_levels_limit_and_needs_three_levels(tmp_path: Path) -> None:
+    model = HRLMG("PointMultiGoal-v0", actuator_levels=3, horizon=23, middle_horizon=5, seed=0)
+    # bottom, middle, then the top's attempts per option (option_attempts: the horizon)
+    assert model.actuator.limits == [23, 5, 23]
+    # the shared penalty and critic bound follow the longest H
+    assert (model.actuator_settings.critic_bound, model.actuator_settings.subgoal_penalty) == (23.0, -23.0)
+    longer = HRLMG("PointMultiGoal-v0", actuator_levels=3, horizon=5, middle_horizon=12, seed=0)
+    assert longer.actuator.limits == [5, 12, 5] and longer.actuator_settings.critic_bound == 12.0
+    assert HAC("PointMultiGoal-v0", n_levels=3, horizon=10, middle_horizon=4).actuator.limits == [10, 4, None]
+    model.save(tmp_path / "model.zip")
+    assert HRLMG.load(tmp_path / "model.zip").actuator.limits == [23, 5, 23]
+    with pytest.raises(ValueError, match=r"middle_horizon .* needs three goal levels"):
+        HRLMG("PointMultiGoal-v0", middle_horizon=5)
 
 
 def test_redraw_without_progress_without_redraws_is_refused() -> None:

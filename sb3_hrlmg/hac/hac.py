@@ -64,6 +64,7 @@ class HAC(HierarchicalAlgorithm):
         own defaults are HRL-MG's: start from :meth:`default_settings` to keep HAC's published ones (an
         object that holds the former where they differ gets a warning).
     :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
+    :param middle_horizon: with 3 levels, the middle level's H alone; ``None``: ``horizon``.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the environment's
         default (HAC's last 500 episodes on the Ant tasks: 265k / 365k steps per goal), else 500k.
@@ -139,6 +140,7 @@ class HAC(HierarchicalAlgorithm):
         limit_top_level_in_training: bool = True,
         actuator_settings: ActuatorSettings | None = None,
         horizon: int | None = None,
+        middle_horizon: int | None = None,
         learning_rate: float | Schedule = 1e-3,
         buffer_size: int | None = None,
         top_buffer_size: int | None = None,

@@ -93,6 +93,11 @@ class ActuatorSettings:
         L the environment's step limit per goal and ``levels`` the goal levels below the end goal
         (``actuator_levels`` of HRL-MG, ``n_levels`` of HAC): 23 for the Ant reacher's 500 with 2
         levels, 8 with 3, 27 for four rooms' 700.
+    :param middle_horizon: with three goal levels, H of the middle one alone (its most subgoals per goal),
+        the bottom keeping ``horizon`` primitive actions per goal (beyond HAC, whose levels share one H):
+        a bottom level that learns to walk with the 2-level horizon under a middle level of a few long
+        hops. ``None``: ``horizon``. Where ``subgoal_penalty`` and ``critic_bound`` are ``None`` they
+        follow the longer of the two (the levels share them).
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions; ``None``: the
         environment's value in ``sb3_hrlmg.defaults`` (HAC's published memory on the Ant tasks).
@@ -246,6 +251,7 @@ class ActuatorSettings:
     """
 
     horizon: int | None = None
+    middle_horizon: int | None = None
     learning_rate: float | Schedule = 1e-3
     buffer_size: int | None = 500_000
     top_buffer_size: int | None = None
@@ -302,7 +308,7 @@ class ActuatorSettings:
                 "propose_reachable_goal=True needs reachable_subgoals (None or True): it proposes a goal that "
                 "test passes"
             )
-        for name in ("horizon", "batch_size", "buffer_size", "top_buffer_size"):
+        for name in ("horizon", "middle_horizon", "batch_size", "buffer_size", "top_buffer_size"):
             value = getattr(self, name)
             if value is None:
                 continue
@@ -513,6 +519,11 @@ class ActuatorSettings:
             # a capacity given for the levels is the top level's too, unless that is given as well
             given.pop("top_buffer_size", None)
         settings = replace(self, **given) if given else self
+        if settings.middle_horizon is not None and depth != 3:
+            raise ValueError(
+                f"middle_horizon (the middle level's H) needs three goal levels (actuator_levels=3, n_levels=3), "
+                f"got {depth}; use None here"
+            )
         horizon = settings.horizon
         if horizon is None:
             if steps_per_goal is None:
@@ -538,11 +549,13 @@ class ActuatorSettings:
         discrete = has_cells if settings.discrete_subgoals is None else bool(settings.discrete_subgoals)
         reachable = has_cells if settings.reachable_subgoals is None else bool(settings.reachable_subgoals)
         penalty, bound = settings.subgoal_penalty, settings.critic_bound
+        # the levels share one penalty and bound: the longest H's, so that no level's values are cut
+        longest = max(horizon, settings.middle_horizon or horizon)
         return replace(
             settings,
             horizon=horizon,
-            subgoal_penalty=penalty if penalty is not None else -float(horizon),
-            critic_bound=float(bound if bound is not None else horizon),
+            subgoal_penalty=penalty if penalty is not None else -float(longest),
+            critic_bound=float(bound if bound is not None else longest),
             discrete_subgoals=discrete,
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
@@ -599,14 +612,16 @@ class ActuatorSettings:
         top_limit: int | None,
         top_horizon_in_training: bool = False,
     ) -> GoalHierarchy:
-        """The hierarchy of ``levels`` (bottom first): ``horizon`` actions per goal below the top,
+        """The hierarchy of ``levels`` (bottom first): ``horizon`` actions per goal below the top (the middle
+        level's ``middle_horizon`` where that is set),
         ``top_limit`` at the top (``None``: until the end goal is reached or the episode ends), and
         ``horizon`` at the top in training with ``top_horizon_in_training`` (HAC's published rule)."""
         horizon, penalty, _ = self._resolved()
         return GoalHierarchy(
             levels,
             goal_spec,
-            limits=[horizon] * (len(levels) - 1) + [top_limit],
+            # the bottom level's H, then the middle one's (``middle_horizon``, else H), then the top's limit
+            limits=[horizon] + [self.middle_horizon or horizon] * (len(levels) - 2) + [top_limit],
             subgoal_testing=self.subgoal_testing,
             subgoal_test_rate=self.subgoal_test_rate,
             subgoal_penalty=penalty,

@@ -102,6 +102,7 @@ class HRLMG(HierarchicalAlgorithm):
         (:class:`~sb3_hrlmg.hierarchy.settings.ActuatorSettings`, which documents each field in full); the
         keyword arguments below that differ from their defaults replace its fields.
     :param horizon: H, the most actions per goal of every level below the top; ``None``: HAC's rule from the step limit.
+    :param middle_horizon: with 3 levels, the middle level's H alone; ``None``: ``horizon``.
     :param learning_rate: Adam learning rate of every goal level, or an SB3 schedule.
     :param buffer_size: replay capacity of each goal level, in transitions.
     :param top_buffer_size: replay capacity of the top goal level; ``None``: ``buffer_size``.
@@ -190,6 +191,7 @@ class HRLMG(HierarchicalAlgorithm):
         *,
         actuator_settings: ActuatorSettings | None = None,
         horizon: int | None = None,
+        middle_horizon: int | None = None,
         learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 500_000,
         top_buffer_size: int | None = None,
@@ -387,6 +389,9 @@ class HRLMG(HierarchicalAlgorithm):
             "robot state space": source.observation_space["observation"] == self.observation_space["observation"],  # type: ignore[index]
             f"actuator_levels ({source.actuator_levels} there)": source.actuator_levels == self.actuator_levels,
             f"horizon ({horizon} there)": horizon == self.actuator_settings.horizon,
+            f"middle_horizon ({source.actuator_settings.middle_horizon} there)": (
+                source.actuator_settings.middle_horizon == self.actuator_settings.middle_horizon
+            ),
         }
         differing = [name for name, same in checks.items() if not same]
         if differing:
