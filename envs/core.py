@@ -220,12 +220,6 @@ class FreeSpace:
         points = np.asarray(subgoals, dtype=np.float64)[..., list(self.indices)][..., None, :]  # (..., 1, k)
         return np.any(np.all((points >= self.low) & (points <= self.high), axis=-1), axis=-1)
 
-    def box_index(self, subgoals: np.ndarray) -> np.ndarray:
-        """The first box holding each of ``subgoals`` ``(n, subgoal_dim)``: ``(n,)`` int, -1 where none does."""
-        points = np.asarray(subgoals, dtype=np.float64)[:, list(self.indices)][:, None, :]  # (n, 1, k)
-        inside = np.all((points >= self.low) & (points <= self.high), axis=-1)  # (n, n_boxes)
-        return np.where(inside.any(axis=1), np.argmax(inside, axis=1), -1)
-
     def nearest(self, subgoals: np.ndarray) -> np.ndarray:
         """``subgoals`` ``(..., subgoal_dim)`` with the bounded entries moved to the nearest point of the
         nearest box (Euclidean over those entries): a subgoal inside a box is returned unchanged."""

@@ -240,10 +240,9 @@ class GoalHierarchy:
         self.redraw_without_progress = redraw_without_progress
         self.deterministic_action_scale = deterministic_action_scale
         self.hindsight_across_subgoals = hindsight_across_subgoals
-        if avoid_repeated_subgoals and not reachable_subgoals and not free_space_subgoals:
+        if avoid_repeated_subgoals and not reachable_subgoals:
             raise ValueError(
-                "avoid_repeated_subgoals=True needs reachable_subgoals=True (it narrows the cells that test passes) "
-                "or free_space_subgoals=True (it tells apart the free space's cells)"
+                "avoid_repeated_subgoals=True needs reachable_subgoals=True: it narrows the cells that test passes"
             )
         self.avoid_repeated_subgoals = avoid_repeated_subgoals
         if free_space_subgoals and goal_spec.subgoal_free_space is None:
@@ -409,9 +408,7 @@ class GoalHierarchy:
             )
             if self.free_space is not None and level.subgoal_cells is None:
                 subgoals = self.free_space.nearest(subgoals)  # (m, subgoal_dim): the child's goals
-                if proposed is not None:
-                    self._unrepeated_free_proposals(level, subgoals, buffer_actions, proposed, proposing, achieved, rng)
-            elif proposed is not None:
+            if proposed is not None:
                 here = level.subgoal_actions(achieved)  # (m,): the cell the child stands on
                 proposed[proposing, here] = True
                 proposed[proposing, buffer_actions[:, 0].astype(np.int64)] = True
@@ -441,43 +438,6 @@ class GoalHierarchy:
         rows.proposal_state[0] = states
         rows.proposal_action[0] = np.asarray(buffer_actions, dtype=np.float64)
         return actions
-
-    def _unrepeated_free_proposals(
-        self,
-        level: GoalLevel,
-        subgoals: np.ndarray,
-        buffer_actions: np.ndarray,
-        proposed: np.ndarray,
-        proposing: np.ndarray,
-        achieved: np.ndarray,
-        rng: np.random.Generator,
-    ) -> None:
-        """Prediction with ``avoid_repeated_subgoals`` and ``free_space_subgoals``: a continuous level's
-        proposal ``subgoals`` ``(m, subgoal_dim)`` (moved into the free space) that lies in a box of it the
-        level already proposed in, or stood in when it proposed, in its current attempt is drawn again with
-        the level's exploration around it, up to ``null_subgoal_redraws`` times (at least once), while
-        such a box is left; ``subgoals`` and ``buffer_actions`` are changed in place, and the boxes of the
-        final proposals and of the child's positions ``achieved`` marked in ``proposed`` ``(n_envs, n_boxes)``."""
-        assert self.free_space is not None
-        here = self.free_space.box_index(achieved)  # (m,): -1 where the child stands outside the free space
-        has_box = here >= 0
-        proposed[proposing[has_box], here[has_box]] = True
-        boxes = self.free_space.box_index(subgoals)  # (m,)
-        redraws = max(1, level.config.null_subgoal_redraws)
-        for k in np.flatnonzero(proposed[proposing, np.maximum(boxes, 0)] & (boxes >= 0)):
-            row = proposing[k]
-            if proposed[row].all():
-                continue  # every box proposed: keep the proposal
-            centre = buffer_actions[k].copy()
-            for _ in range(redraws):
-                scaled = level._explored(centre, rng)
-                candidate = self.free_space.nearest(level.unscale(scaled)[None])[0]
-                box = int(self.free_space.box_index(candidate[None])[0])
-                subgoals[k], buffer_actions[k], boxes[k] = candidate, scaled, box
-                if box < 0 or not proposed[row, box]:
-                    break
-        landed = boxes >= 0
-        proposed[proposing[landed], boxes[landed]] = True
 
     def end_attempts(
         self,
@@ -830,15 +790,10 @@ class GoalHierarchy:
 
     @functools.cached_property
     def _proposed_widths(self) -> list[int]:
-        """Per level (bottom first), how many cells its ``proposed_cells`` keeps (0: none): a level over
-        subgoal cells its cells, a continuous level above the bottom under ``free_space_subgoals`` the free
-        space's boxes."""
-        if not self.avoid_repeated_subgoals:
-            return [0] * self.n_levels
-        boxes = 0 if self.free_space is None else len(self.free_space.low)
+        """Per level (bottom first), how many cells its ``proposed_cells`` keeps (0: none)."""
         return [
-            len(level.subgoal_cells) if level.subgoal_cells is not None else (boxes if index > 0 else 0)
-            for index, level in enumerate(self.levels)
+            len(level.subgoal_cells) if self.avoid_repeated_subgoals and level.subgoal_cells is not None else 0
+            for level in self.levels
         ]
 
     def _reached_slice(self) -> slice:

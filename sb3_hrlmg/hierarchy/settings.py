@@ -179,12 +179,7 @@ class ActuatorSettings:
         m = 5 maze that was 3 in 4 of the failed test episodes, and two trained models went from 0.58
         to 0.86 and from 0.36 to 0.71 on 100 test episodes with the rule (the results page,
         ablation M6). ``None``: whenever ``reachable_subgoals`` is on; a model saved before the setting existed
-        loads with False. With ``free_space_subgoals``
-        (True here only, not by default) a continuous level above the bottom avoids the free space's cells
-        likewise: a proposal in a box of ``goal_spec.subgoal_free_space`` it already proposed in, or stood
-        in when it proposed, in its current attempt is drawn again with its exploration (up to
-        ``null_subgoal_redraws`` times), the test-time rule against the loops of the point maze's failed
-        episodes.
+        loads with False.
     :param null_subgoal_redraws: a level over a continuous subgoal space never keeps a proposal that
         the level below has already achieved where it stands (the subgoal test passes before it
         acts): such a proposal ends the attempt after one primitive action without progress, and a
@@ -303,7 +298,7 @@ class ActuatorSettings:
                 raise ValueError(f"{name} must be None, True or False, got {choice!r}")
         if self.reachable_subgoals and self.discrete_subgoals is False:
             raise ValueError("reachable_subgoals=True needs discrete_subgoals (None or True): it restricts their cells")
-        if self.avoid_repeated_subgoals and self.reachable_subgoals is False and not self.free_space_subgoals:
+        if self.avoid_repeated_subgoals and self.reachable_subgoals is False:
             raise ValueError(
                 "avoid_repeated_subgoals=True needs reachable_subgoals (None or True): it narrows the cells that "
                 "test passes"
@@ -504,11 +499,7 @@ class ActuatorSettings:
             ``None`` that cannot be resolved, or ``redraw_without_progress`` without redraws.
         """
         has_cells = goal_spec.subgoal_cells is not None
-        # avoid_repeated_subgoals also tells apart a free space's cells, for continuous levels kept to it
-        free_cells = bool(self.free_space_subgoals) and goal_spec.subgoal_free_space is not None
         for name in GRID_OPTIONS:
-            if name == "avoid_repeated_subgoals" and free_cells:
-                continue
             if getattr(self, name) and not has_cells:
                 raise ValueError(
                     f"{name}=True needs an environment whose goal_spec lists subgoal_cells (a grid world "
@@ -569,8 +560,7 @@ class ActuatorSettings:
             one_hot_cells=has_cells if settings.one_hot_cells is None else bool(settings.one_hot_cells),
             reachable_subgoals=reachable and discrete,
             propose_reachable_goal=reachable and discrete and settings.propose_reachable_goal is not False,
-            avoid_repeated_subgoals=(reachable and discrete and settings.avoid_repeated_subgoals is not False)
-            or (free_cells and not has_cells and bool(settings.avoid_repeated_subgoals)),
+            avoid_repeated_subgoals=reachable and discrete and settings.avoid_repeated_subgoals is not False,
             # without a listed default, every proposal is kept and the policy's actions are taken
             # as they are (the paper's behaviour)
             null_subgoal_redraws=redraws if redraws is not None else 0,
