@@ -207,8 +207,10 @@ class ActuatorSettings:
         the environment's free space (``goal_spec.subgoal_free_space``: the Gymnasium-Robotics mazes' free
         cells) nearest to its proposal, in training and prediction (beyond the paper): on the point maze
         10-20% of the upper level's proposals lay inside walls, where no subgoal can be reached and only a
-        tested one is penalised (the results page, the robotics mazes). ``None``: the environment's value in
-        ``sb3_hrlmg.defaults`` (False where none is listed); True needs a ``subgoal_free_space``.
+        tested one is penalised. Measured on the 2-level point maze (one seed each, 100 test episodes): 0.85
+        with 1 goal and 0.90 with 2, against 0.90 and 0.89-0.94 without; its failures are loops, not walls
+        (the results page, the robotics mazes), so no environment lists it. ``None``: the environment's value
+        in ``sb3_hrlmg.defaults`` (False where none is listed); True needs a ``subgoal_free_space``.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
