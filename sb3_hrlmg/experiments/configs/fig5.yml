@@ -65,7 +65,7 @@ groups:
     label: HRL-MG, 3 actuator levels, bottom H = 23, middle H = 5, one actor
     # the lever the H = 8 and H = 10 cells' diagnosis named (at batch 4 the H = 10 bottom level reached
     # 3% of subgoals 0.5-2 away within its 10 steps, and the cells stayed at 0 where 2 levels had
-    # 0.74-0.78): the bottom level keeps the 2-level horizon (23), the middle level makes 5 hops of it
+    # 0.38-0.78): the bottom level keeps the 2-level horizon (23), the middle level makes 5 hops of it
     hyperparams: {actuator_levels: 3, horizon: 23, middle_horizon: 5, n_actors: 1}
     seeds: [0, 1]
     paper: {success_rate: 0.95, text: "> 80% by batch 10, about 95% by batch 20 (2 levels)"}
