@@ -106,6 +106,17 @@ groups:
     env_kwargs: {n_goals: 1}
     hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
+  # the first lever of the 1-goal cell's diagnosis (its bottom level reaches 12% of subgoals 0.5-2 away): a
+  # bottom level with 50 actions per subgoal instead of 27. The Gymnasium ant acts every 0.05 s (5 frames
+  # of 0.01 s), the package's HAC ant every 0.3 s, so H = 27 gives it 1.35 s per subgoal against the
+  # reacher's 6.9 s (23 x 0.3); 50 gives 2.5 s. The top level has no limit of its own (the episode's).
+  hrlmg_antmaze_umaze_n1_h50:
+    algo: hrlmg
+    label: HRL-MG, 50 actions per subgoal
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1}
+    hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1, horizon: 50}
+    protocol: {max_steps: 3000000, converged_success: 0.95}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
