@@ -207,7 +207,8 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
     Everything of :class:`MazeMultiGoalEnv`, with the ant's additions:
 
     * Subgoals as HAC's ant has them: torso (x, y, min(z, 1), vx, vy) clipped to the maze's interior and
-      speeds of +-3, tested per entry within (0.45, 0.45, 0.2, 0.5, 0.5).
+      speeds of +-3, tested per entry within (0.45, 0.45, 0.2, 0.5, 0.5); with ``subgoal_speeds=False``
+      the torso's (x, y, min(z, 1)) alone, within (0.45, 0.45, 0.2): a subgoal reached at any speed.
     * Falls: ``info["fell_over"]`` when the torso's up axis points downwards; with ``terminate_on_fall``
       the episode ends there (terminated, not successful), which the hierarchies use in training.
     * The maze's ant is Gymnasium's (gear 150, 5 frames of 0.01 s per action); its observation here
@@ -222,6 +223,7 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
     :param render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
     :param terminate_on_fall: end an episode on the step the ant falls over.
     :param include_cfrc_ext_in_observation: keep the ant's contact forces in the state.
+    :param subgoal_speeds: whether subgoals hold the torso's speeds (vx, vy) beside its position and height.
     :param maze_kwargs: passed to the maze.
     """
 
@@ -234,9 +236,13 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
         render_mode: str | None = None,
         terminate_on_fall: bool = False,
         include_cfrc_ext_in_observation: bool = False,
+        subgoal_speeds: bool = True,
         **maze_kwargs: Any,
     ) -> None:
         self.set_terminate_on_fall(terminate_on_fall)
+        if not isinstance(subgoal_speeds, bool | np.bool_):
+            raise ValueError(f"subgoal_speeds must be True or False, got {subgoal_speeds!r}")
+        self.subgoal_speeds = bool(subgoal_speeds)
         super().__init__(
             maze_id,
             n_goals=n_goals,
@@ -258,10 +264,12 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
         v = _ANT_SPEED_BOUND
         low = np.concatenate([goal_space.low, [_ANT_Z_RANGE[0], -v, -v]])
         high = np.concatenate([goal_space.high, [_ANT_Z_RANGE[1], v, v]])
+        threshold = (MAZE_SUCCESS_RADIUS, MAZE_SUCCESS_RADIUS, *_ANT_SUBGOAL_EXTRA_THRESHOLD)
+        kept = len(threshold) if self.subgoal_speeds else 3  # (x, y, z) without (vx, vy)
         return {
-            "subgoal_indices": _ANT_SUBGOAL_INDICES,
-            "subgoal_space": spaces.Box(low, high, dtype=np.float64),
-            "subgoal_threshold": (MAZE_SUCCESS_RADIUS, MAZE_SUCCESS_RADIUS, *_ANT_SUBGOAL_EXTRA_THRESHOLD),
+            "subgoal_indices": _ANT_SUBGOAL_INDICES[:kept],
+            "subgoal_space": spaces.Box(low[:kept], high[:kept], dtype=np.float64),
+            "subgoal_threshold": threshold[:kept],
         }
 
     def _add_info(self, info: dict[str, Any]) -> None:

@@ -159,6 +159,23 @@ def test_the_ant_reports_falls_and_training_may_end_on_them() -> None:
         env.unwrapped.set_terminate_on_fall("yes")
 
 
+def test_the_ants_subgoals_may_leave_out_the_speeds() -> None:
+    env = gym.make(ANT_UMAZE, n_goals=1, subgoal_speeds=False)
+    spec = env.unwrapped.goal_spec
+    assert spec.subgoal_projection.indices == (0, 1, 2)
+    assert spec.subgoal_test.threshold.tolist() == [0.45, 0.45, 0.2]
+    assert spec.subgoal_space.shape == (3,)
+    state, _ = env.reset(seed=0)
+    subgoal = spec.subgoal_projection(state["observation"])
+    moving = subgoal.copy()
+    assert spec.subgoal_test(subgoal, moving)  # any speed: the speeds are not part of the subgoal
+    moving[2] += 0.3  # beyond the torso height's 0.2
+    assert not spec.subgoal_test(subgoal, moving)
+    sb3_check_env(env)
+    with pytest.raises(ValueError, match="subgoal_speeds must be True or False"):
+        gym.make(ANT_UMAZE, subgoal_speeds="no")
+
+
 def test_without_gymnasium_robotics_the_ids_say_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "gymnasium_robotics", None)  # import fails as if not installed
     with pytest.raises(gym.error.DependencyNotInstalled, match=r"sb3_hrlmg\[robotics\]"):
