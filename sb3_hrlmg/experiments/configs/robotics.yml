@@ -118,8 +118,8 @@ groups:
     hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1, horizon: 50}
     protocol: {max_steps: 3000000, converged_success: 0.95}
   # the second lever of that diagnosis: subgoals without the torso's speeds, (x, y, z) tested within
-  # (0.45, 0.45, 0.2), so a subgoal counts as reached at any speed (the Gymnasium ant's gait swings its
-  # torso's speed by more than the 0.5 of HAC's test within a step of 0.05 s); H as the baseline's
+  # (0.45, 0.45, 0.2), so a subgoal counts as reached at any speed: the bottom level need not stop, or
+  # run at a proposed speed, where it arrives; H as the baseline's
   hrlmg_antmaze_umaze_n1_nospeed:
     algo: hrlmg
     label: HRL-MG, subgoals without speeds
