@@ -9,6 +9,11 @@ step (``info["fell_over"]``) and the median step of the first fall, over ``--epi
 ``--steps`` random actions (no goal ends an episode early here: the goals are pinned far away)::
 
     python benchmarks/ant_falls.py --json benchmarks/results/ant_falls.json
+
+``--env-kwargs`` changes the AntMaze's ant, e.g. torques held for 15 frames over the same 35 s::
+
+    python benchmarks/ant_falls.py --steps 234 --env-kwargs '{"frame_skip": 15, "max_steps_per_goal": 234}' \
+        --only-antmaze --json benchmarks/results/ant_falls_frame_skip15.json
 """
 
 from __future__ import annotations
@@ -36,9 +41,11 @@ def git_commit() -> str | None:
         return None
 
 
-def falls(env_id: str, episodes: int, steps: int, seed: int, scale: float) -> dict[str, Any]:
+def falls(
+    env_id: str, episodes: int, steps: int, seed: int, scale: float, env_kwargs: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Random-torque episodes on ``env_id`` (torques uniform in ``[-scale, scale]``): the share that fall and when."""
-    env = gym.make(env_id, n_goals=1)
+    env = gym.make(env_id, n_goals=1, **(env_kwargs or {}))
     far_goal = env.unwrapped.goal_spec.goal_space.high.copy()  # a corner: not reached by a random walk
     rng = np.random.default_rng(seed)
     first_falls: list[int] = []
@@ -54,6 +61,7 @@ def falls(env_id: str, episodes: int, steps: int, seed: int, scale: float) -> di
                 break
     return {
         "env": env_id,
+        "env_kwargs": env_kwargs or {},
         "torque_scale": scale,
         "episodes": episodes,
         "steps": steps,
@@ -68,16 +76,25 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=500, help="random actions per episode (the ant reacher's limit)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scales", type=float, nargs="+", default=[1.0, 0.5, 0.3], help="torque scales to try")
+    parser.add_argument(
+        "--env-kwargs", type=json.loads, default=None, help="JSON dict for the AntMaze, e.g. '{\"frame_skip\": 15}'"
+    )
+    parser.add_argument("--only-antmaze", action="store_true", help="leave out the package's HAC ant")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
+    if args.env_kwargs is not None and not isinstance(args.env_kwargs, dict):
+        parser.error(f"--env-kwargs must be a JSON dict, got {args.env_kwargs!r}")
+    environments = ENVIRONMENTS[:1] if args.only_antmaze else ENVIRONMENTS
     rows = [
-        falls(env_id, args.episodes, args.steps, args.seed, scale) for env_id in ENVIRONMENTS for scale in args.scales
+        falls(env_id, args.episodes, args.steps, args.seed, scale, args.env_kwargs if "AntMaze" in env_id else None)
+        for env_id in environments
+        for scale in args.scales
     ]
     for row in rows:
         when = row["median_first_fall_step"]
         print(
-            f"{row['env']}, torques x {row['torque_scale']}: {row['fall_rate']:.2f} of {row['episodes']} episodes "
-            f"fall, median first fall at step {when}"
+            f"{row['env']} {json.dumps(row['env_kwargs'])}, torques x {row['torque_scale']}: "
+            f"{row['fall_rate']:.2f} of {row['episodes']} episodes fall, median first fall at step {when}"
         )
     if args.json is not None:
         report = {"commit": git_commit(), "machine": platform.machine(), "args": vars(args) | {"json": str(args.json)}}

@@ -127,6 +127,22 @@ groups:
     env_kwargs: {n_goals: 1, subgoal_speeds: false}
     hyperparams: {max_updates_per_step: 0.1, terminate_on_fall: true, primitive_action_scale: 0.5, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 3000000, converged_success: 0.95}
+  # the third lever: the ant acting every 0.15 s (15 frames of 0.01 s, the maze ant's own frame_skip passed
+  # through) instead of 0.05 s, nearer the package's HAC ant's 0.3 s, with the maze's 35 s per goal kept
+  # (234 actions per goal, so H = 16 = 2.4 s per subgoal). The budget is the baseline's 3M maze steps of
+  # 5 frames: 1M actions of 15. Held three times as long, uniformly random torques fall over in 90% of
+  # 234-action episodes at half the range, 22% at 0.4, 6% at 0.3 (`python benchmarks/ant_falls.py --steps 234
+  # --env-kwargs '{"frame_skip": 15, "max_steps_per_goal": 234}' --only-antmaze --scales 0.5 0.4 0.3`,
+  # benchmarks/results/ant_falls_frame_skip15.json); the baseline's half range at 5 frames: 20% of 500-step
+  # episodes (benchmarks/results/ant_falls.json), hence primitive_action_scale 0.4, the same falls under
+  # exploration. The update cap per action is three times the baseline's (0.3), the same per simulated second.
+  hrlmg_antmaze_umaze_n1_fs15:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s (1M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
