@@ -214,7 +214,9 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
     * The maze's ant is Gymnasium's (gear 150, 5 frames of 0.01 s per action); its observation here
       leaves out the 78 contact forces by default (``include_cfrc_ext_in_observation=False``), so the state
       is the 29 numbers of the package's ant: (x, y), qpos[2:] and qvel. Pass True for the maze's own
-      105-D observation.
+      105-D observation. The ant's own arguments pass through ``maze_kwargs``: ``frame_skip=15`` holds each
+      action for 0.15 s; give ``max_steps_per_goal`` with it (for the maze's 35 s per goal of UMaze,
+      ``ceil(700 * 5 / frame_skip)``), else the registered limit of 700 actions means three times the time.
 
     :param maze_id: the Gymnasium-Robotics maze, e.g. ``"AntMaze_UMaze-v5"``.
     :param n_goals: desired goals per episode.
