@@ -176,6 +176,14 @@ def test_the_ants_subgoals_may_leave_out_the_speeds() -> None:
         gym.make(ANT_UMAZE, subgoal_speeds="no")
 
 
+def test_the_ants_frame_skip_passes_through_with_its_step_limit() -> None:
+    env = gym.make(ANT_UMAZE, n_goals=2, frame_skip=15, max_steps_per_goal=234)
+    ant = env.unwrapped.goal_env.unwrapped.ant_env
+    assert ant.frame_skip == 15 and ant.dt == pytest.approx(0.15)
+    assert env.unwrapped.max_episode_steps == 2 * 234
+    sb3_check_env(env)
+
+
 def test_without_gymnasium_robotics_the_ids_say_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "gymnasium_robotics", None)  # import fails as if not installed
     with pytest.raises(gym.error.DependencyNotInstalled, match=r"sb3_hrlmg\[robotics\]"):
