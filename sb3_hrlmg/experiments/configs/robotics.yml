@@ -143,6 +143,20 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
+  hrlmg_antmaze_umaze_n2_fs15:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s (1M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 2, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  sac_her_antmaze_umaze_n1_fs15:
+    algo: sac_her
+    label: SAC + HER, the ant acting every 0.15 s (1M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    protocol: {max_steps: 1000000}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
