@@ -315,6 +315,15 @@ def test_levels_command_reports_each_level_on_the_maze(capsys: pytest.CaptureFix
     assert sum("proposes" in line for line in lines) == 5
 
 
+def test_levels_command_stops_walking_where_an_episode_ends(capsys: pytest.CaptureFixture[str]) -> None:
+    # an episode of 12 steps ends during the first subgoal trials and the walk after the proposals
+    short_episodes = ["--env", "PointMultiGoal-v0", "--env-kwargs", '{"max_episode_steps": 12}']
+    main(["levels", "--model", str(POINT), *short_episodes, "--trials", "3", "--min-dist", "0.5", "--max-dist", "2"])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("bottom level: reached") and "of 3 subgoals" in lines[0]
+    assert lines[-1] == "  (the episode ended: its goals reached, a fall, or its step limit)"
+
+
 # ------------------------------------------------------------------ layout
 def test_an_open_room_has_no_detour_and_a_perfect_maze_does() -> None:
     room = layout.layout_stats("room", m=3, episodes=50, n_goals=2, seed=0, maze_seed=0)

@@ -151,9 +151,11 @@ def run(args: argparse.Namespace) -> None:
         trials += 1
         for _ in range(model.horizon or 1):
             action, _ = bottom.act(obs["observation"], subgoal, explore=False, rng=rng)
-            obs, *_ = env.step(action)
+            obs, _, terminated, truncated, _ = env.step(action)
             if goal_spec.subgoal_test(goal_spec.subgoal_projection(obs["observation"]), subgoal):
                 hits += 1
+                break
+            if terminated or truncated:  # the walk ended the episode (its last goal reached, a fall): a miss
                 break
     print(
         f"bottom level: reached {hits} of {trials} subgoals {args.min_dist:g} to {args.max_dist:g} away "
@@ -168,7 +170,11 @@ def run(args: argparse.Namespace) -> None:
     obs, _ = env.reset(seed=args.seed)
     goal = obs["desired_goals"][0]
     print(f"upper level towards goal 0 at {np.round(goal, 2)} (deterministic):")
+    ended = False
     for _ in range(5):
+        if ended:
+            print("  (the episode ended: its goals reached, a fall, or its step limit)")
+            break
         achieved = goal_spec.subgoal_projection(obs["observation"])
         allowed = model.actuator.reachable_cells(model.actuator.n_levels - 1, obs["observation"])
         proposal, _ = top.act(
@@ -177,4 +183,7 @@ def run(args: argparse.Namespace) -> None:
         print(f"  at {np.round(obs['achieved_goal'], 2)} proposes {np.round(proposal, 2)}")
         for _ in range(model.horizon or 1):
             action, _ = bottom.act(obs["observation"], np.asarray(proposal), explore=False, rng=rng)
-            obs, *_ = env.step(action)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                ended = True
+                break
