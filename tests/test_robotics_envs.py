@@ -168,7 +168,7 @@ def test_the_ants_subgoals_may_leave_out_the_speeds() -> None:
     state, _ = env.reset(seed=0)
     subgoal = spec.subgoal_projection(state["observation"])
     moving = subgoal.copy()
-    assert spec.subgoal_test(subgoal, moving)  # any speed: the speeds are not part of the subgoal
+    assert spec.subgoal_test(subgoal, moving)  # a state's own (x, y, z) passes; no speed entry to match
     moving[2] += 0.3  # beyond the torso height's 0.2
     assert not spec.subgoal_test(subgoal, moving)
     sb3_check_env(env)
