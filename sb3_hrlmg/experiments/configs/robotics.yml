@@ -74,6 +74,23 @@ groups:
     env_kwargs: {n_goals: 2}
     hyperparams: {max_updates_per_step: 0.1, free_space_subgoals: true}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the third lever (the loops of the upper level, a policy still moving between test batches of 0.80-1.00):
+  # more updates. The cap of 0.1 per step binds once episodes are short (a 150-step episode gets 15 of
+  # its 40); here 80 per episode, at most 0.3 per step: 2-3 times the updates, 1 and 2 goals
+  hrlmg_pointmaze_medium_n1_u3:
+    algo: hrlmg
+    label: HRL-MG, 80 updates per episode, at most 0.3 per step
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 1}
+    hyperparams: {gradient_steps: 80, max_updates_per_step: 0.3}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  hrlmg_pointmaze_medium_n2_u3:
+    algo: hrlmg
+    label: HRL-MG, 80 updates per episode, at most 0.3 per step
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 2}
+    hyperparams: {gradient_steps: 80, max_updates_per_step: 0.3}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   hac_pointmaze_medium_n1:
     algo: hac
     label: HAC, the package's earlier defaults
@@ -141,6 +158,16 @@ groups:
     label: HRL-MG, the ant acting every 0.15 s (1M actions = 3M maze steps)
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the 15-frame ant with the second lever: subgoals (x, y, z) without the torso's speeds, tested within
+  # (0.45, 0.45, 0.2); of the 15-frame cell's final model's 25 failed episodes 16 ran out of time, and its
+  # bottom level reaches 41% of subgoals 0.5-2 away: a subgoal reached at any speed is an easier task for it
+  hrlmg_antmaze_umaze_n1_fs15_nospeed:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, subgoals without speeds
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234, subgoal_speeds: false}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
