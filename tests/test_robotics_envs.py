@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -242,7 +243,12 @@ def test_the_walls_diagnosis_counts_proposals_inside_walls() -> None:
     )
     report = wall_report([record], maze, top_level=0, tail=5)
     assert report["top_proposals_in_walls"] == 0.5 and report["failures_stuck_in_1_or_2_cells"] == 1
-    assert report["failures"] == [{"cells_in_tail": 1, "distance_to_next_goal": round(float(np.hypot(2, 2)), 2)}]
+    ending = {"cells_in_tail": 1, "distance_to_next_goal": round(float(np.hypot(2, 2)), 2), "end_cell": [1, 1]}
+    assert report["failures"] == [{**ending, "fell_over": None}]
+    assert report["failures_by_end_cell"] == [[[1, 1], 1]] and report["failures_fell_over"] is None
+    fallen = dataclasses.replace(record, fell_over=True)
+    report = wall_report([record, fallen], maze, top_level=0, tail=5)
+    assert report["failures_by_end_cell"] == [[[1, 1], 2]] and report["failures_fell_over"] == 1
 
 
 def test_the_mazes_free_space_is_their_free_cells_kept_off_the_walls() -> None:

@@ -6,7 +6,8 @@ upper level proposes the same again from the same place. This diagnosis plays a 
 deterministic test episodes on a ``sb3_hrlmg/PointMaze_*`` / ``sb3_hrlmg/AntMaze_*`` id and reports, over all
 episodes and over the failed ones: the share of the top level's proposals whose (x, y) lies in a wall cell,
 and per failed episode the maze cells it visited in its last ``--tail`` steps (1-2: stuck in place, more:
-circling) and how far it ended from its next goal::
+circling), how far it ended from its next goal, the cell it ended in and whether it fell over (the ant;
+``None`` where the environment does not report falls), and the failures counted per end cell::
 
     python -m sb3_hrlmg.diagnose walls --env sb3_hrlmg/PointMaze_Medium-v3 --n-goals 1 --episodes 100 --seed 5 \\
         --model results/reproduce/robotics/hrlmg_pointmaze_medium_n1_s0/final_model_seed0.zip
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -50,19 +52,33 @@ def wall_report(records: list[EpisodeRecord], maze: Any, top_level: int, tail: i
         return None if not proposals else sum(_in_wall(maze, np.asarray(sg)) for sg in proposals) / len(proposals)
 
     failures = [record for record in records if not record.success]
-    endings = []
+    endings: list[dict[str, Any]] = []
     for record in failures:
         path = np.asarray(record.path)  # (length + 1, 2)
         cells = {tuple(int(v) for v in maze.cell_xy_to_rowcol(xy)) for xy in path[-(tail + 1) :]}
         pending = [goal for goal, done in zip(record.goals, record.reached, strict=True) if not done]
         distance = float(np.linalg.norm(path[-1] - np.asarray(pending[0])[:2])) if pending else 0.0
-        endings.append({"cells_in_tail": len(cells), "distance_to_next_goal": round(distance, 2)})
+        end_cell = [int(v) for v in maze.cell_xy_to_rowcol(path[-1])]
+        endings.append(
+            {
+                "cells_in_tail": len(cells),
+                "distance_to_next_goal": round(distance, 2),
+                "end_cell": end_cell,
+                "fell_over": record.fell_over,
+            }
+        )
+    # where the failures end, most frequent cell first: one cell holding most of them is a place the
+    # hierarchy cannot pass (a wall's corner), failures spread over the maze are the levels' skill
+    end_cells: Counter[tuple[int, ...]] = Counter(tuple(ending["end_cell"]) for ending in endings)
+    falls = [ending["fell_over"] for ending in endings if ending["fell_over"] is not None]
     return {
         "episodes": len(records),
         "success_rate": 1.0 - len(failures) / len(records),
         "top_proposals_in_walls": wall_share(records),
         "top_proposals_in_walls_failed": wall_share(failures),
         "failures_stuck_in_1_or_2_cells": sum(ending["cells_in_tail"] <= 2 for ending in endings),
+        "failures_fell_over": sum(falls) if falls else None,
+        "failures_by_end_cell": [[list(cell), count] for cell, count in end_cells.most_common()],
         "failures": endings,
     }
 
