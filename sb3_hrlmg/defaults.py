@@ -36,6 +36,26 @@ class PerGoal:
 #: episodes can take), since ``learn`` counts steps.
 DEFAULT_TRAINING_EPISODES = 2_000
 
+#: the Gymnasium-Robotics mazes that ``sb3_hrlmg.envs`` registers with n goals (the ``robotics`` extra)
+MAZE_NAMES = ("UMaze", "Open", "Medium", "Large")
+POINT_MAZE_IDS = tuple(f"sb3_hrlmg/PointMaze_{name}-v3" for name in MAZE_NAMES)
+ANT_MAZE_IDS = tuple(f"sb3_hrlmg/AntMaze_{name}-v5" for name in MAZE_NAMES)
+
+# HRL-MG on the Gymnasium-Robotics mazes: the settings every robotics cell of the results page ran with
+# (sb3_hrlmg/experiments/configs/robotics.yml). At most 0.1 updates per level per primitive step, the
+# maze's rule (ablation M4): a successful point-maze episode of 150 steps would otherwise cost 40. On the
+# ant, which falls over under random whole-range torques in 98% of 500-step episodes and cannot get up
+# (benchmarks/ant_falls.py): half-range torques (20% falls), training episodes that end on a fall, and
+# deterministic torques at 0.6 (on a first AntMaze model test falls 60% -> none at the same success,
+# results/reproduce/robotics/antmaze_test_torques.json)
+_POINT_MAZE_HRLMG: Mapping[str, Any] = {"max_updates_per_step": 0.1}
+_ANT_MAZE_HRLMG: Mapping[str, Any] = {
+    "max_updates_per_step": 0.1,
+    "terminate_on_fall": True,
+    "primitive_action_scale": 0.5,
+    "deterministic_action_scale": 0.6,
+}
+
 #: values of the environment-dependent arguments where the environment has no entry below
 GENERIC_DEFAULTS: Mapping[str, Mapping[str, Any]] = {
     # null_subgoal_redraws: beyond the paper for HRL-MG (the stalls of ablation A1 on the results page); the HAC
@@ -92,6 +112,8 @@ ENVIRONMENT_DEFAULTS: Mapping[str, Mapping[str, Mapping[str, Any]]] = {
         # are short, where a converged policy's 20-step episodes made learn 3.4x slower per step
         # (the results page, ablation M4); every Fig. 4 room cell of HRL-MG ran with it
         "Maze2DMultiGoal-v0": {"batch_size": 256, "max_updates_per_step": 0.1},
+        **{env_id: _POINT_MAZE_HRLMG for env_id in POINT_MAZE_IDS},
+        **{env_id: _ANT_MAZE_HRLMG for env_id in ANT_MAZE_IDS},
     },
     # HAC's published ant tasks, per goal (docs/hac_audit.md, items 26 and 27): no updates in the first 25
     # (reacher) / 30 (four rooms) episodes of 500 / 700 steps, a bottom level that keeps about its last

@@ -14,9 +14,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hrlmg import HAC, HRLMG
 from sb3_hrlmg.defaults import (
+    ANT_MAZE_IDS,
     DEFAULT_TRAINING_EPISODES,
     ENVIRONMENT_DEFAULTS,
     GENERIC_DEFAULTS,
+    POINT_MAZE_IDS,
     PerGoal,
     environment_defaults,
 )
@@ -61,6 +63,31 @@ def test_environment_defaults_apply_unless_given() -> None:
     assert (HAC("Maze2DMultiGoal-v0").gradient_steps, HAC("Maze2DMultiGoal-v0").batch_size) == (40, 1024)
     assert HRLMG("Maze2DMultiGoal-v0", gradient_steps=3).gradient_steps == 3
     assert HAC(gym.make("AntFourRoomsMultiGoal-v0", n_goals=1)).learning_starts == 21_000
+
+
+def test_the_robotics_mazes_defaults_cover_every_registered_maze() -> None:
+    import sb3_hrlmg
+
+    assert set(POINT_MAZE_IDS) | set(ANT_MAZE_IDS) == set(sb3_hrlmg.envs.ROBOTICS_ENV_IDS)
+    ant = environment_defaults("HRLMG", ANT_MAZE_IDS[0])
+    assert (ant["primitive_action_scale"], ant["deterministic_action_scale"], ant["terminate_on_fall"]) == (
+        0.5,
+        0.6,
+        True,
+    )
+    # HAC stays as published: none of HRL-MG's additions on the mazes
+    assert "primitive_action_scale" not in environment_defaults("HAC", ANT_MAZE_IDS[0])
+
+
+def test_an_ant_maze_model_takes_the_mazes_defaults_unless_given() -> None:
+    pytest.importorskip("gymnasium_robotics")
+    settings = HRLMG(ANT_MAZE_IDS[0]).actuator_settings
+    assert (settings.primitive_action_scale, settings.deterministic_action_scale) == (0.5, 0.6)
+    assert settings.terminate_on_fall and settings.max_updates_per_step == 0.1
+    given = HRLMG(ANT_MAZE_IDS[0], primitive_action_scale=1.0, terminate_on_fall=False).actuator_settings
+    assert (given.primitive_action_scale, given.terminate_on_fall) == (1.0, False)
+    assert HAC(ANT_MAZE_IDS[0]).actuator_settings.primitive_action_scale == 1.0
+    assert HRLMG("PointMultiGoal-v0").actuator_settings.primitive_action_scale == 1.0
 
 
 @pytest.mark.parametrize("algo", algorithm_names(hierarchical=True))

@@ -62,8 +62,10 @@ Maze2DMultiGoal-v0:
 # Gymnasium-Robotics' mazes with n goals (the `robotics` extra; sb3_hrlmg.envs.robotics), 1 goal: the
 # maze's own task. The settings of the robotics experiment (sb3_hrlmg/experiments/configs/robotics.yml):
 # at most 0.1 updates per level per primitive step (short successful episodes would cost several times
-# the steps otherwise), and on the ant training episodes that end on a fall and torques of half the
-# motors' range (the Gymnasium ant falls over under random full-range torques: benchmarks/ant_falls.py).
+# the steps otherwise), and on the ant training episodes that end on a fall, torques of half the motors'
+# range (the Gymnasium ant falls over under random full-range torques: benchmarks/ant_falls.py) and
+# deterministic torques at 0.6 of that. The same values are HRLMG's defaults for these ids
+# (sb3_hrlmg.defaults).
 
 sb3_hrlmg/PointMaze_UMaze-v3:
   n_timesteps: !!float 1e6
@@ -101,6 +103,7 @@ sb3_hrlmg/AntMaze_UMaze-v5:
   max_updates_per_step: 0.1
   terminate_on_fall: true
   primitive_action_scale: 0.5
+  deterministic_action_scale: 0.6
 
 sb3_hrlmg/AntMaze_Open-v5:
   n_timesteps: !!float 3e6
@@ -110,6 +113,7 @@ sb3_hrlmg/AntMaze_Open-v5:
   max_updates_per_step: 0.1
   terminate_on_fall: true
   primitive_action_scale: 0.5
+  deterministic_action_scale: 0.6
 
 sb3_hrlmg/AntMaze_Medium-v5:
   n_timesteps: !!float 3e6
@@ -119,6 +123,7 @@ sb3_hrlmg/AntMaze_Medium-v5:
   max_updates_per_step: 0.1
   terminate_on_fall: true
   primitive_action_scale: 0.5
+  deterministic_action_scale: 0.6
 
 sb3_hrlmg/AntMaze_Large-v5:
   n_timesteps: !!float 3e6
@@ -128,3 +133,4 @@ sb3_hrlmg/AntMaze_Large-v5:
   max_updates_per_step: 0.1
   terminate_on_fall: true
   primitive_action_scale: 0.5
+  deterministic_action_scale: 0.6

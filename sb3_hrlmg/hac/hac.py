@@ -100,7 +100,8 @@ class HAC(HierarchicalAlgorithm):
     :param redraw_without_progress: redraw when the level below made no progress; ``None``: the default.
     :param free_space_subgoals: move each continuous proposal to the nearest point of the environment's
         free space (``goal_spec.subgoal_free_space``); ``None``: the environment's default.
-    :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in (0, 1].
+    :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in
+        (0, 1]; ``None``: the default.
     :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
     :param terminate_on_fall: training episodes end, as failures, when the robot falls; ``None``: the default.
     :param her_ratio: share of the levels' samples relabelled with hindsight goals (HAC's 2 of 3 copies).
@@ -171,7 +172,7 @@ class HAC(HierarchicalAlgorithm):
         null_subgoal_redraw_noise: str = "exploration",
         redraw_without_progress: bool | None = None,
         free_space_subgoals: bool | None = None,
-        primitive_action_scale: float = 1.0,
+        primitive_action_scale: float | None = None,
         deterministic_action_scale: float | None = None,
         terminate_on_fall: bool | None = None,
         her_ratio: float = 0.6667,

@@ -482,6 +482,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
     def _primitive_action_space(self) -> spaces.Space:
         """The bottom level's action space: the environment's, a ``Box`` shrunk about its centre by
         ``primitive_action_scale``."""
+        assert self.actuator_settings.primitive_action_scale is not None, "resolve() gives it a value"
         scale = float(self.actuator_settings.primitive_action_scale)
         space = self.action_space
         if scale == 1.0 or not isinstance(space, spaces.Box):

@@ -47,6 +47,7 @@ RESOLVED_FIELDS = (
     "null_subgoal_redraws",
     "redraw_without_progress",
     "free_space_subgoals",
+    "primitive_action_scale",
     "deterministic_action_scale",
     "terminate_on_fall",
     *GRID_OPTIONS,
@@ -215,7 +216,11 @@ class ActuatorSettings:
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
         of their test episodes, and 2-6% with their torques scaled by 0.8 at test time
-        (``python -m sb3_hrlmg.diagnose falls proxy``; the results page, ablations A6 and A2).
+        (``python -m sb3_hrlmg.diagnose falls proxy``; the results page, ablations A6 and A2). The
+        Gymnasium-Robotics ant (gear 150) falls over under uniformly random torques in 98% of 500-step
+        episodes at the whole range, 20% at half (``benchmarks/ant_falls.py``). ``None``: the environment's
+        value in ``sb3_hrlmg.defaults`` (HRL-MG on the ``sb3_hrlmg/AntMaze_*`` ids 0.5; 1.0 where none is
+        listed).
     :param deterministic_action_scale: in prediction with ``deterministic=True`` (the protocol's test
         episodes), a continuous bottom level scales its actions about the action box's centre by this
         factor, in (0, 1] (beyond the paper; training is unchanged). Why: in training the bottom level
@@ -284,7 +289,7 @@ class ActuatorSettings:
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool | None = None
     free_space_subgoals: bool | None = None
-    primitive_action_scale: float = 1.0
+    primitive_action_scale: float | None = None
     deterministic_action_scale: float | None = None
     terminate_on_fall: bool | None = None
     her_ratio: float = 0.8
@@ -349,7 +354,7 @@ class ActuatorSettings:
             raise ValueError(f"terminate_on_fall must be None, True or False, got {self.terminate_on_fall!r}")
         for name in ("primitive_action_scale", "deterministic_action_scale"):
             scale = getattr(self, name)
-            if scale is None and name == "deterministic_action_scale":
+            if scale is None:
                 continue
             if isinstance(scale, bool) or not isinstance(scale, int | float | np.number) or not 0.0 < scale <= 1.0:
                 raise ValueError(f"{name} must be a number in (0, 1], got {scale!r}")
@@ -569,6 +574,9 @@ class ActuatorSettings:
             redraw_without_progress=bool(settings.redraw_without_progress),
             # a listed default needs the environment's free space too; without one the setting means nothing
             free_space_subgoals=bool(settings.free_space_subgoals) and goal_spec.subgoal_free_space is not None,
+            primitive_action_scale=(
+                1.0 if settings.primitive_action_scale is None else float(settings.primitive_action_scale)
+            ),
             deterministic_action_scale=(
                 1.0 if settings.deterministic_action_scale is None else float(settings.deterministic_action_scale)
             ),
