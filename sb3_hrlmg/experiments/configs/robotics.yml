@@ -170,6 +170,15 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234, subgoal_speeds: false}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the next lever on the 15-frame ant (its bottom level reaches 24-41% of subgoals 0.5-2 away, 55% given 32
+  # actions or more): the levels learn with TD3 (twin critics, delayed and smoothed targets) instead of DDPG
+  hrlmg_antmaze_umaze_n1_fs15_td3:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, levels learning with TD3
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, level_algorithm: td3}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
