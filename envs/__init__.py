@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from sb3_hrlmg.defaults import ANT_MAZE_IDS, POINT_MAZE_IDS
 from sb3_hrlmg.envs.core import FreeSpace, GoalSpec, GoalTest, GoalTestMode, MultiGoalTracker, Projection
 
 #: Environment id -> entry point. Every id is versioned.
@@ -21,9 +22,9 @@ ENV_ENTRY_POINTS: dict[str, str] = {
 }
 
 #: Gymnasium-Robotics maze ids with n goals -> the maze each wraps (``n_goals=1``: the maze's own task).
+#: The ids are listed once, in ``sb3_hrlmg.defaults``, beside HRL-MG's defaults for them.
 ROBOTICS_ENV_IDS: dict[str, str] = {
-    **{f"sb3_hrlmg/PointMaze_{name}-v3": f"PointMaze_{name}-v3" for name in ("UMaze", "Open", "Medium", "Large")},
-    **{f"sb3_hrlmg/AntMaze_{name}-v5": f"AntMaze_{name}-v5" for name in ("UMaze", "Open", "Medium", "Large")},
+    env_id: env_id.removeprefix("sb3_hrlmg/") for env_id in (*POINT_MAZE_IDS, *ANT_MAZE_IDS)
 }
 
 

@@ -36,7 +36,8 @@ class PerGoal:
 #: episodes can take), since ``learn`` counts steps.
 DEFAULT_TRAINING_EPISODES = 2_000
 
-#: the Gymnasium-Robotics mazes that ``sb3_hrlmg.envs`` registers with n goals (the ``robotics`` extra)
+#: the Gymnasium-Robotics mazes that ``sb3_hrlmg.envs`` registers with n goals (the ``robotics`` extra): the
+#: one list of their ids, which ``sb3_hrlmg.envs.ROBOTICS_ENV_IDS`` maps to the mazes they wrap
 MAZE_NAMES = ("UMaze", "Open", "Medium", "Large")
 POINT_MAZE_IDS = tuple(f"sb3_hrlmg/PointMaze_{name}-v3" for name in MAZE_NAMES)
 ANT_MAZE_IDS = tuple(f"sb3_hrlmg/AntMaze_{name}-v5" for name in MAZE_NAMES)
