@@ -179,6 +179,15 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, level_algorithm: td3}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the lever after TD3 (rejected, G5): wider networks for the levels than HAC's 3 x 64, the width SB3's
+  # MuJoCo settings use; the bottom level of the 15-frame cells reaches 24-41% of subgoals 0.5-2 away
+  hrlmg_antmaze_umaze_n1_fs15_wide:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, levels of 2 x 256 units
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, net_arch: [256, 256]}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
