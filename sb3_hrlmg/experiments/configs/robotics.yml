@@ -188,6 +188,18 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, net_arch: [256, 256]}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the lever after the widths: torques that rarely fell the ant. The package's HAC ant (gear 16, 0.3 s per
+  # action) never falls under random torques, on which its bottom level learns (68% of subgoals 0.5-2 away);
+  # the Gymnasium ant (gear 150) at 0.4 of its range falls in 22% of random 234-action episodes at 15
+  # frames, at 0.3 in 6% (benchmarks/results/ant_falls_frame_skip15.json): 0.25 is still 2.3 times the
+  # HAC ant's torque
+  hrlmg_antmaze_umaze_n1_fs15_t25:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, torques 0.25
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.25, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
