@@ -200,6 +200,16 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.25, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the lever after the torques: more updates per action. The 15-frame cells made 0.24 per level and action
+  # (23 per training episode of about 97 actions, HAC's 40 per episode cut by the cap of 0.3 per action);
+  # the reacher makes 80 per episode. Here 80 per episode, at most 0.6 per action
+  hrlmg_antmaze_umaze_n1_fs15_u80:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, 80 updates per episode, at most 0.6 per action
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {gradient_steps: 80, max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
