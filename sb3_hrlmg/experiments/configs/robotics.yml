@@ -210,6 +210,19 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {gradient_steps: 80, max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the 15-frame lever carried to the package's HAC ant's 0.3 s per action: 30 frames, the maze's 35 s per
+  # goal kept (117 actions, so H = 11 = 3.3 s per subgoal), torques 0.3: random ones fall the ant in 20% of
+  # 117-action episodes (0.4: 50%, 0.25: 6%; `python benchmarks/ant_falls.py --steps 117 --env-kwargs
+  # '{"frame_skip": 30, "max_steps_per_goal": 117}' --only-antmaze --scales 0.4 0.3 0.25`,
+  # benchmarks/results/ant_falls_frame_skip30.json), as the 15-frame cells' 0.4 did (22%). The same updates
+  # per simulated second (0.6 per action) and the same 3M maze steps (0.5M actions)
+  hrlmg_antmaze_umaze_n1_fs30:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.3 s (0.5M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117}
+    hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 500000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
