@@ -15,7 +15,7 @@ import pytest
 
 from sb3_hrlmg import HRLMG, QLearning
 from sb3_hrlmg.analysis.evaluation import EpisodeRecord
-from sb3_hrlmg.diagnose import DIAGNOSES, goal_chain, layout, stalls, upper_choices
+from sb3_hrlmg.diagnose import DIAGNOSES, goal_chain, layout, stalls, upper_choices, windows
 from sb3_hrlmg.diagnose import falls as fall_diagnosis
 from sb3_hrlmg.diagnose.__main__ import build_parser, main
 from sb3_hrlmg.diagnose.common import load_hierarchy
@@ -30,7 +30,7 @@ def test_help_lists_every_diagnosis_with_one_line(capsys: pytest.CaptureFixture[
         main(["--help"])
     assert exit_.value.code == 0
     listing = capsys.readouterr().out
-    for name in ("goal-chain", "upper-choices", "falls", "stalls", "levels", "layout", "walls"):
+    for name in ("goal-chain", "upper-choices", "falls", "stalls", "levels", "layout", "walls", "windows"):
         assert name in DIAGNOSES and f"    {name}" in listing
     with pytest.raises(SystemExit):
         main(["no-such-diagnosis"])
@@ -372,3 +372,50 @@ def test_with_two_goals_the_tour_takes_the_shorter_order() -> None:
     assert any(b < t for b, t in zip(best, listed, strict=True))  # the draws hold episodes where the order matters
     assert row["tour_mean"] == pytest.approx(np.mean(best))
     assert row["tour_mean"] < np.mean(listed)
+
+
+# ------------------------------------------------------------------ windows
+def write_curve(folder: Path, seed: int, points: list[tuple[int, float]]) -> Path:
+    """A batch-protocol curve of (timesteps, success_rate) rows in ``folder`` (its falls a tenth of the success)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"curve_seed{seed}.jsonl"
+    rows = [
+        {"batch": b + 1, "timesteps": t, "success_rate": s, "fell_over_rate": s / 10} for b, (t, s) in enumerate(points)
+    ]
+    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    return path
+
+
+def test_window_means_average_each_window_and_mark_the_empty_ones() -> None:
+    rows = [
+        {"batch": i, "timesteps": t, "success_rate": s} for i, (t, s) in enumerate([(50, 0.2), (99, 0.4), (250, 1.0)])
+    ]
+    assert windows.window_means(rows, window=100, upto=400) == [(pytest.approx(0.3), 2), None, (1.0, 1), None]
+    # a row past upto is left out; a window cut by upto still counts
+    assert windows.window_means(rows, window=100, upto=150) == [(pytest.approx(0.3), 2), None]
+    with pytest.raises(ValueError, match="upto >= window"):
+        windows.window_means(rows, window=100, upto=50)
+    with pytest.raises(ValueError, match="no 'goals_reached'"):
+        windows.window_means(rows, window=100, upto=400, metric="goals_reached")
+
+
+def test_windows_command_prints_one_row_per_seed_and_writes_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_curve(tmp_path / "lever_s0", 0, [(10_000, 0.0), (60_000, 0.5), (120_000, 1.0)])
+    baseline = write_curve(tmp_path / "baseline", 1, [(30_000, 0.25)])
+    write_curve(tmp_path / "baseline", 2, [(30_000, 0.75), (150_000, 0.5)])
+    out = tmp_path / "windows.json"
+    main(["windows", str(tmp_path / "lever_s0"), str(baseline.parent), "--window", "100000", "--upto", "200000",
+          "--json", str(out)])  # fmt: skip
+    table = capsys.readouterr().out
+    assert "| lever_s0 | seed0 | 0.25 (2) | 1.00 (1) | 3 (120,000) | 0.05 |" in table
+    assert "| baseline | seed1 | 0.25 (1) | - | 1 (30,000) | 0.03 |" in table
+    assert "| baseline | seed2 | 0.75 (1) | 0.50 (1) |" in table
+    rows = json.loads(out.read_text())["rows"]
+    assert [row["seed"] for row in rows] == ["seed0", "seed1", "seed2"]
+    with pytest.raises(SystemExit):
+        main(["windows", str(tmp_path / "missing")])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit):
+        main(["windows", str(tmp_path / "empty")])

@@ -1,4 +1,4 @@
-"""Diagnoses of trained models and of the tasks: where episodes are lost, and why.
+"""Diagnoses of trained models, of the tasks and of learning curves: where episodes are lost, and why.
 
 One command runs them all, ``python -m sb3_hrlmg.diagnose <name> [flags]`` (``--help`` lists them,
 ``<name> --help`` gives a diagnosis's flags). Each diagnosis is a module with
@@ -7,7 +7,7 @@ dict for use from Python (``goal_chain.chain_report(model, ...)``). Models are l
 :func:`~sb3_hrlmg.diagnose.common.load_hierarchy`, which reads their class from the file.
 
 >>> sorted(DIAGNOSES)
-['falls', 'goal-chain', 'layout', 'levels', 'stalls', 'upper-choices', 'walls']
+['falls', 'goal-chain', 'layout', 'levels', 'stalls', 'upper-choices', 'walls', 'windows']
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ DIAGNOSES: dict[str, str] = {
     "levels": "levels",
     "layout": "layout",
     "walls": "walls",
+    "windows": "windows",
 }
 
 __all__ = ["DIAGNOSES"]

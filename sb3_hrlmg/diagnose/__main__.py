@@ -16,7 +16,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The command line: one sub-command per diagnosis, its one-line help the first line of its docstring."""
     parser = argparse.ArgumentParser(
         prog="python -m sb3_hrlmg.diagnose",
-        description="Diagnoses of trained models and of the tasks: where episodes are lost, and why.",
+        description=(
+            "Diagnoses of trained models, of the tasks and of learning curves: where episodes are lost, and why."
+        ),
     )
     commands = parser.add_subparsers(dest="diagnosis", required=True, metavar="<name>")
     for name, module_name in DIAGNOSES.items():
