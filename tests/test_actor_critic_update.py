@@ -106,3 +106,33 @@ def test_a_level_with_a_learned_features_extractor_takes_td3s_own_update(monkeyp
     monkeypatch.setattr(level.model, "train", lambda gradient_steps, batch_size: calls.append(gradient_steps))
     level._train_actor_critic(2, 16)
     assert calls == [2]
+
+
+def test_action_l2_shrinks_the_bottom_levels_actions_and_leaves_the_upper_levels_loss() -> None:
+    # the same minibatches with and without the penalty: with a heavy one the bottom level's actor
+    # proposes smaller actions than without it; the upper level (subgoal positions) takes no penalty
+    env = gym.make("PointMultiGoal-v0", n_goals=2, max_episode_steps=100)
+    model = HRLMG(env, seed=0, learning_starts=10**9, buffer_size=5_000, action_l2=50.0)
+    assert model.bottom.config.action_l2 == 50.0 and model.upper.config.action_l2 == 0.0
+    model.learn(600)
+    level = model.bottom
+    steps, batch_size = 20, 64
+    batches = [level.buffer.sample(batch_size) for _ in range(steps)]
+    observations = concatenate_samples(batches).observations
+    start = _state(level)
+
+    def mean_square_action_after(weight: float) -> float:
+        _restore(level, start)
+        level.config.action_l2 = weight
+        level.buffer.sample = lambda size, env=None: concatenate_samples(batches)  # type: ignore[method-assign]
+        level._train_actor_critic(steps, batch_size)
+        with th.no_grad():
+            actions = level.model.policy.actor(observations)  # (steps * batch_size, action_dim), in [-1, 1]
+        return float(actions.pow(2).mean())
+
+    assert mean_square_action_after(50.0) < 0.5 * mean_square_action_after(0.0)
+
+
+def test_action_l2_on_a_discrete_bottom_level_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"action_l2 > 0 .*discrete actions"):
+        HRLMG(gym.make("Maze2DMultiGoal-v0", m=0, layout="room"), action_l2=1.0)

@@ -86,6 +86,7 @@ BAD_VALUES = [
     ("top_buffer_size", 0, "integer >= 1"),
     ("torch_num_threads", 0, "integer >= 1, or None"),
     ("hindsight_across_subgoals", "yes", "True or False"),
+    ("action_l2", -1.0, "a finite number >= 0"),
 ]
 
 

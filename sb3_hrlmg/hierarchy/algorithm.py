@@ -471,7 +471,7 @@ class HierarchicalAlgorithm(SavedHierarchy):
             goal_spec.goal_space if top else goal_spec.subgoal_space,
             goal_spec.goal_test if top else goal_spec.subgoal_test,
             action_space,
-            settings.level_config(algorithm, top=top),
+            settings.level_config(algorithm, top=top, bottom=index == 0),
             device=self.device,
             seed=None if self.seed is None else self.seed + seed_offset,
             subgoal_cells=subgoal_cells,

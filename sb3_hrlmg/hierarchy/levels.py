@@ -114,6 +114,8 @@ class LevelConfig:
     :param redraw_noise: how a null proposal is drawn again: ``"exploration"`` (the level's exploration,
         uniform with ``random_action_prob``) or ``"gaussian"`` (the policy's output plus its Gaussian noise
         only, so a redraw stays near what the policy proposes).
+    :param action_l2: weight of the mean squared action (in the actor's ``[-1, 1]`` units) added to a
+        continuous level's actor loss; 0 leaves SB3's ``TD3.train`` loss.
     """
 
     algorithm: LevelAlgorithm | str = LevelAlgorithm.DDPG
@@ -133,6 +135,7 @@ class LevelConfig:
     learning_starts: int = 250
     null_subgoal_redraws: int = 0
     redraw_noise: str = "exploration"
+    action_l2: float = 0.0
 
     def __post_init__(self) -> None:
         self.algorithm = LevelAlgorithm(self.algorithm)
@@ -149,6 +152,8 @@ class LevelConfig:
                 raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
         if self.noise_std < 0:
             raise ValueError(f"noise_std must be >= 0, got {self.noise_std}")
+        if not self.action_l2 >= 0.0:
+            raise ValueError(f"action_l2 must be >= 0, got {self.action_l2}")
         check_learning_rate("learning_rate", self.learning_rate)
         check_net_arch("net_arch", self.net_arch)
         if self.buffer_size < 1:
@@ -232,6 +237,12 @@ class GoalLevel:
                 ),
             }
         self.model = self._make_model(device, seed)
+        if config.action_l2 > 0 and (self.discrete or not supports_actor_critic_updates(self.model)):  # type: ignore[arg-type]
+            kind = "discrete actions (DQN)" if self.discrete else "networks they do not handle"
+            raise ValueError(
+                f"level '{name}': action_l2 > 0 penalises a continuous level's actions in the package's DDPG/TD3 "
+                f"updates; this level has {kind}: use action_l2=0"
+            )
         self.buffer: GoalSequenceBuffer = self.model.replay_buffer  # type: ignore[assignment]
         self._key_order = list(self.view.observation_space.spaces.keys())  # type: ignore[attr-defined]
         # each entry's width in the network input (encoded or flat)
@@ -598,7 +609,7 @@ class GoalLevel:
             self.refresh_inference()
 
         return TrainingJob(
-            compute=lambda: actor_critic_updates(model, data, gradient_steps, batch_size),
+            compute=lambda: actor_critic_updates(model, data, gradient_steps, batch_size, self.config.action_l2),
             finish=finish,
             draws_torch_random=draws_target_noise(model),
         )

@@ -135,6 +135,10 @@ class ActuatorSettings:
     :param net_arch: hidden layers of every goal level's networks (HAC: 3 x 64).
     :param random_action_prob: share of uniformly random actions of the exploring levels.
     :param action_noise_std: Gaussian exploration noise, as a fraction of each action half-range.
+    :param action_l2: weight of the bottom level's mean squared primitive action (in its actor's
+        ``[-1, 1]`` units) added to that level's actor loss, as the DDPG of OpenAI's HER baselines does
+        (weight 1.0 there) against saturated, bang-bang torques; 0 (the paper's and HAC's DDPG) leaves
+        SB3's loss. Continuous primitive actions only (not the maze's DQN bottom level).
     :param subgoal_testing: enable HAC's subgoal testing.
     :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
     :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
@@ -272,6 +276,7 @@ class ActuatorSettings:
     net_arch: Sequence[int] = (64, 64, 64)
     random_action_prob: float = 0.3
     action_noise_std: float = 0.2
+    action_l2: float = 0.0
     subgoal_testing: bool = True
     subgoal_test_rate: float = 0.3
     subgoal_penalty: float | None = None
@@ -375,6 +380,8 @@ class ActuatorSettings:
             value = getattr(self, name)
             if not is_number(value) or not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+        if not is_number(self.action_l2) or not 0.0 <= self.action_l2 < np.inf:
+            raise ValueError(f"action_l2 must be a finite number >= 0, got {self.action_l2!r}")
         if self.critic_bound_mode not in ("target", "sigmoid"):
             raise ValueError(f"critic_bound_mode must be 'target' or 'sigmoid', got {self.critic_bound_mode!r}")
         if self.level_algorithm not in ("ddpg", "td3"):
@@ -590,9 +597,9 @@ class ActuatorSettings:
             raise ValueError("these settings are not resolved yet: call resolve() against the environment first")
         return self.horizon, self.subgoal_penalty, self.critic_bound
 
-    def level_config(self, algorithm: str, top: bool = False) -> LevelConfig:
+    def level_config(self, algorithm: str, top: bool = False, bottom: bool = False) -> LevelConfig:
         """The configuration of one goal level learning with ``algorithm`` ("ddpg", "td3" or "dqn"),
-        the top goal level or one below it."""
+        the top goal level or one below it, the bottom level (``action_l2``'s) or one above it."""
         _, _, critic_bound = self._resolved()
         assert self.buffer_size is not None, "resolve() gives buffer_size a value"
         return LevelConfig(
@@ -613,6 +620,8 @@ class ActuatorSettings:
             bound_mode=self.critic_bound_mode,
             null_subgoal_redraws=int(self.null_subgoal_redraws or 0),  # None: resolved to 0 without a default
             redraw_noise=self.null_subgoal_redraw_noise,
+            # a subgoal level's actions are positions: a penalty would pull its proposals to the box's centre
+            action_l2=float(self.action_l2) if bottom else 0.0,
         )
 
     def hierarchy(

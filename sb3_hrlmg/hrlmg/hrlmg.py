@@ -116,6 +116,10 @@ class HRLMG(HierarchicalAlgorithm):
     :param net_arch: hidden layers of every goal level's networks.
     :param random_action_prob: share of uniformly random actions of the exploring levels.
     :param action_noise_std: Gaussian exploration noise, as a fraction of each action half-range.
+    :param action_l2: weight of the bottom level's mean squared primitive action (in its actor's
+        ``[-1, 1]`` units) added to that level's actor loss, as the DDPG of OpenAI's HER baselines does
+        (weight 1.0 there) against saturated, bang-bang torques; 0 (the paper's and HAC's DDPG) leaves
+        SB3's loss. Continuous primitive actions only (not the maze's DQN bottom level).
     :param subgoal_testing: enable HAC's subgoal testing.
     :param subgoal_test_rate: probability that a proposed subgoal is tested (pursued without noise).
     :param subgoal_penalty: reward of a missed tested subgoal; ``None``: ``-horizon``.
@@ -206,6 +210,7 @@ class HRLMG(HierarchicalAlgorithm):
         net_arch: Sequence[int] = (64, 64, 64),
         random_action_prob: float = 0.3,
         action_noise_std: float = 0.2,
+        action_l2: float = 0.0,
         subgoal_testing: bool = True,
         subgoal_test_rate: float = 0.3,
         subgoal_penalty: float | None = None,

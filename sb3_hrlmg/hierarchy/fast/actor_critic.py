@@ -52,10 +52,14 @@ def _polyak(targets: list[th.Tensor], sources: list[th.Tensor], tau: float) -> N
 
 
 def actor_critic_updates(
-    model: TD3, data: DictReplayBufferSamples, gradient_steps: int, batch_size: int
+    model: TD3, data: DictReplayBufferSamples, gradient_steps: int, batch_size: int, action_l2: float = 0.0
 ) -> tuple[th.Tensor, th.Tensor]:
     """``TD3.train``'s ``gradient_steps`` updates of ``model`` on the rows of ``data``, ``batch_size``
     rows per update (``data`` holds ``gradient_steps * batch_size`` rows, in update order).
+
+    ``action_l2 > 0`` adds ``action_l2`` times the mean squared proposed action (the actor's tanh output,
+    in ``[-1, 1]``) to the actor's loss, as the DDPG of OpenAI's HER baselines does against saturated,
+    bang-bang actions; 0 computes ``TD3.train``'s loss exactly.
 
     Counts ``model._n_updates``; :func:`record_actor_critic_losses` logs what it returns, the critic
     losses ``(gradient_steps,)`` and the actor losses ``(n_actor_updates,)``.
@@ -102,6 +106,8 @@ def actor_critic_updates(
         if model._n_updates % model.policy_delay == 0:
             proposed = actor.mu(actor_features[rows])  # (b, action_dim)
             actor_loss = -bound(critic.q_networks[0](th.cat([critic_features[rows], proposed], dim=1))).mean()
+            if action_l2 > 0:
+                actor_loss = actor_loss + action_l2 * proposed.pow(2).mean()
             actor.optimizer.zero_grad()
             gradients = th.autograd.grad(actor_loss, actor_parameters)
             for parameter, gradient in zip(actor_parameters, gradients, strict=True):
