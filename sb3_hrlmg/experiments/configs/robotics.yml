@@ -233,6 +233,15 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 1.0}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the same with a tenth of the weight: at 1 the screen's ant neither fell nor walked (no falls, stalls 26%,
+  # its bottom level 15% at 0.41M actions, reproduce/robotics/antmaze_fs15_l2_batch19_falls.json)
+  hrlmg_antmaze_umaze_n1_fs15_l2w01:
+    algo: hrlmg
+    label: HRL-MG, the ant acting every 0.15 s, the bottom level's actions penalised (action_l2 0.1)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
+    hyperparams: {max_updates_per_step: 0.3, terminate_on_fall: true, primitive_action_scale: 0.4, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   # the same with 2 goals (468 actions per episode) and stock SB3 on the same ant (SAC + HER, its own torques)
   hrlmg_antmaze_umaze_n2_fs15:
     algo: hrlmg
