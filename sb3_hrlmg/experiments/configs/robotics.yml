@@ -256,6 +256,14 @@ groups:
     env: sb3_hrlmg/AntMaze_UMaze-v5
     env_kwargs: {n_goals: 1, frame_skip: 15, max_steps_per_goal: 234}
     protocol: {max_steps: 1000000}
+  # stock SB3 on the 30-frame ant of hrlmg_antmaze_umaze_n1_fs30: the same actions, budget and test protocol,
+  # SAC's own torques and no fall handling (what an SB3 user runs)
+  sac_her_antmaze_umaze_n1_fs30:
+    algo: sac_her
+    label: SAC + HER, the ant acting every 0.3 s (0.5M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117}
+    protocol: {max_steps: 500000}
   hrlmg_antmaze_umaze_n2:
     algo: hrlmg
     env: sb3_hrlmg/AntMaze_UMaze-v5
