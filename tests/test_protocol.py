@@ -122,6 +122,30 @@ def test_the_runners_share_of_the_cores_sets_training_threads_and_a_resume_takes
     assert read_rows(out)[-1]["hyperparams"]["training_threads"] == 2
 
 
+def test_a_stock_cell_trains_on_one_torch_thread_and_gives_the_caller_its_own_back(tmp_path: Path) -> None:
+    import torch as th
+
+    from sb3_hrlmg.experiments.protocol import STOCK_TORCH_THREADS
+
+    seen: list[int] = []
+    protocol = BatchProtocol(batch_episodes=2, test_episodes=1, max_batches=1)
+    previous = th.get_num_threads()
+    th.set_num_threads(2)
+    try:
+        stock = {"learning_starts": 0, "gradient_steps": 1, "batch_size": 32, "buffer_size": 5000}
+        # the fault hook runs between a checkpoint's writes, after the batch's updates and tests
+        train_cell("ddpg_her", "PointMultiGoal-v0", POINT, stock, 0, protocol, tmp_path / "ddpg",
+                   fault=lambda point: seen.append(th.get_num_threads()))  # fmt: skip
+        assert seen and set(seen) == {STOCK_TORCH_THREADS} and th.get_num_threads() == 2
+        # a hierarchy keeps torch's setting outside its learn (which sets its own torch_num_threads)
+        seen.clear()
+        train_cell("hrlmg", "PointMultiGoal-v0", POINT, HYPER, 0, protocol, tmp_path / "hrlmg",
+                   fault=lambda point: seen.append(th.get_num_threads()))  # fmt: skip
+        assert set(seen) == {2}
+    finally:
+        th.set_num_threads(previous)
+
+
 def test_training_environment_kwargs_leave_the_test_episodes_alone(tmp_path: Path) -> None:
     protocol = BatchProtocol(batch_episodes=2, test_episodes=2, max_batches=1)
     train_cell(

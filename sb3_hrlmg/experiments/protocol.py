@@ -47,7 +47,8 @@ import random
 import resource
 import subprocess
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -81,7 +82,7 @@ from sb3_hrlmg.experiments.checkpoints import (
 )
 from sb3_hrlmg.experiments.spec import TABLE_METRICS, BatchProtocol, Cell, CellResult, cell_folder, takes_argument
 from sb3_hrlmg.hierarchy.option_env import episode_step_limit
-from sb3_hrlmg.registry import algorithm_names, get_algorithm
+from sb3_hrlmg.registry import AlgorithmEntry, algorithm_names, get_algorithm
 
 
 def make_env(algo: str, env_id: str, env_kwargs: Mapping[str, Any]) -> gym.Env:
@@ -296,6 +297,29 @@ def _training_state(model: BaseAlgorithm) -> dict[str, Any]:
     return state
 
 
+#: torch's intra-op threads while a stock SB3 cell (DDPG, SAC, DQN + HER) trains and is tested: one, as
+#: each learner of the hierarchies (their ``torch_num_threads=1``), so that a baseline gets the compute they
+#: get. Torch's own default, a thread per core, oversubscribes a machine whose cores other runs share: on
+#: the 2-core machine beside a 2-process cell, 40 SAC updates (2 x 256 units, batch 256) took 9.3 s on 2
+#: threads and 2.0 s on 1.
+STOCK_TORCH_THREADS = 1
+
+
+@contextmanager
+def stock_torch_threads(entry: AlgorithmEntry) -> Iterator[None]:
+    """Torch on :data:`STOCK_TORCH_THREADS` threads for a stock SB3 algorithm's ``entry``, restored after;
+    nothing for a hierarchy, whose ``learn`` sets its own ``torch_num_threads``."""
+    if entry.hierarchical:
+        yield
+        return
+    previous = th.get_num_threads()
+    th.set_num_threads(STOCK_TORCH_THREADS)
+    try:
+        yield
+    finally:
+        th.set_num_threads(previous)
+
+
 def train_cell(
     algo: str,
     env_id: str,
@@ -364,7 +388,7 @@ def train_cell(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # one run per folder and seed: a second --resume on a folder in use is refused
-    with seed_lock(out, seed):
+    with seed_lock(out, seed), stock_torch_threads(entry):
         curve_path = out / f"curve_seed{seed}.jsonl"
         checkpoint = recover_checkpoint(out, seed) if resume else None
         if resume and checkpoint is None and curve_finished(out, seed, protocol):

@@ -701,24 +701,28 @@ class HierarchicalAlgorithm(SavedHierarchy):
         previous_threads = th.get_num_threads()
         if settings.torch_num_threads is not None:
             th.set_num_threads(settings.torch_num_threads)
-        callback.on_training_start(locals(), globals())
-        # numpy's BLAS on one thread for the whole call: every product of learn's is small (acting, the
-        # goal values, the updates) and held so anyway; set once here, the many nested holds cost nothing
-        with single_thread_blas():
-            try:
-                if self.n_actors:
-                    self._learn_with_actors(callback, log_interval, reset_num_timesteps)
-                else:
-                    self._rollout = self._new_rollout_state()
-                    while self.num_timesteps < total_timesteps:
-                        rollout = self.collect_rollouts(self.env, callback)
-                        # one training phase per finished episode; a collection cut short counts as one
-                        self._training_phases(self._phase_steps, log_interval)
-                        if not rollout.continue_training:
-                            break
-            finally:
-                self._rollout = None
-                th.set_num_threads(previous_threads)
+        try:
+            callback.on_training_start(locals(), globals())
+            # numpy's BLAS on one thread for the whole call: every product of learn's is small (acting, the
+            # goal values, the updates) and held so anyway; set once here, the many nested holds cost nothing
+            with single_thread_blas():
+                try:
+                    if self.n_actors:
+                        self._learn_with_actors(callback, log_interval, reset_num_timesteps)
+                    else:
+                        self._rollout = self._new_rollout_state()
+                        while self.num_timesteps < total_timesteps:
+                            rollout = self.collect_rollouts(self.env, callback)
+                            # one training phase per finished episode; a collection cut short counts as one
+                            self._training_phases(self._phase_steps, log_interval)
+                            if not rollout.continue_training:
+                                break
+                finally:
+                    self._rollout = None
+        finally:
+            # after the BLAS hold ends: numpy's OpenBLAS shares torch's OpenMP pool, and its restore sets
+            # the thread count it found on entry (torch_num_threads), over a restore made inside
+            th.set_num_threads(previous_threads)
         callback.on_training_end()
         return self
 
