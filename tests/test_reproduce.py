@@ -218,7 +218,20 @@ def test_qlearning_agents_are_estimated_at_their_measured_speed() -> None:
     # every measured pair is one of the registry's algorithms on a registered environment
     assert {algo for algo, _ in speeds.steps_per_second} <= set(ALGORITHMS)
     package_ids = {*sb3_hrlmg.ENV_ENTRY_POINTS, *sb3_hrlmg.envs.ROBOTICS_ENV_IDS}
-    assert {env_id for _, env_id in speeds.steps_per_second} <= package_ids
+    assert {env_id.split("[")[0] for _, env_id in speeds.steps_per_second} <= package_ids
+
+
+def test_an_entry_for_an_env_keyword_comes_before_the_environments_own() -> None:
+    ant_maze = "sb3_hrlmg/AntMaze_UMaze-v5"
+    speeds = estimate.measured_speeds().steps_per_second
+    key = estimate.speed_key(ant_maze, "frame_skip", 30)
+    assert key == "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]" and ("hrlmg", key) in speeds
+    own = estimate.steps_per_second("hrlmg", ant_maze, 1, {"n_goals": 1})
+    assert own == speeds[("hrlmg", ant_maze)]
+    thirty = estimate.steps_per_second("hrlmg", ant_maze, 1, {"n_goals": 1, "frame_skip": 30})
+    assert thirty == speeds[("hrlmg", key)] < own  # 6 times the physics per action
+    # a value without an entry falls back on the environment's
+    assert estimate.steps_per_second("hrlmg", ant_maze, 1, {"frame_skip": 7}) == own
 
 
 def test_an_unknown_experiment_lists_the_known_ones() -> None:

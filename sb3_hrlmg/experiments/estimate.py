@@ -58,16 +58,28 @@ def measured_speeds() -> SpeedTable:
     )
 
 
-def steps_per_second(algo: str, env_id: str, n_envs: int = 1) -> float:
+def speed_key(env_id: str, name: str, value: Any) -> str:
+    """The ``speeds.yml`` key of ``env_id`` made with the keyword ``name=value``, e.g.
+    ``sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]``: an entry for settings that change the speed of a step."""
+    return f"{env_id}[{name}={json.dumps(value)}]"
+
+
+def steps_per_second(algo: str, env_id: str, n_envs: int = 1, env_kwargs: Mapping[str, Any] | None = None) -> float:
     """The ``--dry-run`` speed estimate of one cell, primitive steps per second over all its ``n_envs``.
 
     Environments stepped together (a DummyVecEnv) are taken to run at the one-environment speed of
-    :func:`measured_speeds`; agents side by side in numpy at the speed measured with that many agents.
+    :func:`measured_speeds`; agents side by side in numpy at the speed measured with that many agents. An
+    entry for one of the cell's ``env_kwargs`` (:func:`speed_key`: the ant maze's ``frame_skip``, which
+    sets the physics per step) comes before the environment's own.
     """
     speeds = measured_speeds()
     vectorised = speeds.agent_steps_per_second.get((algo, env_id))
     if vectorised is not None and n_envs >= vectorised[0]:
         return vectorised[1]
+    for name, value in sorted((env_kwargs or {}).items()):
+        speed = speeds.steps_per_second.get((algo, speed_key(env_id, name, value)))
+        if speed is not None:
+            return speed
     return speeds.steps_per_second.get((algo, env_id), speeds.default)
 
 
@@ -123,7 +135,7 @@ def estimate(cell: Cell, root: str | Path) -> CellEstimate:
     batches = min(cell.protocol.max_batches, math.ceil(train / (cell.protocol.batch_episodes * limit)))
     # max_batches 0: the one test row of the model as built
     test = (batches if cell.protocol.max_batches else 1) * cell.protocol.test_episodes * limit
-    rate = steps_per_second(cell.algo, cell.env_id, cell.n_envs)
+    rate = steps_per_second(cell.algo, cell.env_id, cell.n_envs, cell.env_kwargs)
     rows = cell_rows(root, cell)
     restarts = bool(rows) and not has_checkpoint(cell_folder(root, cell), cell.seed)
     if is_finished(cell_folder(root, cell), cell.seed, cell.protocol):
@@ -195,5 +207,6 @@ __all__ = [
     "estimate",
     "measured_speeds",
     "measured_steps_per_second",
+    "speed_key",
     "steps_per_second",
 ]

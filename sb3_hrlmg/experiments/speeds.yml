@@ -22,7 +22,11 @@ steps_per_second:
     Maze2DMultiGoal-v0: 1700.0
     # the robotics cells hrlmg_pointmaze_medium_n1/n2 (beside another run: 470-810, their lower half)
     sb3_hrlmg/PointMaze_Medium-v3: 550.0
-    sb3_hrlmg/AntMaze_UMaze-v5: 310.0  # guess: between the Ant reacher's and the point maze's
+    # the AntMaze 1-goal cells to their budgets, each beside another run (an entry for a frame_skip comes
+    # before the id's own: more frames per action, fewer actions per second)
+    sb3_hrlmg/AntMaze_UMaze-v5: 549.0  # hrlmg_antmaze_umaze_n1_s0, 5 frames
+    "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=15]": 137.0  # the 15-frame cells: 137-160
+    "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]": 89.0  # hrlmg_antmaze_umaze_n1_fs30_s0
   hac:
     # the robotics cells hac_pointmaze_medium_n1/n2, beside another run: 690-990
     sb3_hrlmg/PointMaze_Medium-v3: 690.0
@@ -40,6 +44,8 @@ steps_per_second:
     # the stopped cell sac_her_pointmaze_medium_n1_s0: 99,617 steps in 665 s beside two runs
     sb3_hrlmg/PointMaze_Medium-v3: 150.0
     sb3_hrlmg/AntMaze_UMaze-v5: 180.0  # guess
+    # sac_her_antmaze_umaze_n1_fs30_s0's first 180k steps, on one torch thread beside a 2-process cell
+    "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]": 94.0
   qlearning:
     Maze2DMultiGoal-v0: 35000.0
 
