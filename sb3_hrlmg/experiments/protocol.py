@@ -300,8 +300,8 @@ def _training_state(model: BaseAlgorithm) -> dict[str, Any]:
 #: torch's intra-op threads while a stock SB3 cell (DDPG, SAC, DQN + HER) trains and is tested: one, as
 #: each learner of the hierarchies (their ``torch_num_threads=1``), so that a baseline gets the compute they
 #: get. Torch's own default, a thread per core, oversubscribes a machine whose cores other runs share: on
-#: the 2-core machine beside a 2-process cell, 40 SAC updates (2 x 256 units, batch 256) took 9.3 s on 2
-#: threads and 2.0 s on 1.
+#: the 2-core machine beside 2 busy processes, 40 SAC updates (2 x 256 units, batch 256) took 2.0-5.9 s on 2
+#: threads and 1.0-1.1 s on 1 (``python benchmarks/bench_stock_threads.py --busy 2``).
 STOCK_TORCH_THREADS = 1
 
 

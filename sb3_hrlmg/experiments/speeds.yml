@@ -44,8 +44,8 @@ steps_per_second:
     # the stopped cell sac_her_pointmaze_medium_n1_s0: 99,617 steps in 665 s beside two runs
     sb3_hrlmg/PointMaze_Medium-v3: 150.0
     sb3_hrlmg/AntMaze_UMaze-v5: 180.0  # guess
-    # sac_her_antmaze_umaze_n1_fs30_s0's first 180k steps, on one torch thread beside a 2-process cell
-    "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]": 94.0
+    # sac_her_antmaze_umaze_n1_fs30_s0 to its budget, on one torch thread beside other runs
+    "sb3_hrlmg/AntMaze_UMaze-v5[frame_skip=30]": 82.0
   qlearning:
     Maze2DMultiGoal-v0: 35000.0
 
