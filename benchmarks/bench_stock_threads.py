@@ -52,8 +52,8 @@ def main() -> None:
         for process in spinners:
             process.terminate()
     result = {"args": {k: str(v) for k, v in vars(args).items()}, "seconds_per_updates_by_threads": seconds}
-    for threads, times in seconds.items():
-        print(f"{threads} torch thread(s): {args.updates} updates in {min(times):.2f}-{max(times):.2f} s")
+    for count, times in seconds.items():
+        print(f"{count} torch thread(s): {args.updates} updates in {min(times):.2f}-{max(times):.2f} s")
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
 
