@@ -239,6 +239,22 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117}
     hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
     protocol: {max_steps: 500000, converged_success: 0.95}
+  # the 1-goal cell's best screen (action_l2 0.1: last 20 batches 0.68 against 0.55 / 0.59 without) with 2 goals
+  hrlmg_antmaze_umaze_n2_fs30_l2w01:
+    algo: hrlmg
+    label: HRL-MG, 2 goals, the ant acting every 0.3 s, the bottom level's actions penalised (action_l2 0.1)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 2, frame_skip: 30, max_steps_per_goal: 117}
+    hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
+    protocol: {max_steps: 500000, converged_success: 0.95}
+  # HAC on the same 30-frame ant, with the HRL-MG cell's torques, fall handling and updates (no action penalty)
+  hac_antmaze_umaze_n1_fs30:
+    algo: hac
+    label: HAC, the ant acting every 0.3 s (0.5M actions = 3M maze steps)
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117}
+    hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1}
+    protocol: {max_steps: 500000, converged_success: 0.95}
   # the lever of the final models' torques: deterministic actions at the trained torques fall the ant in 70% of
   # 50 test episodes (0.6 of them: 18%; reproduce/robotics/antmaze_fs15_final_model_falls_stronger.json), a
   # bang-bang actor. The bottom level's actor loss with the mean squared action, weight 1 (OpenAI's HER DDPG)
