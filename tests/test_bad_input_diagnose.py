@@ -30,6 +30,16 @@ USAGE_ERRORS: list[tuple[str, list[str], str]] = [
         r"--env AntMultiGoal-v0 does not fit the model: it has states of shape \(29,\) \(the model's: \(4,\)\)",
     ),
     (
+        "levels, bands that do not increase",
+        ["levels", "--model", POINT, "--env", "PointMultiGoal-v0", "--trials", "1", "--bins", "1", "0.5"],
+        "--bins 1 0.5: need at least 2 edges, increasing, the first >= 0",
+    ),
+    (
+        "levels, a range upside down",
+        ["levels", "--model", POINT, "--env", "PointMultiGoal-v0", "--min-dist", "2", "--max-dist", "1"],
+        "--min-dist 2 --max-dist 1: need 0 <= --min-dist <= --max-dist",
+    ),
+    (
         "goal-chain of a maze model on the ant",
         ["goal-chain", "--model", MAZE, "--env", "AntMultiGoal-v0", "--episodes", "1"],
         "whose observations and actions fit the model: Maze2DMultiGoal-v0",

@@ -324,6 +324,25 @@ def test_levels_command_stops_walking_where_an_episode_ends(capsys: pytest.Captu
     assert lines[-1] == "  (the episode ended: its goals reached, a fall, or its step limit)"
 
 
+def test_levels_bands_give_what_a_call_per_band_gives_and_go_to_the_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    point = ["levels", "--model", str(POINT), "--env", "PointMultiGoal-v0", "--trials", "4", "--seed", "3"]
+    out = tmp_path / "levels.json"
+    main([*point, "--min-dist", "0.5", "--max-dist", "2", "--bins", "0.5", "1", "2", "--json", str(out)])
+    report = json.loads(out.read_text())
+    assert report["horizon"] > 0 and report["args"]["bins"] == [0.5, 1.0, 2.0]
+    assert [(band["min_dist"], band["max_dist"]) for band in report["bands"]] == [(0.5, 1.0), (1.0, 2.0)]
+    capsys.readouterr()
+    for band in report["bands"]:
+        main([*point, "--min-dist", str(band["min_dist"]), "--max-dist", str(band["max_dist"])])
+        alone = capsys.readouterr().out.splitlines()[0]
+        assert alone.startswith(f"bottom level: reached {band['reached']} of {band['trials']} subgoals")
+        assert band["rate"] == pytest.approx(band["reached"] / band["trials"])
+    whole = report["bottom_level"]
+    assert (whole["min_dist"], whole["max_dist"], whole["trials"]) == (0.5, 2.0, 4)
+
+
 # ------------------------------------------------------------------ layout
 def test_an_open_room_has_no_detour_and_a_perfect_maze_does() -> None:
     room = layout.layout_stats("room", m=3, episodes=50, n_goals=2, seed=0, maze_seed=0)

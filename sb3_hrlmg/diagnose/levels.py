@@ -7,22 +7,37 @@ rate, on the maze how much closer to random goals the upper level's proposals ar
 upper-level proposals towards the first goal, which tells a bottom level that has
 not learned apart from an upper level that has not. With ``--episodes N`` on the maze it also
 sorts the failures of N deterministic episodes by what the agent did at the end (sitting on one
-cell, cycling, or still travelling)::
+cell, cycling, or still travelling). ``--bins`` adds the hit rate per distance band (each band as
+its own ``--min-dist A --max-dist B`` call would give it) and ``--json`` writes the hit rates::
 
     python -m sb3_hrlmg.diagnose levels --model models/hrlmg_maze5.zip \\
         --env Maze2DMultiGoal-v0 --env-kwargs '{"m": 5}' --min-dist 2 --max-dist 5 --episodes 20
+    python -m sb3_hrlmg.diagnose levels --model models/hrlmg_point2.zip --env PointMultiGoal-v0 \\
+        --trials 20 --min-dist 0.5 --max-dist 2 --bins 0.5 1 2
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from sb3_hrlmg.analysis.evaluation import run_episodes
-from sb3_hrlmg.diagnose.common import add_env_arguments, add_model_arguments, check_model_env, load_hierarchy, make_env
+from sb3_hrlmg.diagnose.common import (
+    UsageError,
+    add_env_arguments,
+    add_json_argument,
+    add_model_arguments,
+    check_model_env,
+    load_hierarchy,
+    make_env,
+    positive_int,
+    recorded_args,
+    write_json,
+)
 from sb3_hrlmg.hierarchy.algorithm import HierarchicalAlgorithm
 
 
@@ -44,6 +59,48 @@ def nearby_subgoal(
     direction = rng.normal(size=2)
     subgoal[:2] += direction / np.linalg.norm(direction) * rng.uniform(low, high)
     return np.clip(subgoal, goal_spec.subgoal_space.low, goal_spec.subgoal_space.high)
+
+
+def bottom_level_hits(
+    model: HierarchicalAlgorithm,
+    env: gym.Env,
+    low: float,
+    high: float,
+    trials: int,
+    seed: int,
+    rng: np.random.Generator | None = None,
+) -> tuple[int, int]:
+    """(subgoals reached, subgoals drawn): ``trials`` walks of the bottom level from the resets of seeds
+    ``seed``, ``seed + 1``, ... towards a subgoal ``low`` to ``high`` away, each within ``horizon`` steps.
+
+    A walk whose episode ends first (its last goal reached, a fall, the step limit) is a miss; a start
+    with no maze cell that far is not drawn. ``rng`` draws the subgoals (default: a new one from
+    ``seed``, so a band gives what a call for that band alone gives).
+    """
+    bottom = model.actuator.levels[0]
+    goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
+    rng = np.random.default_rng(seed) if rng is None else rng
+    hits = drawn = 0
+    for trial in range(trials):
+        obs, _ = env.reset(seed=seed + trial)
+        subgoal = nearby_subgoal(env, obs["observation"], low, high, rng)
+        if subgoal is None:
+            continue
+        drawn += 1
+        for _ in range(model.horizon or 1):
+            action, _ = bottom.act(obs["observation"], subgoal, explore=False, rng=rng)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if goal_spec.subgoal_test(goal_spec.subgoal_projection(obs["observation"]), subgoal):
+                hits += 1
+                break
+            if terminated or truncated:
+                break
+    return hits, drawn
+
+
+def hit_report(low: float, high: float, hits: int, drawn: int) -> dict[str, float | int]:
+    """One distance band's line of the results file."""
+    return {"min_dist": low, "max_dist": high, "reached": hits, "trials": drawn, "rate": hits / max(drawn, 1)}
 
 
 def upper_progress_on_maze(model: HierarchicalAlgorithm, env: gym.Env, trials: int, rng: np.random.Generator) -> None:
@@ -125,43 +182,58 @@ def failure_modes_on_maze(model: HierarchicalAlgorithm, env: gym.Env, episodes: 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_model_arguments(parser)
     add_env_arguments(parser, env=None, n_goals=None)
-    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--trials", type=positive_int, default=50, help="subgoals drawn per distance band")
     parser.add_argument("--min-dist", type=float, default=1.0)
     parser.add_argument("--max-dist", type=float, default=2.5)
+    parser.add_argument(
+        "--bins",
+        type=float,
+        nargs="+",
+        default=None,
+        help="band edges, increasing: also the hit rate in each band between neighbours (e.g. 0.5 1 2 3)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--episodes", type=int, default=0, help="maze only: also sort the failures of N deterministic episodes"
     )
+    add_json_argument(parser, help="write the bottom level's hit rates here as JSON")
+
+
+def check_distances(args: argparse.Namespace) -> None:
+    """``--min-dist`` / ``--max-dist`` and ``--bins`` as bands of increasing, non-negative distances."""
+    if not 0 <= args.min_dist <= args.max_dist:
+        raise UsageError(
+            f"--min-dist {args.min_dist:g} --max-dist {args.max_dist:g}: need 0 <= --min-dist <= --max-dist"
+        )
+    if args.bins is not None:
+        edges = args.bins
+        if len(edges) < 2 or edges[0] < 0 or any(b <= a for a, b in itertools.pairwise(edges)):
+            given = " ".join(f"{edge:g}" for edge in edges)
+            raise UsageError(f"--bins {given}: need at least 2 edges, increasing, the first >= 0")
 
 
 def run(args: argparse.Namespace) -> None:
+    check_distances(args)
     model = load_hierarchy(args.model, args.algo, **args.load_kwargs)
     bottom = model.actuator.levels[0]
     observation_space: Any = model.observation_space  # the multi-goal Dict space the model was trained on
     env = make_env(args.env, args.env_kwargs, n_goals=int(observation_space["reached"].n))
     check_model_env(model, env, args.env)
     goal_spec = env.unwrapped.goal_spec  # type: ignore[attr-defined]
-    rng = np.random.default_rng(args.seed)
-    hits = trials = 0
-    for trial in range(args.trials):
-        obs, _ = env.reset(seed=args.seed + trial)
-        subgoal = nearby_subgoal(env, obs["observation"], args.min_dist, args.max_dist, rng)
-        if subgoal is None:
-            continue
-        trials += 1
-        for _ in range(model.horizon or 1):
-            action, _ = bottom.act(obs["observation"], subgoal, explore=False, rng=rng)
-            obs, _, terminated, truncated, _ = env.step(action)
-            if goal_spec.subgoal_test(goal_spec.subgoal_projection(obs["observation"]), subgoal):
-                hits += 1
-                break
-            if terminated or truncated:  # the walk ended the episode (its last goal reached, a fall): a miss
-                break
+    rng = np.random.default_rng(args.seed)  # the walks', then the upper level's draws
+    hits, drawn = bottom_level_hits(model, env, args.min_dist, args.max_dist, args.trials, args.seed, rng)
     print(
-        f"bottom level: reached {hits} of {trials} subgoals {args.min_dist:g} to {args.max_dist:g} away "
-        f"within H = {model.horizon} steps ({hits / max(trials, 1):.0%})"
+        f"bottom level: reached {hits} of {drawn} subgoals {args.min_dist:g} to {args.max_dist:g} away "
+        f"within H = {model.horizon} steps ({hits / max(drawn, 1):.0%})"
     )
-
+    bands = []
+    for low, high in itertools.pairwise(args.bins or []):
+        band = hit_report(low, high, *bottom_level_hits(model, env, low, high, args.trials, args.seed))
+        bands.append(band)
+        print(f"  {low:g} to {high:g} away: {band['reached']} of {band['trials']} ({band['rate']:.0%})")
+    if args.json:
+        report = {"horizon": model.horizon, "bottom_level": hit_report(args.min_dist, args.max_dist, hits, drawn)}
+        write_json(args.json, {"args": recorded_args(args), **report, "bands": bands})
     top = model.actuator.levels[-1]
     if hasattr(env.unwrapped, "distances_from"):
         upper_progress_on_maze(model, env, args.trials, rng)
