@@ -29,8 +29,10 @@ MAZE_SUCCESS_RADIUS = 0.45
 # linear velocity (vx, vy) at 15-16, as in the package's own ant.
 _ANT_SUBGOAL_INDICES = (0, 1, 2, 15, 16)
 _ANT_QUATERNION_X, _ANT_QUATERNION_Y = 4, 5
-#: HAC's subgoal test of the ant beyond the position: torso height within 0.2, speeds within 0.5
-_ANT_SUBGOAL_EXTRA_THRESHOLD = (0.2, 0.5, 0.5)
+#: HAC's subgoal test of the ant beyond the position: torso height within 0.2, speeds within 0.5 (its
+#: reacher's design; its four rooms' takes 0.8, the ``subgoal_speed_threshold`` argument)
+_ANT_HEIGHT_THRESHOLD = 0.2
+_ANT_SPEED_THRESHOLD = 0.5
 _ANT_Z_RANGE = (0.0, 1.0)
 _ANT_SPEED_BOUND = 3.0
 #: how far the free space of a subgoal stays from a wall, in cells: an eighth (0.125 on the point maze's
@@ -207,8 +209,9 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
     Everything of :class:`MazeMultiGoalEnv`, with the ant's additions:
 
     * Subgoals as HAC's ant has them: torso (x, y, min(z, 1), vx, vy) clipped to the maze's interior and
-      speeds of +-3, tested per entry within (0.45, 0.45, 0.2, 0.5, 0.5); with ``subgoal_speeds=False``
-      the torso's (x, y, min(z, 1)) alone, within (0.45, 0.45, 0.2): a subgoal reached at any speed.
+      speeds of +-3, tested per entry within (0.45, 0.45, 0.2, 0.5, 0.5) (the speeds' 0.5 is
+      ``subgoal_speed_threshold``); with ``subgoal_speeds=False`` the torso's (x, y, min(z, 1)) alone,
+      within (0.45, 0.45, 0.2): a subgoal reached at any speed.
     * Falls: ``info["fell_over"]`` when the torso's up axis points downwards; with ``terminate_on_fall``
       the episode ends there (terminated, not successful), which the hierarchies use in training.
     * The maze's ant is Gymnasium's (gear 150, 5 frames of 0.01 s per action); its observation here
@@ -226,6 +229,8 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
     :param terminate_on_fall: end an episode on the step the ant falls over.
     :param include_cfrc_ext_in_observation: keep the ant's contact forces in the state.
     :param subgoal_speeds: whether subgoals hold the torso's speeds (vx, vy) beside its position and height.
+    :param subgoal_speed_threshold: how far (per entry) the torso's speeds may be from a subgoal's and it
+        still count as reached; HAC's reacher 0.5, its four rooms 0.8. Only with ``subgoal_speeds``.
     :param maze_kwargs: passed to the maze.
     """
 
@@ -239,12 +244,19 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
         terminate_on_fall: bool = False,
         include_cfrc_ext_in_observation: bool = False,
         subgoal_speeds: bool = True,
+        subgoal_speed_threshold: float = _ANT_SPEED_THRESHOLD,
         **maze_kwargs: Any,
     ) -> None:
         self.set_terminate_on_fall(terminate_on_fall)
         if not isinstance(subgoal_speeds, bool | np.bool_):
             raise ValueError(f"subgoal_speeds must be True or False, got {subgoal_speeds!r}")
+        if not 0 < subgoal_speed_threshold <= 2 * _ANT_SPEED_BOUND:
+            raise ValueError(
+                f"subgoal_speed_threshold must be in (0, {2 * _ANT_SPEED_BOUND:g}] (the subgoals' speeds span "
+                f"+-{_ANT_SPEED_BOUND:g}), got {subgoal_speed_threshold!r}"
+            )
         self.subgoal_speeds = bool(subgoal_speeds)
+        self.subgoal_speed_threshold = float(subgoal_speed_threshold)
         super().__init__(
             maze_id,
             n_goals=n_goals,
@@ -266,7 +278,8 @@ class AntMazeMultiGoalEnv(MazeMultiGoalEnv):
         v = _ANT_SPEED_BOUND
         low = np.concatenate([goal_space.low, [_ANT_Z_RANGE[0], -v, -v]])
         high = np.concatenate([goal_space.high, [_ANT_Z_RANGE[1], v, v]])
-        threshold = (MAZE_SUCCESS_RADIUS, MAZE_SUCCESS_RADIUS, *_ANT_SUBGOAL_EXTRA_THRESHOLD)
+        speed = self.subgoal_speed_threshold
+        threshold = (MAZE_SUCCESS_RADIUS, MAZE_SUCCESS_RADIUS, _ANT_HEIGHT_THRESHOLD, speed, speed)
         kept = len(threshold) if self.subgoal_speeds else 3  # (x, y, z) without (vx, vy)
         return {
             "subgoal_indices": _ANT_SUBGOAL_INDICES[:kept],

@@ -177,6 +177,23 @@ def test_the_ants_subgoals_may_leave_out_the_speeds() -> None:
         gym.make(ANT_UMAZE, subgoal_speeds="no")
 
 
+def test_the_ants_subgoal_speed_threshold_loosens_the_speed_entries_only() -> None:
+    default, loose = (gym.make(ANT_UMAZE, n_goals=1, subgoal_speed_threshold=v) for v in (0.5, 0.8))
+    assert default.unwrapped.goal_spec.subgoal_test.threshold.tolist() == [0.45, 0.45, 0.2, 0.5, 0.5]
+    spec = loose.unwrapped.goal_spec
+    assert spec.subgoal_test.threshold.tolist() == [0.45, 0.45, 0.2, 0.8, 0.8]
+    state, _ = loose.reset(seed=0)
+    subgoal = spec.subgoal_projection(state["observation"])
+    faster = subgoal.copy()
+    faster[3] += 0.7  # beyond 0.5, within 0.8
+    assert spec.subgoal_test(subgoal, faster)
+    assert not default.unwrapped.goal_spec.subgoal_test(subgoal, faster)
+    sb3_check_env(loose)
+    for bad in (0.0, -0.5, 7.0):
+        with pytest.raises(ValueError, match=r"subgoal_speed_threshold must be in \(0, 6\]"):
+            gym.make(ANT_UMAZE, subgoal_speed_threshold=bad)
+
+
 def test_the_ants_frame_skip_passes_through_with_its_step_limit() -> None:
     env = gym.make(ANT_UMAZE, n_goals=2, frame_skip=15, max_steps_per_goal=234)
     ant = env.unwrapped.goal_env.unwrapped.ant_env

@@ -247,6 +247,15 @@ groups:
     env_kwargs: {n_goals: 2, frame_skip: 30, max_steps_per_goal: 117}
     hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
     protocol: {max_steps: 500000, converged_success: 0.95}
+  # the lever of the subgoals' speed test on the kept 30-frame cell: speeds within 0.8 (HAC's four rooms)
+  # instead of 0.5 (HAC's reacher), so a subgoal reached at about the proposed speed counts
+  hrlmg_antmaze_umaze_n1_fs30_l2w01_v08:
+    algo: hrlmg
+    label: HRL-MG, 30 frames, action_l2 0.1, subgoal speeds tested within 0.8
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117, subgoal_speed_threshold: 0.8}
+    hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
+    protocol: {max_steps: 500000, converged_success: 0.95}
   # HAC on the same 30-frame ant, with the HRL-MG cell's torques, fall handling and updates (no action penalty)
   hac_antmaze_umaze_n1_fs30:
     algo: hac
