@@ -256,6 +256,17 @@ groups:
     env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117, subgoal_speed_threshold: 0.8}
     hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1}
     protocol: {max_steps: 500000, converged_success: 0.95}
+  # the kept 30-frame cell with the actuator settings where HAC's defaults differ from HRL-MG's (HAC's 0.80 against
+  # 0.60 on this ant with 1 goal, where the selector has no choice): no target networks, a subgoal penalised only
+  # when the level below used all its actions, no null-subgoal redraws, HAC's replay mix (a transition with its own
+  # goal and two hindsight goals, a penalty once)
+  hrlmg_antmaze_umaze_n1_fs30_l2w01_hacact:
+    algo: hrlmg
+    label: HRL-MG, 30 frames, action_l2 0.1, HAC's actuator settings
+    env: sb3_hrlmg/AntMaze_UMaze-v5
+    env_kwargs: {n_goals: 1, frame_skip: 30, max_steps_per_goal: 117}
+    hyperparams: {max_updates_per_step: 0.6, terminate_on_fall: true, primitive_action_scale: 0.3, deterministic_action_scale: 0.6, n_actors: 1, action_l2: 0.1, tau: 1.0, subgoal_penalty_rule: exhausted, null_subgoal_redraws: 0, her_ratio: 0.6667, goal_selection_strategy: hac, penalty_replay_weight: 0.3333}
+    protocol: {max_steps: 500000, converged_success: 0.95}
   # HAC on the same 30-frame ant, with the HRL-MG cell's torques, fall handling and updates (no action penalty)
   hac_antmaze_umaze_n1_fs30:
     algo: hac
