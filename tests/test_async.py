@@ -298,6 +298,38 @@ def test_an_environment_an_actor_cannot_make_again_is_refused_by_name() -> None:
         model.learn(100)
 
 
+def test_a_main_script_read_from_stdin_is_refused_by_name(monkeypatch: pytest.MonkeyPatch) -> None:
+    # spawn would import "<stdin>" again in the actor, which dies before it is ready
+    main = sys.modules["__main__"]
+    monkeypatch.setattr(main, "__spec__", None, raising=False)
+    monkeypatch.setattr(main, "__file__", "<stdin>", raising=False)
+    model = HRLMG(point_env(), seed=0, n_actors=1, **TINY, **SELECTOR)
+    with pytest.raises(ValueError, match=r"n_actors=.*standard input.*n_actors=0"):
+        model.learn(200)
+
+
+def test_an_actor_that_dies_while_starting_is_an_error_not_a_hang(tmp_path: Path) -> None:
+    # an actor that failed before it read its start pickle once blocked the learner's spawn for ever
+    script = tmp_path / "learner.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import gymnasium as gym
+            from sb3_hrlmg import HRLMG
+
+            if __name__ != "__main__":  # the actor, importing this script again, dies before it reads its start
+                raise SystemExit(3)
+            # the default networks: a saved model of more than the 64 KiB a pipe holds
+            model = HRLMG(gym.make("PointMultiGoal-v0", n_goals=2, max_episode_steps=50), n_actors=1, buffer_size=5000)
+            model.learn(1000)
+            """
+        )
+    )
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "actor 0 of asynchronous training" in result.stderr and "exit code 3" in result.stderr
+
+
 def test_asynchronous_training_learns_the_point_task() -> None:
     """The learning check of the asynchronous mode in CI: one actor, the point task with 2 goals."""
     model = HRLMG("PointMultiGoal-v0", seed=0, n_actors=1, learning_starts=2_000)

@@ -44,6 +44,7 @@ import io
 import os
 import queue
 import signal
+import sys
 import time
 import traceback
 import weakref
@@ -242,11 +243,16 @@ class _Control:
 
 @dataclass
 class _ActorSettings:
-    """What an actor process is started with (pickled to it)."""
+    """What an actor process is started with (pickled to it).
+
+    The saved model travels in shared memory, not in the pickle: ``spawn`` writes the pickle into a pipe
+    whose reading end the parent holds until the write ends, so a pickle larger than the pipe (64 KiB) to
+    a child that died while starting would block the learner for ever, not raise.
+    """
 
     index: int
     algorithm: type[HierarchicalAlgorithm]
-    model_bytes: bytes
+    model_block: Any
     env_specs: list[Any]
     seed: int | None
     n_actors: int
@@ -293,7 +299,7 @@ def _actor_model(settings: _ActorSettings) -> HierarchicalAlgorithm:
     env_fns: list[Callable[[], gym.Env]] = [partial(_make_monitored, spec) for spec in settings.env_specs]
     vec_env = DummyVecEnv(env_fns)
     model: HierarchicalAlgorithm = settings.algorithm.load(
-        io.BytesIO(settings.model_bytes),
+        io.BytesIO(bytes(memoryview(settings.model_block))),
         env=vec_env,
         device="cpu",
         seed=settings.seed,
@@ -422,6 +428,27 @@ def actor_env_specs(env: VecEnv, name: str) -> list[Any]:
     return [_without_monitor(spec, name) for spec in specs]
 
 
+def check_main_importable(name: str) -> None:
+    """Refuse, naming the parameter, a main script that the ``spawn`` start method cannot import again.
+
+    A spawned actor first imports the learner's ``__main__`` from its file; a script read from standard
+    input (``python - < script.py``: ``__file__ == "<stdin>"``) has none, and the actor would die
+    before it starts. An interactive session or ``python -c`` (no ``__file__``) is fine.
+
+    :raises ValueError: for a main module whose ``__file__`` is not a file.
+    """
+    main = sys.modules.get("__main__")
+    if main is None or getattr(getattr(main, "__spec__", None), "name", None) is not None:
+        return
+    path = getattr(main, "__file__", None)
+    if path is not None and not os.path.isfile(path):
+        raise ValueError(
+            f"{name}(n_actors=...) starts its actors with multiprocessing's 'spawn', which imports the main "
+            f"script again from its file, and this one has none ({path!r}, a script read from standard input): "
+            "run it from a file, or pass n_actors=0"
+        )
+
+
 def _without_monitor(spec: Any, name: str) -> Any:
     """``spec`` without SB3's ``Monitor`` (an actor adds its own); another wrapper that gymnasium cannot
     make again (no recorded arguments) is refused, naming it."""
@@ -467,6 +494,7 @@ class ActorPool:
         assert model.env is not None
         name = type(model).__name__
         specs = actor_env_specs(model.env, name)
+        check_main_importable(name)
         self.n_actors = n_actors
         self.env_ids = [getattr(spec, "id", None) for spec in specs]
         context = get_context(start_method())
@@ -477,6 +505,8 @@ class ActorPool:
         buffer = io.BytesIO()
         model.save(buffer)
         model_bytes = buffer.getvalue()
+        self.model_block = shared_block(len(model_bytes))
+        memoryview(self.model_block).cast("B")[:] = model_bytes
         self.processes = []
         previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENVIRONMENT}
         os.environ.update(SINGLE_THREAD_ENVIRONMENT)
@@ -485,7 +515,7 @@ class ActorPool:
                 settings = _ActorSettings(
                     index=index,
                     algorithm=type(model),
-                    model_bytes=model_bytes,
+                    model_block=self.model_block,
                     env_specs=specs,
                     seed=None if model.seed is None else model.seed + SEED_STRIDE * index,
                     n_actors=n_actors,
