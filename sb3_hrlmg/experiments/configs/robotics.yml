@@ -91,6 +91,23 @@ groups:
     env_kwargs: {n_goals: 2}
     hyperparams: {gradient_steps: 80, max_updates_per_step: 0.3}
     protocol: {max_steps: 1000000, converged_success: 0.95}
+  # the fourth lever: the actuator settings where HAC's published defaults differ from HRL-MG's (no target
+  # networks, the penalty only once the level below used all its actions, no null-subgoal redraws, HAC's replay
+  # mix), the settings of the ant maze's hrlmg_antmaze_umaze_n1_fs30_l2w01_hacact; 1 and 2 goals
+  hrlmg_pointmaze_medium_n1_hacact:
+    algo: hrlmg
+    label: HRL-MG, HAC's actuator settings
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 1}
+    hyperparams: &hac_actuator_on_hrlmg {max_updates_per_step: 0.1, tau: 1.0, subgoal_penalty_rule: exhausted, null_subgoal_redraws: 0, her_ratio: 0.6667, goal_selection_strategy: hac, penalty_replay_weight: 0.3333}
+    protocol: {max_steps: 1000000, converged_success: 0.95}
+  hrlmg_pointmaze_medium_n2_hacact:
+    algo: hrlmg
+    label: HRL-MG, HAC's actuator settings
+    env: sb3_hrlmg/PointMaze_Medium-v3
+    env_kwargs: {n_goals: 2}
+    hyperparams: *hac_actuator_on_hrlmg
+    protocol: {max_steps: 1000000, converged_success: 0.95}
   hac_pointmaze_medium_n1:
     algo: hac
     label: HAC, the package's earlier defaults
