@@ -334,6 +334,90 @@ def test_free_space_subgoals_give_the_level_below_free_goals_only(free_space_sub
     assert inside.all() if free_space_subgoals else not inside.all()
 
 
+def _maze_states(model: HRLMG, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` states of the point maze (episode starts), their achieved subgoals and their first end goals."""
+    env = gym.make(POINT_MEDIUM, n_goals=1)
+    observations = [env.reset(seed=seed + k)[0] for k in range(n)]
+    states = np.array([observation["observation"] for observation in observations])  # (n, state_dim)
+    goals = np.array([observation["desired_goals"][0] for observation in observations])  # (n, 2)
+    return states, model.actuator.projections[0](states), goals
+
+
+@pytest.mark.filterwarnings("ignore:.*before learning_starts")
+def test_subgoal_search_proposes_the_reachable_candidate_its_critic_values_most(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    model = HRLMG(POINT_MEDIUM, seed=0, learning_starts=10**6, subgoal_search=32, free_space_subgoals=True)
+    model.learn(300)  # networks as initialised: the test checks the rule, not what it learns
+    actuator = model.actuator
+    bottom, upper = actuator.levels
+
+    # the bottom level's values as if it reached what lies within about 1.3 of it (H = 25 steps), and
+    # nothing from the maze's right half (an untrained critic calls everything reachable)
+    def policy_values(states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        return -15.0 * np.linalg.norm(goals - states[:, :2], axis=1) - 100.0 * (states[:, 0] > 0)
+
+    monkeypatch.setattr(bottom, "policy_values", policy_values)
+    states, achieved, goals = _maze_states(model, 40, seed=1)
+    proposals = upper.act_rows(states, goals, np.zeros(40, dtype=bool), np.random.default_rng(0))[1]  # (40, 2)
+    subgoals, actions = actuator._searched_subgoals(1, states, goals, achieved, proposals)
+    again = actuator._searched_subgoals(1, states, goals, achieved, proposals)
+    np.testing.assert_array_equal(subgoals, again[0])  # deterministic: the same offsets every call
+    np.testing.assert_allclose(upper.unscale(actions), subgoals)
+    assert model.goal_spec.subgoal_free_space.contains(subgoals).all()
+    threshold = bottom.value_of_reaching_in(actuator.limits[0])
+    chosen_reachable = bottom.policy_values(states, subgoals) >= threshold
+    chosen_values = upper.critic_values(states, goals, actions)
+    # brute force over the same candidates: the proposal first, then the fixed offsets' points
+    offsets = actuator._search_offsets[1]
+    half = len(offsets) // 2
+    kept = 0
+    for row in range(40):
+        centres = np.concatenate(
+            [
+                np.repeat(upper.scale(achieved[row])[None], half, 0),
+                np.repeat(proposals[row][None], len(offsets) - half, 0),
+            ]
+        )
+        scaled = np.concatenate([proposals[row][None], np.clip(centres + offsets, -1, 1)])
+        points = model.goal_spec.subgoal_free_space.nearest(upper.unscale(scaled))
+        repeated = np.repeat(states[row][None], len(points), 0)
+        reachable = bottom.policy_values(repeated, points) >= threshold
+        reachable &= ~actuator.tests[0](np.repeat(achieved[row][None], len(points), 0), points)
+        if not reachable.any():
+            np.testing.assert_allclose(subgoals[row], points[0])  # the proposal kept
+            kept += 1
+            continue
+        assert chosen_reachable[row]
+        values = upper.critic_values(repeated, np.repeat(goals[row][None], len(points), 0), upper.scale(points))
+        assert chosen_values[row] == pytest.approx(values[reachable].max(), abs=1e-5)
+    assert chosen_reachable.sum() > 0 and 0 < kept < 40  # both branches of the rule ran
+
+
+@pytest.mark.filterwarnings("ignore:.*before learning_starts")
+def test_subgoal_search_changes_prediction_only_and_stays_deterministic(tmp_path: Path) -> None:
+    model = HRLMG(POINT_MEDIUM, seed=0, learning_starts=200, buffer_size=5000, gradient_steps=2, batch_size=32)
+    model.learn(1500)
+    model.save(tmp_path / "model")
+
+    def episode_actions(search: int) -> np.ndarray:
+        loaded = HRLMG.load(tmp_path / "model", env=gym.make(POINT_MEDIUM, n_goals=1), subgoal_search=search)
+        assert loaded.actuator_settings.subgoal_search == search
+        env = gym.make(POINT_MEDIUM, n_goals=1)
+        observation, _ = env.reset(seed=3)
+        state, actions = None, []
+        for _ in range(150):
+            action, state = loaded.predict(observation, state=state, deterministic=True)
+            actions.append(action)
+            observation, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+        return np.array(actions)
+
+    np.testing.assert_array_equal(episode_actions(16), episode_actions(16))
+    assert not np.array_equal(episode_actions(16)[:150], episode_actions(0)[:150])
+
+
 def test_free_space_subgoals_need_an_environment_with_a_free_space() -> None:
     with pytest.raises(ValueError, match="free_space_subgoals=True needs an environment whose goal_spec has"):
         HRLMG("PointMultiGoal-v0", free_space_subgoals=True)

@@ -87,6 +87,7 @@ BAD_VALUES = [
     ("torch_num_threads", 0, "integer >= 1, or None"),
     ("hindsight_across_subgoals", "yes", "True or False"),
     ("action_l2", -1.0, "a finite number >= 0"),
+    ("subgoal_search", 1.5, "integer >= 0"),
 ]
 
 

@@ -31,6 +31,7 @@ LEGACY_SETTING_VALUES: Mapping[str, Any] = {
     "subgoal_penalty_rule": "missed",
     "penalty_replay_weight": 1.0,
     "free_space_subgoals": False,
+    "subgoal_search": 0,
 }
 
 

@@ -193,6 +193,15 @@ class GoalHierarchy:
         kept): a subgoal inside a wall can never be reached, and only a tested one is penalised. The
         level's own transition keeps the proposed action (hindsight's achieved subgoal where the child
         missed), as from an environment that moves its subgoals; in training and prediction alike.
+    :param subgoal_search: in prediction, a level over a continuous subgoal space above a continuous level
+        weighs its proposal against this many candidates (a fixed set of offsets around the subgoal the
+        level below has achieved and around the proposal, moved to the free space with
+        ``free_space_subgoals``) and proposes, of those the level below values as reachable within its
+        limit and has not achieved already, the one its own critic values highest; its proposal where
+        none is. The continuous counterpart of ``reachable_subgoals``: a deterministic upper level
+        whose actor proposes through a wall, or round a loop, keeps doing so, while its critic, trained
+        on the achieved subgoals of hindsight actions, ranks the reachable ones. Deterministic (the
+        offsets are drawn once, from a fixed seed); training is unchanged. 0: off (the paper's).
     """
 
     def __init__(
@@ -213,6 +222,7 @@ class GoalHierarchy:
         avoid_repeated_subgoals: bool = False,
         training_top_limit: int | None = None,
         free_space_subgoals: bool = False,
+        subgoal_search: int = 0,
     ) -> None:
         if len(levels) < 2:
             raise ValueError(f"a goal hierarchy needs at least 2 levels, got {len(levels)}")
@@ -252,6 +262,11 @@ class GoalHierarchy:
             )
         #: where proposals of continuous levels are moved to (``free_space_subgoals``), or None
         self.free_space: FreeSpace | None = goal_spec.subgoal_free_space if free_space_subgoals else None
+        if isinstance(subgoal_search, bool) or not isinstance(subgoal_search, int | np.integer) or subgoal_search < 0:
+            raise ValueError(f"subgoal_search must be an integer >= 0 (0: off), got {subgoal_search!r}")
+        self.subgoal_search = int(subgoal_search)
+        #: per level index, the fixed offsets of the search's candidates in the level's [-1, 1] action units
+        self._search_offsets: dict[int, np.ndarray] = {}
         for level, limit in zip(self.levels[:-1], self.limits[:-1], strict=True):
             level.set_hindsight_window(limit if hindsight_across_subgoals else None)
         if reachable_subgoals:
@@ -290,6 +305,49 @@ class GoalHierarchy:
         limit = self.limits[index - 1]
         assert limit is not None
         return child.goal_values(states, cells) >= child.value_of_reaching_in(limit)
+
+    def _searched_subgoals(
+        self, index: int, states: np.ndarray, goals: np.ndarray, achieved: np.ndarray, proposals: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``subgoal_search`` for ``m`` rows of continuous level ``index``: ``states`` ``(m, state_dim)``,
+        its goals ``(m, goal_dim)``, the child's achieved subgoals ``(m, subgoal_dim)`` and the level's
+        proposals in its ``[-1, 1]`` units ``(m, a)``. Returns the chosen subgoals ``(m, subgoal_dim)`` and
+        their actions in the level's units ``(m, a)``."""
+        level, child = self.levels[index], self.levels[index - 1]
+        limit = self.limits[index - 1]
+        assert limit is not None
+        m, width = proposals.shape
+        count = self.subgoal_search
+        offsets = self._search_offsets.get(index)
+        if offsets is None:
+            # half the candidates near the child, half near the proposal, at three radii of the box
+            draws = np.random.default_rng(index).standard_normal((count, width))
+            radii = np.resize(np.array([0.1, 0.25, 0.5]), count)[:, None]
+            offsets = self._search_offsets[index] = draws * radii  # (count, a)
+        near_child = count // 2
+        centres = np.concatenate(
+            [
+                np.repeat(level.scale(achieved)[:, None, :], near_child, axis=1),  # (m, near_child, a)
+                np.repeat(proposals[:, None, :], count - near_child, axis=1),  # (m, count - near_child, a)
+            ],
+            axis=1,
+        )
+        scaled = np.concatenate([proposals[:, None, :], np.clip(centres + offsets, -1.0, 1.0)], axis=1)  # (m, k, a)
+        points = level.unscale(scaled)  # (m, k, subgoal_dim), k = count + 1
+        if self.free_space is not None:
+            points = self.free_space.nearest(points)
+            scaled = level.scale(points)
+        k = count + 1
+        flat_points = points.reshape(m * k, -1)
+        flat_states = np.repeat(states, k, axis=0)  # (m * k, state_dim)
+        reachable = child.policy_values(flat_states, flat_points) >= child.value_of_reaching_in(limit)
+        # a candidate the child already achieves would end its attempt at once, without progress
+        reachable &= ~np.asarray(self.tests[index - 1](np.repeat(achieved, k, axis=0), flat_points), dtype=bool)
+        values = level.critic_values(flat_states, np.repeat(goals, k, axis=0), scaled.reshape(m * k, width))
+        values = np.where(reachable, values, -np.inf).reshape(m, k)
+        choice = np.where(np.isfinite(values).any(axis=1), np.argmax(values, axis=1), 0)  # (m,): 0, the proposal
+        rows = np.arange(m)
+        return points[rows, choice].copy(), scaled[rows, choice].copy()
 
     @staticmethod
     def _unrepeated_cells(allowed: np.ndarray, proposed: np.ndarray) -> np.ndarray:
@@ -406,6 +464,17 @@ class GoalHierarchy:
                 stuck=stuck,
                 greedy_cells=greedy_cells,
             )
+            if self.subgoal_search and not training and level.subgoal_cells is None:
+                steady = rows.testing[index, proposing]  # (m,): the rows proposing without exploration
+                if np.count_nonzero(steady) and not self.levels[index - 1].discrete:
+                    searched = self._searched_subgoals(
+                        index,
+                        at[steady],
+                        rows.goals[index][proposing][steady],
+                        achieved[steady],
+                        buffer_actions[steady],
+                    )
+                    subgoals[steady], buffer_actions[steady] = searched
             if self.free_space is not None and level.subgoal_cells is None:
                 subgoals = self.free_space.nearest(subgoals)  # (m, subgoal_dim): the child's goals
             if proposed is not None:

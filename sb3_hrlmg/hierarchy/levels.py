@@ -342,6 +342,28 @@ class GoalLevel:
         values = network.max_over_parts(state_part, goal_part)  # (m, n)
         return values.reshape((*states.shape[:-1], n_goals))
 
+    def critic_values(self, states: np.ndarray, goals: np.ndarray, scaled_actions: np.ndarray) -> np.ndarray:
+        """A continuous level's first critic ``Q(state, goal, action)`` for ``n`` rows: ``states``
+        ``(n, state_dim)``, ``goals`` ``(n, goal_dim)``, ``scaled_actions`` ``(n, action_dim)`` in the
+        actor's ``[-1, 1]`` units; ``(n,)``. The torch critic, without gradients."""
+        if self.discrete:
+            raise TypeError(f"level '{self.name}': critic_values needs a continuous (DDPG/TD3) level")
+        policy = self.model.policy
+        observations = {
+            "observation": th.as_tensor(np.asarray(states), dtype=th.float32, device=policy.device),
+            "desired_goal": th.as_tensor(np.asarray(goals), dtype=th.float32, device=policy.device),
+        }
+        actions = th.as_tensor(np.asarray(scaled_actions), dtype=th.float32, device=policy.device)
+        with th.no_grad():
+            values = policy.critic(observations, actions)[0]  # type: ignore[union-attr,operator]  # (n, 1)
+        return values[:, 0].cpu().numpy().astype(np.float64)
+
+    def policy_values(self, states: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """A continuous level's value ``Q(state, goal, pi(state, goal))`` of pursuing each of ``goals``
+        ``(n, goal_dim)`` from ``states`` ``(n, state_dim)`` with its deterministic policy; ``(n,)``."""
+        scaled = self._network(self._policy_input(states, goals))  # (n, action_dim)
+        return self.critic_values(states, goals, scaled)
+
     def value_of_reaching_in(self, steps: int) -> float:
         """The value of a goal reached on the ``steps``-th action: reward -1 per action before it, 0 on it."""
         gamma = self.config.gamma

@@ -216,6 +216,13 @@ class ActuatorSettings:
         with 1 goal and 0.90 with 2, against 0.90 and 0.89-0.94 without; its failures are loops, not walls
         (the results page, the robotics mazes), so no environment lists it. ``None``: the environment's value
         in ``sb3_hrlmg.defaults`` (False where none is listed); True needs a ``subgoal_free_space``.
+    :param subgoal_search: in prediction, a level over a continuous subgoal space (above a continuous
+        level) weighs its proposal against this many candidates near the subgoal the level below has
+        achieved and near the proposal, and proposes, of those the level below values as reachable within
+        its H actions, the one its own critic values highest (beyond the paper; a test-time rule, training
+        is unchanged; see ``GoalHierarchy(subgoal_search=...)``). The continuous counterpart of
+        ``reachable_subgoals``, against the loops and the wall crossings of a deterministic upper level on
+        the Gymnasium-Robotics mazes. 0: off; a model saved before the setting existed loads with 0.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
@@ -294,6 +301,7 @@ class ActuatorSettings:
     null_subgoal_redraw_noise: str = "exploration"
     redraw_without_progress: bool | None = None
     free_space_subgoals: bool | None = None
+    subgoal_search: int = 0
     primitive_action_scale: float | None = None
     deterministic_action_scale: float | None = None
     terminate_on_fall: bool | None = None
@@ -353,6 +361,9 @@ class ActuatorSettings:
             )
         if self.free_space_subgoals is not None and not isinstance(self.free_space_subgoals, bool | np.bool_):
             raise ValueError(f"free_space_subgoals must be None, True or False, got {self.free_space_subgoals!r}")
+        search = self.subgoal_search
+        if not is_integer(search) or search < 0:
+            raise ValueError(f"subgoal_search must be an integer >= 0 (0: off), got {search!r}")
         if not isinstance(self.hindsight_across_subgoals, bool | np.bool_):
             raise ValueError(f"hindsight_across_subgoals must be True or False, got {self.hindsight_across_subgoals!r}")
         if self.terminate_on_fall is not None and not isinstance(self.terminate_on_fall, bool | np.bool_):
@@ -654,6 +665,7 @@ class ActuatorSettings:
             hindsight_across_subgoals=bool(self.hindsight_across_subgoals),
             training_top_limit=horizon if top_horizon_in_training else None,
             free_space_subgoals=bool(self.free_space_subgoals),
+            subgoal_search=int(self.subgoal_search),
         )
 
 

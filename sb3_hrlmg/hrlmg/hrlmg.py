@@ -140,6 +140,8 @@ class HRLMG(HierarchicalAlgorithm):
     :param redraw_without_progress: redraw when the level below made no progress; ``None``: the default.
     :param free_space_subgoals: move each continuous proposal to the nearest point of the environment's
         free space (``goal_spec.subgoal_free_space``); ``None``: the environment's default.
+    :param subgoal_search: in prediction, weigh each continuous proposal against this many candidates and
+        propose the reachable one the level's critic values highest (0: off; see ``ActuatorSettings``).
     :param primitive_action_scale: the bottom level's action box shrunk about its centre by this factor, in
         (0, 1]; ``None``: the default.
     :param deterministic_action_scale: deterministic primitive actions scaled by this, in (0, 1]; ``None``: the default.
@@ -228,6 +230,7 @@ class HRLMG(HierarchicalAlgorithm):
         null_subgoal_redraw_noise: str = "exploration",
         redraw_without_progress: bool | None = None,
         free_space_subgoals: bool | None = None,
+        subgoal_search: int = 0,
         primitive_action_scale: float | None = None,
         deterministic_action_scale: float | None = None,
         terminate_on_fall: bool | None = None,
