@@ -276,7 +276,7 @@ groups:
   # the kept 30-frame cell with the actuator settings where HAC's defaults differ from HRL-MG's (HAC's 0.80 against
   # 0.60 on this ant with 1 goal, where the selector has no choice): no target networks, a subgoal penalised only
   # when the level below used all its actions, no null-subgoal redraws, HAC's replay mix (a transition with its own
-  # goal and two hindsight goals, a penalty once)
+  # goal and two hindsight goals, a penalty once). Ran at 042e5be: 0.55 +- 0.05 at the final batch (2 seeds), no gain
   hrlmg_antmaze_umaze_n1_fs30_l2w01_hacact:
     algo: hrlmg
     label: HRL-MG, 30 frames, action_l2 0.1, HAC's actuator settings
