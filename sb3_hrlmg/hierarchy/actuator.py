@@ -347,7 +347,7 @@ class GoalHierarchy:
         values = np.where(reachable, values, -np.inf).reshape(m, k)
         choice = np.where(np.isfinite(values).any(axis=1), np.argmax(values, axis=1), 0)  # (m,): 0, the proposal
         rows = np.arange(m)
-        return points[rows, choice].copy(), scaled[rows, choice].copy()
+        return points[rows, choice], scaled[rows, choice]  # fancy indexing: new arrays
 
     @staticmethod
     def _unrepeated_cells(allowed: np.ndarray, proposed: np.ndarray) -> np.ndarray:

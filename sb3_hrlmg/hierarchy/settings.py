@@ -222,7 +222,8 @@ class ActuatorSettings:
         its H actions, the one its own critic values highest (beyond the paper; a test-time rule, training
         is unchanged; see ``GoalHierarchy(subgoal_search=...)``). The continuous counterpart of
         ``reachable_subgoals``, against the loops and the wall crossings of a deterministic upper level on
-        the Gymnasium-Robotics mazes. 0: off; a model saved before the setting existed loads with 0.
+        the Gymnasium-Robotics mazes. Measured on final models of both mazes: no gain (the results page, the
+        robotics mazes), so it stays off. 0: off; a model saved before the setting existed loads with 0.
     :param primitive_action_scale: the bottom level acts in the environment's action box shrunk about
         its centre by this factor, in (0, 1] (beyond the paper; 1: the whole box). On the Ant, gentler
         torques than the motors allow: the deterministic policies of three Ant runs fell over in 15-19%
